@@ -252,6 +252,11 @@ class _Episodes:
         return res
 
 
+def estimation_reward(soh_estimate: float, soh_true: float) -> float:
+    """CNCMill-v0's reward: -|SOH_est - clip(SOH_true, 0, 1)|, in [-1, 0]."""
+    return -abs(float(soh_estimate) - float(np.clip(soh_true, 0.0, 1.0)))
+
+
 def soh_from_action(action) -> float:
     a = np.asarray(action, dtype=float).reshape(-1)
     if a.size != 1 or not np.isfinite(a[0]):
@@ -323,7 +328,7 @@ class CNCMillingEnv(gym.Env):
         res = self._core.advance([self.np_random])
         self._last = res
         info = self._core.info(res, 0, self.record_signals)
-        reward = -abs(estimate - float(np.clip(info["soh"], 0.0, 1.0)))
+        reward = estimation_reward(estimate, info["soh"])
         terminated = bool(self._core.sim.vb[0] >= self._core.sim.vb_limit[0])
         truncated = bool(not terminated and self._core.steps[0] >= self._core.scenario.pass_budget)
         if self.render_mode == "human":
@@ -397,14 +402,8 @@ class CNCMillMaintenanceEnv(CNCMillingEnv):
         self._last = res
         core = self._core
         ratio = float(core.sim.vb[0] / core.sim.vb_limit[0])
-        hazard = min(self.hazard_base * np.exp(self.hazard_growth * (ratio - 1.0)), 1.0)
-        broke = bool(self.np_random.uniform() < hazard)
-        if broke:
-            reward -= self.breakage_penalty + self.tool_cost
-        elif ratio >= 1.0:
-            reward -= self.scrap_penalty
-        else:
-            reward += self.part_value
+        pass_reward, broke = self.pass_outcome(ratio, self.np_random)
+        reward += pass_reward
         info = core.info(res, 0, self.record_signals)
         info.update(broke=broke, scrap=bool(ratio >= 1.0 or broke), tools_used=self._tools)
         obs = core.observation(res, 0)  # the pass that was cut, before a broken tool is replaced
@@ -414,6 +413,18 @@ class CNCMillMaintenanceEnv(CNCMillingEnv):
         self._shift_step += 1
         truncated = self._shift_step >= self.shift_passes
         return obs, float(reward), False, bool(truncated), info
+
+    @classmethod
+    def pass_outcome(cls, wear_ratio: float, rng: np.random.Generator) -> tuple[float, bool]:
+        """Reward of a finished pass (without the replacement cost of the action) and whether
+        the tool broke, for wear ``VB / VB_limit`` at the pass's end; one uniform draw."""
+        hazard = min(cls.hazard_base * np.exp(cls.hazard_growth * (wear_ratio - 1.0)), 1.0)
+        broke = bool(rng.uniform() < hazard)
+        if broke:
+            return -(cls.breakage_penalty + cls.tool_cost), True
+        if wear_ratio >= 1.0:
+            return -cls.scrap_penalty, False
+        return cls.part_value, False
 
     def _new_tool(self) -> None:
         self._core.reset_rows([0], [self.np_random])
@@ -501,7 +512,7 @@ class CNCMillingVectorEnv(VectorEnv):
                 r = row_of[k]
                 obs[k] = batch[r] if self._core.obs_mode == "features" else self._core.observation(res, k, r)
                 info = self._core.info(res, k, self.record_signals, r)
-                rewards[k] = -abs(estimates[k] - float(np.clip(info["soh"], 0.0, 1.0)))
+                rewards[k] = estimation_reward(estimates[k], info["soh"])
                 terminated[k] = sim.vb[k] >= sim.vb_limit[k]
                 truncated[k] = not terminated[k] and self._core.steps[k] >= self._core.scenario.pass_budget
             else:

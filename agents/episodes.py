@@ -1,0 +1,252 @@
+"""Recorded tool lives and replay environments for training and benchmarking estimators.
+
+In ``CNCMill-v0`` the action (the SOH estimate) does not change the machine: a tool's life is
+the same whatever an agent says. So a tool life simulated once -- observations after every
+pass and the hidden truth -- can be replayed to any number of estimators, and to RL training,
+exactly as the live env would have produced it. ``record_tools`` simulates whole tool lives
+with the native vector env; ``ToolSet`` keeps them (atomic ``.npz`` files, loaded without
+pickle); ``ReplayEstimationEnv`` and ``ReplayMaintenanceEnv`` are Gymnasium envs over a set,
+with the live envs' spaces and reward functions (``env.estimation_reward``,
+``CNCMillMaintenanceEnv.pass_outcome``).
+
+A replayed maintenance shift differs from the live one in one way: a tool kept beyond its
+recorded end (the live env terminates a life at VB_limit) stays at its last recorded wear
+ratio, extrapolated linearly by the last pass's growth.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from cnc_gym._validation import positive_int
+from cnc_gym.env import CNCMillingVectorEnv, CNCMillMaintenanceEnv, estimation_reward, observation_bounds
+from cnc_gym.materials import get_tool
+from cnc_gym.scenarios import get_scenario
+
+
+@dataclass(frozen=True)
+class ToolLife:
+    """One tool's life: ``observations[0]`` is the reset observation, ``observations[t]``
+    (t >= 1) the one after pass t; ``vb[t]`` [m] and ``soh[t]`` the hidden truth then."""
+
+    scenario: str
+    observations: np.ndarray  # (T + 1, 20) float32
+    vb: np.ndarray  # (T + 1,)
+    soh: np.ndarray  # (T + 1,)
+    vb_limit: float
+    rate_multiplier: float
+
+    @property
+    def passes(self) -> int:
+        return self.observations.shape[0] - 1
+
+
+class ToolSet:
+    """Recorded tool lives (a list of ``ToolLife``), saved as one ``.npz`` without pickle."""
+
+    def __init__(self, tools: list[ToolLife]) -> None:
+        if not tools:
+            raise ValueError("a ToolSet needs at least one tool life, got none")
+        self.tools = list(tools)
+
+    def __len__(self) -> int:
+        return len(self.tools)
+
+    def __getitem__(self, k: int) -> ToolLife:
+        return self.tools[k]
+
+    def __iter__(self):
+        return iter(self.tools)
+
+    def __add__(self, other: "ToolSet") -> "ToolSet":
+        return ToolSet(self.tools + other.tools)
+
+    def save(self, path: str | Path) -> Path:
+        """Write atomically (temporary file in the same folder, then rename)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {"scenarios": np.array([t.scenario for t in self.tools]),
+                  "vb_limit": np.array([t.vb_limit for t in self.tools]),
+                  "rate_multiplier": np.array([t.rate_multiplier for t in self.tools])}
+        for k, t in enumerate(self.tools):
+            arrays[f"obs_{k}"], arrays[f"vb_{k}"], arrays[f"soh_{k}"] = t.observations, t.vb, t.soh
+        fd, tmp = tempfile.mkstemp(suffix=".npz", dir=path.parent)
+        try:
+            with os.fdopen(fd, "wb") as handle:
+                np.savez_compressed(handle, **arrays)
+            os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> "ToolSet":
+        with np.load(Path(path), allow_pickle=False) as data:
+            n = data["scenarios"].size
+            return cls([ToolLife(str(data["scenarios"][k]), data[f"obs_{k}"], data[f"vb_{k}"], data[f"soh_{k}"],
+                                 float(data["vb_limit"][k]), float(data["rate_multiplier"][k])) for k in range(n)])
+
+
+def record_tools(scenario: str, n_tools: int, seed: int, num_envs: int = 8, workers: int = 2,
+                 progress: bool = False, **env_kwargs) -> ToolSet:
+    """Simulate ``n_tools`` whole tool lives of ``scenario`` (randomized tools, seeded).
+
+    ``num_envs`` machines run side by side in the native vector env (sub-env i seeded
+    ``seed + i``); tool lives are collected in the order they end (ties by sub-env), so the
+    set is a function of the arguments only.
+    """
+    n_tools = positive_int("n_tools", n_tools)
+    num_envs = min(positive_int("num_envs", num_envs), n_tools)
+    get_scenario(scenario)
+    env = CNCMillingVectorEnv(num_envs, scenario=scenario, workers=workers, **env_kwargs)
+    obs, _ = env.reset(seed=seed)
+    zero = np.zeros((num_envs, 1), np.float32)
+    current = [[(obs[k], env.last_infos[k])] for k in range(num_envs)]
+    tools: list[ToolLife] = []
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_tools, desc=f"record {scenario}", unit="tool")
+    starting = np.zeros(num_envs, dtype=bool)
+    while len(tools) < n_tools:
+        obs, _, terminated, truncated, _ = env.step(zero)
+        for k in range(num_envs):
+            info = env.last_infos[k]
+            if starting[k]:  # this step was the autoreset: a new tool's reset observation
+                current[k] = [(obs[k], info)]
+                continue
+            current[k].append((obs[k], info))
+            if (terminated[k] or truncated[k]) and len(tools) < n_tools:
+                tools.append(_tool_life(scenario, current[k]))
+                if bar is not None:
+                    bar.update(1)
+        starting = terminated | truncated
+    if bar is not None:
+        bar.close()
+    return ToolSet(tools)
+
+
+def _tool_life(scenario: str, steps: list) -> ToolLife:
+    obs = np.stack([o for o, _ in steps]).astype(np.float32)
+    vb = np.array([i["vb"] for _, i in steps])
+    soh = np.array([i["soh"] for _, i in steps])
+    limit = get_tool(get_scenario(scenario).tool).vb_limit
+    return ToolLife(scenario, obs, vb, soh, float(limit), float(steps[0][1]["scenario"]["rate_multiplier"]))
+
+
+def _check_tools(tools) -> ToolSet:
+    if not isinstance(tools, ToolSet):
+        raise TypeError(f"tools must be a ToolSet, got {type(tools).__name__}")
+    return tools
+
+
+class ReplayEstimationEnv(gym.Env):
+    """``CNCMill-v0`` replayed from recorded tool lives: each episode is one recorded tool,
+    drawn uniformly with ``np_random``; spaces and reward as the live env's; terminated when
+    the recorded life ends (it ended at VB_limit or at the pass budget: ``truncated`` then)."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, tools: ToolSet) -> None:
+        super().__init__()
+        self.tools = _check_tools(tools)
+        lo, hi = observation_bounds("features", 8)
+        self.observation_space = spaces.Box(lo, hi, dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        self._tool: ToolLife | None = None
+        self._t = 0
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self._tool = self.tools[int(self.np_random.integers(len(self.tools)))]
+        self._t = 0
+        return self._tool.observations[0].copy(), self._info()
+
+    def _info(self) -> dict:
+        t = self._tool
+        return {"vb": float(t.vb[self._t]), "soh": float(t.soh[self._t]), "pass_index": self._t}
+
+    def step(self, action):
+        from cnc_gym.env import soh_from_action
+
+        if self._tool is None:
+            raise RuntimeError("call reset() before step()")
+        estimate = soh_from_action(action)
+        self._t += 1
+        t = self._tool
+        reward = estimation_reward(estimate, t.soh[self._t])
+        end = self._t >= t.passes
+        terminated = bool(end and t.vb[self._t] >= t.vb_limit)
+        return t.observations[self._t].copy(), reward, terminated, bool(end and not terminated), self._info()
+
+
+class ReplayMaintenanceEnv(gym.Env):
+    """``CNCMillMaintenance-v0`` over recorded tool lives: Discrete(2), a shift of
+    ``shift_passes`` passes, each new tool drawn with ``np_random``; rewards and breakage from
+    ``CNCMillMaintenanceEnv.pass_outcome`` (see the module docstring for tools kept beyond
+    their recorded end)."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, tools: ToolSet, shift_passes: int = 600) -> None:
+        super().__init__()
+        self.tools = _check_tools(tools)
+        self.shift_passes = positive_int("shift_passes", shift_passes)
+        lo, hi = observation_bounds("features", 8)
+        self.observation_space = spaces.Box(lo, hi, dtype=np.float32)
+        self.action_space = spaces.Discrete(2)
+
+    def _new_tool(self) -> None:
+        self._tool = self.tools[int(self.np_random.integers(len(self.tools)))]
+        self._t = 0
+        self._tools_used += 1
+
+    def wear_ratio(self) -> float:
+        """VB / VB_limit of the current tool now (extrapolated past its recorded end)."""
+        t, k = self._tool, self._t
+        if k <= t.passes:
+            return float(t.vb[k] / t.vb_limit)
+        growth = max(float(t.vb[-1] - t.vb[-2]), 0.0) if t.passes >= 1 else 0.0
+        return float((t.vb[-1] + growth * (k - t.passes)) / t.vb_limit)
+
+    def observation(self) -> np.ndarray:
+        t = self._tool
+        return t.observations[min(self._t, t.passes)].copy()
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self._tools_used = 0
+        self._new_tool()
+        self._step = 0
+        return self.observation(), {"tools_used": 1, "vb": float(self._tool.vb[0])}
+
+    def step(self, action):
+        flat = np.asarray(action).reshape(-1)
+        if flat.size != 1 or flat[0] not in (0, 1):
+            raise ValueError(f"action must be 0 (continue) or 1 (replace), got {action!r}")
+        reward = 0.0
+        if int(flat[0]) == 1:
+            reward -= CNCMillMaintenanceEnv.tool_cost
+            self._new_tool()
+        self._t += 1
+        ratio = self.wear_ratio()
+        pass_reward, broke = CNCMillMaintenanceEnv.pass_outcome(ratio, self.np_random)
+        reward += pass_reward
+        obs = self.observation()
+        info = {"vb": ratio * self._tool.vb_limit, "broke": broke, "scrap": bool(ratio >= 1.0 or broke),
+                "tools_used": self._tools_used, "new_tool": False}
+        if broke:
+            self._new_tool()
+            info["tools_used"] = self._tools_used
+            info["new_tool"] = True
+        self._step += 1
+        return obs, float(reward), False, bool(self._step >= self.shift_passes), info
