@@ -31,6 +31,7 @@ class EstimatorContext:
     feed_per_tooth: float  # m
     depth_of_cut: float  # m
     vb_limit: float  # m
+    scenario: Scenario | None = None  # the nominal scenario (program, tool, material, machine)
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> "EstimatorContext":
@@ -38,7 +39,7 @@ class EstimatorContext:
 
         tool = get_tool(scenario.tool)
         return cls(scenario.wear_law(), scenario.spindle_speed * tool.geometry.radius, scenario.feed_per_tooth,
-                   scenario.depth, tool.vb_limit)
+                   scenario.depth, tool.vb_limit, scenario)
 
 
 @dataclass(frozen=True)

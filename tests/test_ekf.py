@@ -7,8 +7,8 @@ import pytest
 from filterpy.kalman import ExtendedKalmanFilter, KalmanFilter
 
 import cnc_gym  # noqa: F401
-from agents.baselines import EstimatorContext
-from agents.ekf import FD_STEP, WearEKF, finite_difference_jacobian, predict_update
+from agents.baselines import EstimatorContext, TaylorPrior
+from agents.ekf import FD_STEP, WearEKF, calibrate_pass_model, finite_difference_jacobian, predict_update
 from cnc_gym.scenarios import get_scenario
 
 
@@ -42,34 +42,65 @@ def test_finite_difference_jacobian_step():
     np.testing.assert_allclose(finite_difference_jacobian(f, x, FD_STEP), exact, rtol=1e-6, atol=1e-9)
 
 
-def _track(seed, **env_kwargs):
+def _track(seed, passes=None, **env_kwargs):
     env = gym.make("CNCMill-v0", scenario="steel-slot", **env_kwargs)
     env.reset(seed=seed)
-    ekf = WearEKF()
-    ekf.reset(EstimatorContext.from_scenario(get_scenario("steel-slot")))
+    ekf, prior = WearEKF(), TaylorPrior()
+    ctx = EstimatorContext.from_scenario(get_scenario("steel-slot"))
+    ekf.reset(ctx)
+    prior.reset(ctx)
     out = []
-    for _ in range(60):
+    while passes is None or len(out) < passes:
         obs, _, term, trunc, info = env.step(np.zeros(1, np.float32))
         ekf.update(obs)
-        out.append((info["vb"], ekf.estimate(), ekf.kf.P.copy()))
+        prior.update(obs)
+        out.append((info["vb"], ekf.estimate(), ekf.kf.P.copy(), prior.estimate()))
         if term or trunc:
             break
     return out
 
 
-def test_ekf_tracks_a_noiseless_nominal_tool():
+def test_pass_model_reproduces_the_simulator():
+    model = calibrate_pass_model(get_scenario("steel-slot"))
+    law = get_scenario("steel-slot").wear_law()
+    ctx = EstimatorContext.from_scenario(get_scenario("steel-slot"))
+    # the wear clock of a nominal pass is the nominal law's rate (full engagement in a slot)
+    assert model.clock_rate == pytest.approx(float(law.clock_rate(ctx.cutting_speed, ctx.feed_per_tooth,
+                                                                  ctx.depth_of_cut)), rel=1e-6)
+    sharp, worn = model.features(0.0, 1.0), model.features(ctx.vb_limit, 1.0)
+    # wear-land rubbing: the mean torque grows by tens of per cent at VB_lim (cutting tests: +69 %
+    # at 0.3 mm in this slot); the tooth-passing amplitude hardly moves; both scale with strength
+    assert 1.4 < worn[0] / sharp[0] < 1.9 and abs(worn[1] / sharp[1] - 1) < 0.02
+    np.testing.assert_allclose(model.features(1e-4, 1.05) / model.features(1e-4, 1.0), 1.05, rtol=0.01)
+    assert max(model.residual_std) < 0.01  # N m, against a torque of ~7-13 N m
+
+
+def test_ekf_converges_on_a_noiseless_nominal_tool():
     out = _track(0, randomize=False, noise=0.0)
-    vb_true, est, _ = out[-1]
-    first_error = abs(out[0][1].vb - out[0][0])
-    # 60 passes in: within 10 um (the issue asks for 2 um: not reached yet -- the prior's 10 um
-    # initial wear and the slot mean-torque measurement law leave a few um)
-    assert abs(est.vb - vb_true) < 10e-6 and abs(est.vb - vb_true) < first_error
-    assert est.soh_std > 0 and est.rul_seconds >= 0
+    errors = np.array([est.vb - vb for vb, est, _, _ in out])
+    assert out[-1][0] >= 0.3e-3  # a whole life, to VB_lim
+    assert np.abs(errors[len(errors) // 2:]).max() < 2e-6  # the issue's 2 um
+
+
+def test_ekf_learns_a_fast_tool_the_prior_misses():
+    out = _track(3, passes=120)
+    vb_true, est, _, prior = out[-1]
+    assert abs(prior.vb - vb_true) > 10e-6  # this tool wears off-nominal
+    assert abs(est.vb - vb_true) < 3e-6 and abs(est.vb - vb_true) < 0.2 * abs(prior.vb - vb_true)
 
 
 @pytest.mark.parametrize("seed", [1, 2])
 def test_ekf_never_negative_vb_or_bad_covariance(seed):
-    for vb_true, est, P in _track(seed, wear_scale=4.0):
+    for vb_true, est, P, _ in _track(seed, passes=60, wear_scale=4.0):
         assert est.vb >= 0.0 and np.isfinite(est.soh) and np.isfinite(est.rul_seconds)
         np.testing.assert_allclose(P, P.T, atol=0)
         assert np.all(np.linalg.eigvalsh(P) > -1e-18)
+
+
+def test_ekf_refuses_bad_noise_and_a_context_without_scenario():
+    with pytest.raises(ValueError, match="torque_std"):
+        WearEKF(torque_std=-1.0)
+    ctx = EstimatorContext.from_scenario(get_scenario("steel-slot"))
+    with pytest.raises(ValueError, match="scenario"):
+        WearEKF().reset(EstimatorContext(ctx.wear_law, ctx.cutting_speed, ctx.feed_per_tooth, ctx.depth_of_cut,
+                                         ctx.vb_limit))
