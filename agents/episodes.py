@@ -206,9 +206,15 @@ class ReplayMaintenanceEnv(gym.Env):
         self.action_space = spaces.Discrete(2)
 
     def _new_tool(self) -> None:
-        self._tool = self.tools[int(self.np_random.integers(len(self.tools)))]
+        self.tool_index = int(self.np_random.integers(len(self.tools)))
+        self._tool = self.tools[self.tool_index]
         self._t = 0
         self._tools_used += 1
+
+    @property
+    def pass_index(self) -> int:
+        """Passes the current tool has cut (its row in the recorded life, 0 = new)."""
+        return self._t
 
     def wear_ratio(self) -> float:
         """VB / VB_limit of the current tool now (extrapolated past its recorded end)."""

@@ -1,0 +1,518 @@
+"""The SOH-method benchmark: tool-wear estimation, RUL prognostics and tool maintenance.
+
+    cnc-gym benchmark [--quick] [--time-budget SECONDS] [--seeds 5]
+    python -m benchmarks.soh   (the same)
+
+**Splits** (fixed; tool-level: a tool's whole life is either training or test data).
+
+* Training tools: ``TRAIN_TOOLS`` randomized tool lives of each training scenario
+  (``steel-slot``: Ø20 carbide slotting C45; ``nasa-cast-iron``: the NASA face milling of cast
+  iron), recorded once with seed ``TRAIN_SEED``.
+* Test tools per benchmark seed k (k = 0..4): ``TEST_TOOLS`` new tools of each test
+  scenario, seeded ``TEST_SEED + k``: the two training scenarios (held-out tools) and the
+  held-out scenario ``nasa-steel`` (a material and cutting conditions no learned method saw).
+
+Every tool draws a wear-rate multiplier U(0.7, 1.3) (+-30 % tool-to-tool), material strength
++-5 %, initial wear U(0, 20 um) and a sensor-noise level x U(0.5, 2).
+
+**Methods**, one interface (``agents.baselines``): ``taylor_prior`` (open loop), ``ekf``
+(``agents.ekf.WearEKF``), ``supervised`` (``agents.supervised``, trained per seed on the
+training tools), ``ppo`` (``agents.rl``, PPO with a 4-pass observation history trained per
+seed on the training tools). Each estimator sees exactly what ``CNCMill-v0`` shows after each
+pass: recorded lives are replayed (``agents.episodes``; the estimation action does not change
+the machine, so the replay is exact).
+
+**Metrics** (``cnc_gym.metrics``) per tool, averaged over a seed's tools, then mean and std
+over the seeds: ``vb_rmse_um``, ``vb_mae_um``, ``soh_mae``, ``coverage_90`` (share of passes
+with the true VB inside the estimator's 90 % interval, +-1.645 sigma), and on RUL in passes
+(time = pass index, end of life = the interpolated pass where VB reaches VB_lim):
+``rul_rmse`` (passes), ``phm08`` (mean PHM08 score per prediction, d in passes),
+``alpha_lambda`` (alpha = 0.2, over the last half of life), ``prognostic_horizon`` (alpha =
+0.2, as a share of the tool's life). Methods without an interval or an RUL report ``null``.
+
+**Maintenance** (the rules of ``CNCMillMaintenance-v0``, replayed: ``ReplayMaintenanceEnv``):
+``SHIFTS`` shifts of ``SHIFT_PASSES`` passes per seed and test scenario, the seed's test tools
+drawn as new tools. Policies: ``oracle`` (perfect VB), ``fixed_interval`` (replace after a
+share of the nominal Taylor life, the share tuned on the training tools), a threshold on each
+estimator's SOH (``threshold_<method>``, the threshold tuned on the training tools) and
+``ppo_maintenance`` (PPO on the replayed maintenance env of the training tools). Reported:
+``cost`` (tool, scrap and breakage cost per good part, in part values), ``breaks``,
+``scrap`` (passes finished beyond VB_lim or broken, per shift), ``unused_life`` (mean SOH
+left at a planned replacement beyond the oracle's).
+
+Results: ``benchmarks/results/soh.json`` and ``soh.md`` (Markdown tables); figure
+``docs/figures/soh_benchmark.png`` (each method's SOH estimate against the truth over one
+held-out tool's life).
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import time
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from agents.baselines import CUT_TIME_FEATURE, EstimatorContext, OraclePolicy, TaylorPrior
+from agents.ekf import WearEKF
+from agents.episodes import ReplayMaintenanceEnv, ToolLife, ToolSet, record_tools
+from benchmarks._io import RESULTS_DIR, machine_info, write_json
+from cnc_gym import metrics
+from cnc_gym.env import CNCMillMaintenanceEnv
+from cnc_gym.scenarios import get_scenario
+
+TRAIN_SCENARIOS = ("steel-slot", "nasa-cast-iron")
+HELD_OUT_SCENARIOS = ("nasa-steel",)
+TRAIN_SEED, TEST_SEED = 1000, 2000
+Z_90 = 1.6449
+ALPHA = 0.2  # alpha of the alpha-lambda accuracy and the prognostic horizon
+LAMBDA_START = 0.5  # the last half of life
+#: Candidate thresholds on SOH and fixed-interval shares of the nominal life, tuned on the
+#: training tools.
+THRESHOLDS = (0.0, 0.01, 0.02, 0.03, 0.05, 0.08, 0.12, 0.2)
+INTERVAL_SHARES = (0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
+FIGURE = Path(__file__).resolve().parents[1] / "docs" / "figures" / "soh_benchmark.png"
+
+
+@dataclass(frozen=True)
+class BenchmarkConfig:
+    """Sizes of the benchmark (the defaults are the published run)."""
+
+    seeds: int = 5
+    train_tools: int = 6  # per training scenario
+    test_tools: int = 2  # per seed and test scenario
+    shifts: int = 4  # maintenance shifts per seed and test scenario
+    shift_passes: int = 600
+    ppo_timesteps: int = 30_000
+    ppo_maintenance_timesteps: int = 30_000
+    supervised_epochs: int = 300
+    methods: tuple[str, ...] = ("taylor_prior", "ekf", "supervised", "ppo")
+    time_budget: float | None = None  # s: seeds not started within it are skipped (reported)
+    cache: str | None = None  # folder for recorded tool lives (reused when present)
+
+    def __post_init__(self) -> None:
+        for name in ("seeds", "train_tools", "test_tools", "shifts", "shift_passes", "ppo_timesteps",
+                     "ppo_maintenance_timesteps", "supervised_epochs"):
+            value = getattr(self, name)
+            if int(value) != value or value < 1:
+                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        unknown = set(self.methods) - {"taylor_prior", "ekf", "supervised", "ppo"}
+        if unknown:
+            raise ValueError(f"methods must be among taylor_prior, ekf, supervised, ppo; got {sorted(unknown)}")
+        if self.time_budget is not None and not (np.isfinite(self.time_budget) and self.time_budget > 0):
+            raise ValueError(f"time_budget must be a positive number of seconds, got {self.time_budget!r}")
+
+
+QUICK = BenchmarkConfig(seeds=2, train_tools=2, test_tools=1, shifts=1, shift_passes=200, ppo_timesteps=2000,
+                        ppo_maintenance_timesteps=2000, supervised_epochs=50)
+
+
+# --------------------------------------------------------------------------- data
+
+def _tools(scenario: str, n: int, seed: int, cache: str | None, progress: bool) -> ToolSet:
+    path = None if cache is None else Path(cache) / f"{scenario}_{n}_{seed}.npz"
+    if path is not None and path.exists():
+        return ToolSet.load(path)
+    tools = record_tools(scenario, n, seed, num_envs=min(n, 8), progress=progress)
+    if path is not None:
+        tools.save(path)
+    return tools
+
+
+# --------------------------------------------------------------------------- tracks
+
+@dataclass
+class Track:
+    """One estimator over one tool life: per pass t = 1..T."""
+
+    vb: np.ndarray
+    soh: np.ndarray
+    soh_std: np.ndarray
+    rul_passes: np.ndarray
+
+
+def track(estimator, context: EstimatorContext, tool: ToolLife) -> Track:
+    """Replay ``tool`` to ``estimator``: reset, then update / estimate after every pass."""
+    if "first_observation" in inspect.signature(estimator.reset).parameters:
+        estimator.reset(context, first_observation=tool.observations[0])
+    else:
+        estimator.reset(context)
+    rows = []
+    for obs in tool.observations[1:]:
+        estimator.update(obs)
+        e = estimator.estimate()
+        rows.append((e.vb, e.soh, e.soh_std, e.rul_passes))
+    vb, soh, std, rul = (np.array(c, dtype=float) for c in zip(*rows))
+    return Track(vb, soh, std, rul)
+
+
+def end_of_life(tool: ToolLife) -> float:
+    """Fractional pass index where VB reaches VB_lim (linear between passes); the last pass
+    if the recorded life ended before (truncated)."""
+    above = np.flatnonzero(tool.vb >= tool.vb_limit)
+    if above.size == 0:
+        return float(tool.passes)
+    k = int(above[0])
+    if k == 0:
+        return 0.0
+    v0, v1 = tool.vb[k - 1], tool.vb[k]
+    return float(k - 1 + (tool.vb_limit - v0) / (v1 - v0))
+
+
+def tool_metrics(tr: Track, tool: ToolLife) -> dict:
+    """The estimation and RUL metrics of one track (module docstring)."""
+    truth = tool.vb[1:]
+    out = {"vb_rmse_um": metrics.vb_rmse_um(tr.vb, truth), "vb_mae_um": metrics.vb_mae_um(tr.vb, truth),
+           "soh_mae": metrics.soh_mae(tr.soh, np.clip(tool.soh[1:], 0.0, 1.0))}
+    if np.all(np.isfinite(tr.soh_std)):
+        half = Z_90 * tr.soh_std * tool.vb_limit
+        out["coverage_90"] = metrics.coverage(tr.vb - half, tr.vb + half, truth)
+    else:
+        out["coverage_90"] = None
+    eol = end_of_life(tool)
+    t = np.arange(1, tool.passes + 1, dtype=float)
+    before = t < eol
+    if np.all(np.isfinite(tr.rul_passes[before])) and before.sum() >= 2:
+        rul_est, rul_true = tr.rul_passes[before], eol - t[before]
+        out["rul_rmse"] = metrics.rul_rmse(rul_est, rul_true)
+        out["phm08"] = metrics.phm08_score(rul_est, rul_true) / rul_true.size
+        out["alpha_lambda"] = metrics.alpha_lambda_accuracy(t[before], rul_est, eol, ALPHA, LAMBDA_START, t_start=0.0)
+        out["prognostic_horizon"] = metrics.prognostic_horizon(t[before], rul_est, eol, ALPHA) / eol
+    else:
+        out.update(rul_rmse=None, phm08=None, alpha_lambda=None, prognostic_horizon=None)
+    return out
+
+
+# --------------------------------------------------------------------------- maintenance
+
+def nominal_life_passes(scenario: str, tool: ToolLife) -> float:
+    """Nominal Taylor life in passes, from the law and the tool's per-pass engaged time."""
+    ctx = EstimatorContext.from_scenario(get_scenario(scenario))
+    life = float(ctx.wear_law.tool_life(ctx.cutting_speed, ctx.feed_per_tooth, ctx.depth_of_cut))
+    return life / float(tool.observations[1, CUT_TIME_FEATURE])
+
+
+def run_shift(tools: ToolSet, decide, seed: int, shift_passes: int) -> dict:
+    """One replayed shift; ``decide(env, info) -> 0/1`` sees the env (tool index and pass,
+    for precomputed estimator tracks) and the last info (true VB, for the oracle only)."""
+    env = ReplayMaintenanceEnv(tools, shift_passes)
+    _, info = env.reset(seed=seed)
+    info = dict(info, new_tool=True)
+    total, breaks, scrap, good, worn = 0.0, 0, 0, 0, 0
+    planned_soh = []
+    while True:
+        action = decide(env, info)
+        if action == 1:
+            planned_soh.append(1.0 - env.wear_ratio())
+        _, reward, _, truncated, info = env.step(action)
+        total += reward
+        breaks += int(info["broke"])
+        scrap += int(info["scrap"])
+        worn += int(info["scrap"] and not info["broke"])
+        good += int(not info["scrap"])
+        info = dict(info, new_tool=info["new_tool"] or action == 1)
+        if truncated:
+            break
+    m = CNCMillMaintenanceEnv
+    spent = info["tools_used"] * m.tool_cost + worn * m.scrap_penalty + breaks * m.breakage_penalty
+    return {"return": total, "cost": spent / max(good, 1), "breaks": breaks, "scrap": scrap, "good": good,
+            "tools": info["tools_used"], "planned_soh": planned_soh}
+
+
+def threshold_decider(tracks: dict[int, Track], threshold: float):
+    """Replace when the estimator's SOH after the next pass -- its last SOH less its last
+    pass's drop, as the oracle predicts -- would be at or below ``threshold``."""
+    def decide(env, info):
+        t, soh = env.pass_index, tracks[env.tool_index].soh
+        if t < 1:
+            return 0
+        k = min(t, soh.size) - 1  # an estimate is held past the record's end
+        drop = max(soh[k - 1] - soh[k], 0.0) if k >= 1 else 0.0
+        return int(soh[k] - drop <= threshold)
+    return decide
+
+
+def interval_decider(passes: float):
+    def decide(env, info):
+        return int(env.pass_index >= passes)
+    return decide
+
+
+def oracle_decider():
+    """The maintenance oracle on the true wear ratio VB / VB_lim of the tool in the spindle."""
+    oracle = OraclePolicy(1.0)
+
+    def decide(env, info):
+        if info.get("new_tool"):
+            oracle.reset()
+        return oracle.act(env.wear_ratio())
+    return decide
+
+
+# --------------------------------------------------------------------------- methods
+
+def make_estimators(config: BenchmarkConfig, train: ToolSet, seed: int) -> dict:
+    """The seed's estimators (learned ones trained on ``train``), by method name."""
+    out = {}
+    for name in config.methods:
+        if name == "taylor_prior":
+            out[name] = TaylorPrior()
+        elif name == "ekf":
+            out[name] = WearEKF()
+        elif name == "supervised":
+            from agents.supervised import fit
+
+            out[name] = fit(train, seed=seed, epochs=config.supervised_epochs)
+        elif name == "ppo":
+            from agents.rl import train as train_rl
+
+            out[name] = train_rl(train, task="estimation", algo="ppo", total_timesteps=config.ppo_timesteps, seed=seed)
+    return out
+
+
+def rl_decider(agent):
+    """A trained maintenance agent acting on the replayed observations (its own history)."""
+    def decide(env, info):
+        if info.get("reset_agent", False) or env._step == 0 and not getattr(decide, "started", False):
+            agent.reset_history(env.observation())
+            decide.started = True
+        return int(agent.act(env.observation()))
+    return decide
+
+
+def tune_threshold(tracks_by_scenario: dict, train_by_scenario: dict, config: BenchmarkConfig, seed: int) -> float:
+    """The SOH threshold of least mean cost per good part on the training tools."""
+    best, best_cost = THRESHOLDS[0], np.inf
+    for threshold in THRESHOLDS:
+        cost = np.mean([run_shift(train_by_scenario[sc], threshold_decider(tracks_by_scenario[sc], threshold),
+                                  seed, config.shift_passes)["cost"] for sc in train_by_scenario])
+        if cost < best_cost:
+            best, best_cost = threshold, cost
+    return best
+
+
+def tune_interval(train_by_scenario: dict, config: BenchmarkConfig, seed: int) -> float:
+    """The share of the nominal life of least mean cost per good part on the training tools."""
+    best, best_cost = INTERVAL_SHARES[0], np.inf
+    for share in INTERVAL_SHARES:
+        cost = np.mean([run_shift(tools, interval_decider(share * nominal_life_passes(sc, tools[0])), seed,
+                                  config.shift_passes)["cost"] for sc, tools in train_by_scenario.items()])
+        if cost < best_cost:
+            best, best_cost = share, cost
+    return best
+
+
+def shift_summary(shifts: list[dict], oracle_shifts: list[dict]) -> dict:
+    planned = [s for sh in shifts for s in sh["planned_soh"]]
+    oracle_planned = [s for sh in oracle_shifts for s in sh["planned_soh"]]
+    unused = metrics.unused_life(planned, oracle_planned) if planned and oracle_planned else None
+    return {"cost": float(np.mean([s["cost"] for s in shifts])), "breaks": float(np.mean([s["breaks"] for s in shifts])),
+            "scrap": float(np.mean([s["scrap"] for s in shifts])), "unused_life": unused,
+            "return": float(np.mean([s["return"] for s in shifts]))}
+
+
+# --------------------------------------------------------------------------- the run
+
+def _aggregate(per_seed: list[dict]) -> dict:
+    """{metric: {"mean", "std"}} over seeds (None where a method has no such number)."""
+    out = {}
+    for key in per_seed[0]:
+        values = [d[key] for d in per_seed if d.get(key) is not None]
+        out[key] = None if not values else {"mean": float(np.mean(values)), "std": float(np.std(values))}
+    return out
+
+
+def _mean_over_tools(rows: list[dict]) -> dict:
+    return {k: (None if any(r[k] is None for r in rows) else float(np.mean([r[k] for r in rows]))) for k in rows[0]}
+
+
+def run(config: BenchmarkConfig = BenchmarkConfig(), progress: bool = True) -> dict:
+    """Run the benchmark (module docstring); returns the results dict written to soh.json."""
+    from tqdm import tqdm
+
+    start = time.perf_counter()
+    train_by_scenario = {sc: _tools(sc, config.train_tools, TRAIN_SEED, config.cache, progress) for sc in TRAIN_SCENARIOS}
+    train = ToolSet([t for ts in train_by_scenario.values() for t in ts])
+    test_scenarios = TRAIN_SCENARIOS + HELD_OUT_SCENARIOS
+    contexts = {sc: EstimatorContext.from_scenario(get_scenario(sc)) for sc in test_scenarios}
+    estimation: dict = {}
+    maintenance: dict = {}
+    examples: dict = {}
+    completed, skipped = [], []
+    for seed in tqdm(range(config.seeds), desc="seeds", disable=not progress):
+        if config.time_budget is not None and time.perf_counter() - start > config.time_budget:
+            skipped.append(seed)
+            continue
+        estimators = make_estimators(config, train, seed)
+        policies = {}
+        if "ppo" in config.methods:
+            from agents.rl import train as train_rl
+
+            policies["ppo_maintenance"] = train_rl(train, task="maintenance", algo="ppo",
+                                                   total_timesteps=config.ppo_maintenance_timesteps, seed=seed)
+        # thresholds tuned on the training tools, for each estimator
+        thresholds = {}
+        for name, est in estimators.items():
+            tracks = {sc: {k: track(est, contexts[sc], t) for k, t in enumerate(ts)}
+                      for sc, ts in train_by_scenario.items()}
+            thresholds[name] = tune_threshold(tracks, train_by_scenario, config, seed)
+        share = tune_interval(train_by_scenario, config, seed)
+        for sc in test_scenarios:
+            tools = _tools(sc, config.test_tools, TEST_SEED + seed, config.cache, progress)
+            tracks = {}
+            for name, est in estimators.items():
+                tracks[name] = {k: track(est, contexts[sc], t) for k, t in enumerate(tools)}
+                rows = [tool_metrics(tracks[name][k], t) for k, t in enumerate(tools)]
+                estimation.setdefault(name, {}).setdefault(sc, []).append(_mean_over_tools(rows))
+            if seed == 0:
+                examples[sc] = (tools[0], {name: tracks[name][0] for name in tracks})
+            shift_seeds = [TEST_SEED + 100 * seed + j for j in range(config.shifts)]
+            oracle = [run_shift(tools, oracle_decider(), s, config.shift_passes) for s in shift_seeds]
+            deciders = {"oracle": None, "fixed_interval": lambda: interval_decider(share * nominal_life_passes(sc, tools[0]))}
+            for name in estimators:
+                deciders[f"threshold_{name}"] = (lambda n=name: threshold_decider(tracks[n], thresholds[n]))
+            for name, agent in policies.items():
+                deciders[name] = (lambda a=agent: rl_decider(a))
+            for name, make in deciders.items():
+                shifts = oracle if make is None else [run_shift(tools, make(), s, config.shift_passes) for s in shift_seeds]
+                maintenance.setdefault(name, {}).setdefault(sc, []).append(shift_summary(shifts, oracle))
+        completed.append(seed)
+    results = {
+        "config": asdict(config), "machine": machine_info(), "wall_time_s": time.perf_counter() - start,
+        "seeds_completed": completed, "seeds_skipped": skipped,
+        "splits": {"train_scenarios": list(TRAIN_SCENARIOS), "held_out_scenarios": list(HELD_OUT_SCENARIOS),
+                   "train_seed": TRAIN_SEED, "test_seed": TEST_SEED, "tool_level": True},
+        "estimation": {m: {sc: _aggregate(v) for sc, v in per.items()} for m, per in estimation.items()},
+        "maintenance": {m: {sc: _aggregate(v) for sc, v in per.items()} for m, per in maintenance.items()},
+    }
+    results["targets"] = targets(results)
+    results["_examples"] = examples
+    return results
+
+
+def targets(results: dict) -> dict:
+    """The issue's targets, measured (not asserted)."""
+    est, out = results["estimation"], {}
+    for sc in TRAIN_SCENARIOS + HELD_OUT_SCENARIOS:
+        prior = (est.get("taylor_prior", {}).get(sc) or {}).get("vb_rmse_um")
+        for name in ("ekf", "ppo", "supervised"):
+            mine = (est.get(name, {}).get(sc) or {}).get("vb_rmse_um")
+            if prior and mine:
+                out[f"{name}_vb_rmse_over_prior/{sc}"] = mine["mean"] / prior["mean"]
+        ekf = est.get("ekf", {}).get(sc) or {}
+        if ekf.get("coverage_90"):
+            out[f"ekf_coverage_90/{sc}"] = ekf["coverage_90"]["mean"]
+        if ekf.get("alpha_lambda"):
+            out[f"ekf_alpha_lambda/{sc}"] = ekf["alpha_lambda"]["mean"]
+        oracle = (results["maintenance"].get("oracle", {}).get(sc) or {}).get("cost")
+        for name, per in results["maintenance"].items():
+            if name != "oracle" and oracle and per.get(sc):
+                out[f"{name}_cost_over_oracle/{sc}"] = per[sc]["cost"]["mean"] / oracle["mean"]
+    return out
+
+
+# --------------------------------------------------------------------------- reporting
+
+def _fmt(cell, digits: int = 2) -> str:
+    if cell is None:
+        return "–"
+    return f"{cell['mean']:.{digits}f} ± {cell['std']:.{digits}f}"
+
+
+def markdown(results: dict) -> str:
+    """The results as Markdown tables (estimation, then maintenance)."""
+    lines = ["### Estimation and RUL (mean ± std over seeds)", "",
+             "| method | scenario | VB RMSE [µm] | VB MAE [µm] | coverage 90 % | RUL RMSE [passes] | PHM08 / pred. | α-λ (α=0.2) | PH [share of life] |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for name, per in results["estimation"].items():
+        for sc, m in per.items():
+            held = " (held out)" if sc in HELD_OUT_SCENARIOS else ""
+            lines.append(f"| {name} | {sc}{held} | {_fmt(m['vb_rmse_um'], 1)} | {_fmt(m['vb_mae_um'], 1)} | "
+                         f"{_fmt(m['coverage_90'])} | {_fmt(m['rul_rmse'], 1)} | {_fmt(m['phm08'])} | "
+                         f"{_fmt(m['alpha_lambda'])} | {_fmt(m['prognostic_horizon'])} |")
+    lines += ["", "### Maintenance (per shift; cost = tool, scrap and breakage cost per good part)", "",
+              "| policy | scenario | cost | breaks | scrap passes | unused life [SOH] |", "|---|---|---|---|---|---|"]
+    for name, per in results["maintenance"].items():
+        for sc, m in per.items():
+            lines.append(f"| {name} | {sc} | {_fmt(m['cost'], 4)} | {_fmt(m['breaks'])} | {_fmt(m['scrap'])} | "
+                         f"{_fmt(m['unused_life'], 3)} |")
+    return "\n".join(lines) + "\n"
+
+
+def figure(examples: dict, path: Path = FIGURE) -> Path:
+    """Each method's SOH estimate (90 % band where it has one) vs the truth over one test
+    tool per scenario."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(examples), figsize=(5 * len(examples), 4), squeeze=False)
+    for ax, (sc, (tool, tracks)) in zip(axes[0], examples.items()):
+        t = np.arange(1, tool.passes + 1)
+        ax.plot(t, np.clip(tool.soh[1:], 0, 1), "k", lw=2.5, label="truth")
+        for name, tr in tracks.items():
+            (line,) = ax.plot(t, tr.soh, lw=1.2, label=name)
+            if np.all(np.isfinite(tr.soh_std)):
+                ax.fill_between(t, tr.soh - Z_90 * tr.soh_std, tr.soh + Z_90 * tr.soh_std, color=line.get_color(),
+                                alpha=0.2, lw=0)
+        held = " (held out)" if sc in HELD_OUT_SCENARIOS else ""
+        ax.set(title=f"{sc}{held}: tool k = {tool.rate_multiplier:.2f}", xlabel="pass", ylabel="SOH = 1 - VB / VB_lim",
+               ylim=(-0.1, 1.05))
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(loc="lower left")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def write(results: dict, directory: Path = RESULTS_DIR) -> None:
+    """soh.json, soh.md (atomic) and the figure."""
+    import os
+    import tempfile
+
+    examples = results.pop("_examples")
+    write_json("soh.json", results, directory)
+    text = markdown(results)
+    fd, tmp = tempfile.mkstemp(suffix=".md", dir=directory)
+    with os.fdopen(fd, "w") as handle:
+        handle.write(text)
+    os.replace(tmp, directory / "soh.md")
+    if examples:
+        figure(examples)
+
+
+def main(argv=None) -> dict:
+    parser = argparse.ArgumentParser(prog="cnc-gym benchmark", description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true", help="a small run (CI smoke test sizes)")
+    parser.add_argument("--seeds", type=int, default=None)
+    parser.add_argument("--time-budget", type=float, default=None, help="seconds; later seeds are skipped")
+    parser.add_argument("--methods", default=None, help="comma-separated subset of taylor_prior,ekf,supervised,ppo")
+    parser.add_argument("--cache", default=None, help="folder to keep recorded tool lives in")
+    parser.add_argument("--out", default=str(RESULTS_DIR), help="results folder")
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args(argv)
+    config = QUICK if args.quick else BenchmarkConfig()
+    changes = {}
+    if args.seeds is not None:
+        changes["seeds"] = args.seeds
+    if args.time_budget is not None:
+        changes["time_budget"] = args.time_budget
+    if args.methods:
+        changes["methods"] = tuple(m.strip() for m in args.methods.split(","))
+    if args.cache:
+        changes["cache"] = args.cache
+    config = replace(config, **changes)
+    results = run(config, progress=not args.no_progress)
+    write(results, Path(args.out))
+    print(markdown(results))
+    print(f"wall time {results['wall_time_s']:.0f} s; targets: {results['targets']}")
+    return results
+
+
+if __name__ == "__main__":
+    main()
