@@ -81,13 +81,14 @@ class BenchmarkConfig:
     """Sizes of the benchmark (the defaults are the published run)."""
 
     seeds: int = 5
-    train_tools: int = 6  # per training scenario
+    train_tools: int = 8  # per training scenario
     test_tools: int = 2  # per seed and test scenario
     shifts: int = 4  # maintenance shifts per seed and test scenario
     shift_passes: int = 600
-    ppo_timesteps: int = 30_000
-    ppo_maintenance_timesteps: int = 30_000
-    supervised_epochs: int = 300
+    ppo_timesteps: int = 50_000
+    ppo_maintenance_timesteps: int = 50_000
+    supervised_epochs: int = 100
+    supervised_calibration_tools: int = 3  # whole training lives held out to calibrate its variance
     methods: tuple[str, ...] = ("taylor_prior", "ekf", "supervised", "ppo")
     time_budget: float | None = None  # s: seeds not started within it are skipped (reported)
     cache: str | None = None  # folder for recorded tool lives (reused when present)
@@ -106,7 +107,7 @@ class BenchmarkConfig:
 
 
 QUICK = BenchmarkConfig(seeds=2, train_tools=2, test_tools=1, shifts=1, shift_passes=200, ppo_timesteps=2000,
-                        ppo_maintenance_timesteps=2000, supervised_epochs=50)
+                        ppo_maintenance_timesteps=2000, supervised_epochs=30, supervised_calibration_tools=1)
 
 
 # --------------------------------------------------------------------------- data
@@ -198,21 +199,21 @@ def run_shift(tools: ToolSet, decide, seed: int, shift_passes: int) -> dict:
     """One replayed shift; ``decide(env, info) -> 0/1`` sees the env (tool index and pass,
     for precomputed estimator tracks) and the last info (true VB, for the oracle only)."""
     env = ReplayMaintenanceEnv(tools, shift_passes)
-    _, info = env.reset(seed=seed)
-    info = dict(info, new_tool=True)
+    obs, info = env.reset(seed=seed)
+    info = dict(info, new_tool=True, observation=obs, first=True)
     total, breaks, scrap, good, worn = 0.0, 0, 0, 0, 0
     planned_soh = []
     while True:
         action = decide(env, info)
         if action == 1:
             planned_soh.append(1.0 - env.wear_ratio())
-        _, reward, _, truncated, info = env.step(action)
+        obs, reward, _, truncated, info = env.step(action)
         total += reward
         breaks += int(info["broke"])
         scrap += int(info["scrap"])
         worn += int(info["scrap"] and not info["broke"])
         good += int(not info["scrap"])
-        info = dict(info, new_tool=info["new_tool"] or action == 1)
+        info = dict(info, new_tool=info["new_tool"] or action == 1, observation=obs, first=False)
         if truncated:
             break
     m = CNCMillMaintenanceEnv
@@ -264,7 +265,8 @@ def make_estimators(config: BenchmarkConfig, train: ToolSet, seed: int) -> dict:
         elif name == "supervised":
             from agents.supervised import fit
 
-            out[name] = fit(train, seed=seed, epochs=config.supervised_epochs)
+            out[name] = fit(train, seed=seed, epochs=config.supervised_epochs, first_pass=True,
+                            calibration_tools=config.supervised_calibration_tools)
         elif name == "ppo":
             from agents.rl import train as train_rl
 
@@ -273,12 +275,12 @@ def make_estimators(config: BenchmarkConfig, train: ToolSet, seed: int) -> dict:
 
 
 def rl_decider(agent):
-    """A trained maintenance agent acting on the replayed observations (its own history)."""
+    """A trained maintenance agent on the replayed shift, with its own observation history."""
     def decide(env, info):
-        if info.get("reset_agent", False) or env._step == 0 and not getattr(decide, "started", False):
-            agent.reset_history(env.observation())
-            decide.started = True
-        return int(agent.act(env.observation()))
+        if info["first"]:
+            agent.start_history(info["observation"])
+            return int(agent.act_first())
+        return int(agent.act(info["observation"]))
     return decide
 
 
@@ -470,8 +472,9 @@ def figure(examples: dict, path: Path = FIGURE) -> Path:
     return path
 
 
-def write(results: dict, directory: Path = RESULTS_DIR) -> None:
-    """soh.json, soh.md (atomic) and the figure."""
+def write(results: dict, directory: Path = RESULTS_DIR, figure_path: Path | None = None) -> None:
+    """soh.json, soh.md (atomic) and the figure (``FIGURE`` for the published results folder,
+    else ``directory/soh_benchmark.png``)."""
     import os
     import tempfile
 
@@ -479,11 +482,17 @@ def write(results: dict, directory: Path = RESULTS_DIR) -> None:
     write_json("soh.json", results, directory)
     text = markdown(results)
     fd, tmp = tempfile.mkstemp(suffix=".md", dir=directory)
-    with os.fdopen(fd, "w") as handle:
-        handle.write(text)
-    os.replace(tmp, directory / "soh.md")
+    try:
+        with os.fdopen(fd, "w") as handle:
+            handle.write(text)
+        os.replace(tmp, Path(directory) / "soh.md")
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    if figure_path is None:
+        figure_path = FIGURE if Path(directory).resolve() == RESULTS_DIR.resolve() else Path(directory) / FIGURE.name
     if examples:
-        figure(examples)
+        figure(examples, figure_path)
 
 
 def main(argv=None) -> dict:

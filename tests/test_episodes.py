@@ -1,0 +1,101 @@
+"""Recorded tool lives and the replay envs: exact replays of the live env, atomic files."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import cnc_gym  # noqa: F401
+from agents.episodes import ReplayEstimationEnv, ReplayMaintenanceEnv, ToolLife, ToolSet, record_tools
+from cnc_gym.env import CNCMillMaintenanceEnv, estimation_reward, soh_from_action
+
+FAST = dict(wear_scale=4.0, sample_rate=1000.0)
+
+
+@pytest.fixture(scope="module")
+def tools():
+    return record_tools("nasa-steel", 2, seed=7, num_envs=2, **FAST)
+
+
+def test_a_recorded_life_is_the_live_episode(tools):
+    env = gym.make("CNCMill-v0", scenario="nasa-steel", **FAST)
+    lives = {}
+    for k in range(2):  # sub-env k of the vector env is the single env seeded 7 + k
+        obs, info = env.reset(seed=7 + k)
+        rows, vbs = [obs], [info["vb"]]
+        while True:
+            obs, _, term, trunc, info = env.step(np.zeros(1, np.float32))
+            rows.append(obs)
+            vbs.append(info["vb"])
+            if term or trunc:
+                break
+        lives[len(rows)] = (np.stack(rows), np.array(vbs))
+    for tool in tools:
+        obs, vb = lives[tool.passes + 1]
+        np.testing.assert_array_equal(tool.observations, obs)
+        np.testing.assert_array_equal(tool.vb, vb)
+        assert tool.vb[-1] >= tool.vb_limit > tool.vb[-2]
+
+
+def test_toolset_round_trips_without_pickle(tools, tmp_path):
+    path = tools.save(tmp_path / "sub" / "tools.npz")
+    back = ToolSet.load(path)
+    assert len(back) == len(tools) and list(tmp_path.joinpath("sub").iterdir()) == [path]
+    for a, b in zip(tools, back):
+        np.testing.assert_array_equal(a.observations, b.observations)
+        np.testing.assert_array_equal(a.vb, b.vb)
+        assert (a.scenario, a.vb_limit, a.rate_multiplier) == (b.scenario, b.vb_limit, b.rate_multiplier)
+    with pytest.raises(ValueError, match="at least one"):
+        ToolSet([])
+
+
+def test_replay_estimation_env_is_a_gymnasium_env_with_the_live_reward(tools):
+    env = ReplayEstimationEnv(tools)
+    check_env(env, skip_render_check=True)
+    obs, info = env.reset(seed=0)
+    tool = env._tool
+    np.testing.assert_array_equal(obs, tool.observations[0])
+    for t in range(1, tool.passes + 1):
+        obs, reward, term, trunc, info = env.step(np.array([0.2], np.float32))
+        assert reward == estimation_reward(soh_from_action(np.array([0.2], np.float32)), tool.soh[t])
+    assert term and not trunc
+    with pytest.raises(TypeError, match="ToolSet"):
+        ReplayEstimationEnv([tool])
+
+
+def _linear_tool(passes: int, limit: float = 0.3e-3) -> ToolLife:
+    vb = np.linspace(0.0, limit * passes / (passes - 0.5), passes + 1)  # crosses the limit in the last pass
+    obs = np.zeros((passes + 1, 20), np.float32)
+    obs[:, 19] = np.arange(passes + 1)
+    return ToolLife("steel-slot", obs, vb, 1 - vb / limit, limit, 1.0)
+
+
+def test_replay_maintenance_rewards_follow_the_live_rules():
+    from gymnasium.utils import seeding
+
+    tools = ToolSet([_linear_tool(10)])
+    env = ReplayMaintenanceEnv(tools, shift_passes=40)
+    check_env(env, skip_render_check=True)
+    env.reset(seed=3)
+    rng = seeding.np_random(3)[0]
+    rng.integers(1)  # the reset's draw of the first tool
+    t, total, expected = 0, 0.0, 0.0
+    for step in range(40):
+        action = int(step % 13 == 12)  # replace now and then, else run past the recorded end
+        if not action:  # the tool in the spindle before the pass
+            assert env.wear_ratio() == pytest.approx(t / 9.5)
+        if action:
+            expected -= CNCMillMaintenanceEnv.tool_cost
+            rng.integers(1)
+            t = 0
+        t += 1
+        ratio = t / 9.5 if t <= 10 else (10 + (t - 10)) / 9.5  # linear, extrapolated by the last pass
+        reward_k, broke = CNCMillMaintenanceEnv.pass_outcome(ratio, rng)
+        expected += reward_k
+        _, reward, term, trunc, info = env.step(action)
+        total += reward
+        assert info["scrap"] == (ratio >= 1.0 or broke) and not term and trunc == (step == 39)
+        if broke:
+            rng.integers(1)
+            t = 0
+    assert total == pytest.approx(expected)

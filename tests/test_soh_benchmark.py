@@ -1,0 +1,80 @@
+"""The SOH benchmark's pieces on hand-built tool lives (exact numbers), and its settings."""
+
+import numpy as np
+import pytest
+
+from agents.episodes import ToolLife, ToolSet
+from benchmarks import soh
+from cnc_gym.env import CNCMillMaintenanceEnv
+
+LIMIT = 0.3e-3
+
+
+def _linear_tool(passes: int = 10) -> ToolLife:
+    """VB grows by LIMIT / (passes - 0.5) per pass: it reaches the limit half-way through the last pass."""
+    vb = np.arange(passes + 1) * LIMIT / (passes - 0.5)
+    obs = np.zeros((passes + 1, 20), np.float32)
+    obs[:, 19] = np.arange(passes + 1) * 4.0  # 4 s of engaged cutting per pass
+    return ToolLife("steel-slot", obs, vb, 1 - vb / LIMIT, LIMIT, 1.0)
+
+
+def _perfect_track(tool: ToolLife, std: float = 1e-3) -> soh.Track:
+    t = np.arange(1, tool.passes + 1, dtype=float)
+    return soh.Track(tool.vb[1:].copy(), tool.soh[1:].copy(), np.full(t.size, std), soh.end_of_life(tool) - t)
+
+
+def test_end_of_life_interpolates_the_crossing():
+    assert soh.end_of_life(_linear_tool(10)) == pytest.approx(9.5)
+    assert soh.end_of_life(_linear_tool(4)) == pytest.approx(3.5)
+
+
+def test_metrics_of_a_perfect_track():
+    tool = _linear_tool(10)
+    m = soh.tool_metrics(_perfect_track(tool), tool)
+    assert m["vb_rmse_um"] == 0 and m["vb_mae_um"] == 0 and m["soh_mae"] == pytest.approx(1 / 9.5 * 0.5 / 10, abs=1e-3)
+    assert m["coverage_90"] == 1.0 and m["rul_rmse"] == 0 and m["phm08"] == 0 and m["alpha_lambda"] == 1.0
+    assert m["prognostic_horizon"] == pytest.approx((9.5 - 1) / 9.5)  # right from the first pass
+
+
+def test_metrics_of_a_biased_track():
+    tool = _linear_tool(10)
+    tr = _perfect_track(tool, std=np.nan)
+    tr.vb = tr.vb + 10e-6
+    tr.rul_passes = tr.rul_passes + 2.0  # two passes late everywhere
+    m = soh.tool_metrics(tr, tool)
+    assert m["vb_rmse_um"] == pytest.approx(10.0) and m["coverage_90"] is None
+    assert m["rul_rmse"] == pytest.approx(2.0)
+    assert m["phm08"] == pytest.approx(np.exp(2.0 / 10) - 1)  # late: a2 = 10, per prediction
+    # |d| = 2 <= 0.2 RUL_true for RUL_true >= 10 passes only: none of this short life's last half
+    assert m["alpha_lambda"] == 0.0
+
+
+def test_oracle_and_a_perfect_threshold_policy_replace_before_the_limit():
+    tools = ToolSet([_linear_tool(10)])
+    oracle = soh.run_shift(tools, soh.oracle_decider(), seed=0, shift_passes=40)
+    tracks = {0: _perfect_track(tools[0])}
+    threshold = soh.run_shift(tools, soh.threshold_decider(tracks, 0.0), seed=0, shift_passes=40)
+    for result in (oracle, threshold):
+        # 9 good passes per tool (the 10th would end past the limit), no scrap, no breakage
+        assert result["scrap"] == 0 and result["breaks"] == 0 and result["good"] == 40
+        assert result["tools"] == 5 and result["cost"] == pytest.approx(5 * CNCMillMaintenanceEnv.tool_cost / 40)
+        assert result["planned_soh"] == pytest.approx([1 - 9 / 9.5] * 4)
+    never = soh.run_shift(tools, lambda env, info: 0, seed=0, shift_passes=40)
+    assert never["scrap"] > 0 and never["cost"] > oracle["cost"]
+
+
+def test_interval_policy_and_summary():
+    tools = ToolSet([_linear_tool(10)])
+    result = soh.run_shift(tools, soh.interval_decider(5), seed=0, shift_passes=30)
+    assert result["tools"] == 6 and result["scrap"] == 0  # 5 passes a tool
+    summary = soh.shift_summary([result], [soh.run_shift(tools, soh.oracle_decider(), 0, 30)])
+    assert summary["unused_life"] == pytest.approx((1 - 5 / 9.5) - (1 - 9 / 9.5))
+
+
+def test_config_refuses_bad_settings():
+    with pytest.raises(ValueError, match="seeds"):
+        soh.BenchmarkConfig(seeds=0)
+    with pytest.raises(ValueError, match="methods"):
+        soh.BenchmarkConfig(methods=("ekf", "magic"))
+    with pytest.raises(ValueError, match="time_budget"):
+        soh.BenchmarkConfig(time_budget=-1.0)
