@@ -97,6 +97,7 @@ import torch
 from gymnasium import spaces
 from stable_baselines3 import DQN, PPO
 from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecFrameStack, VecMonitor, VecNormalize
 from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
@@ -367,6 +368,8 @@ def train(env, task: str = "estimation", algo: str = "ppo", total_timesteps: int
         with _torch_threads():
             model = ALGOS[algo](POLICY, venv, seed=seed, device=DEVICE, verbose=0, policy_kwargs=policy_kwargs,
                                 **hyper)
+            # a logger with no outputs: SB3's default (verbose=0) creates a folder in the temp dir per run
+            model.set_logger(Logger(folder=None, output_formats=[]))
             model.learn(total_timesteps, callback=CallbackList(callbacks))
     finally:
         if owned:

@@ -34,7 +34,8 @@ with the true VB inside the estimator's 90 % interval, +-1.645 sigma), and on RU
 ``SHIFTS`` shifts of ``SHIFT_PASSES`` passes per seed and test scenario, the seed's test tools
 drawn as new tools. Policies: ``oracle`` (perfect VB), ``fixed_interval`` (replace after a
 share of the nominal Taylor life, the share tuned on the training tools), a threshold on each
-estimator's SOH (``threshold_<method>``, the threshold tuned on the training tools) and
+estimator's predicted SOH after the next pass, less its 90 % half-interval where it has one
+(``threshold_<method>``, the threshold tuned on the training tools) and
 ``ppo_maintenance`` (PPO on the replayed maintenance env of the training tools). Reported:
 ``cost`` (tool, scrap and breakage cost per good part, in part values), ``breaks``,
 ``scrap`` (passes finished beyond VB_lim or broken, per shift), ``unused_life`` (mean SOH
@@ -90,6 +91,8 @@ class BenchmarkConfig:
     supervised_epochs: int = 100
     supervised_calibration_tools: int = 3  # whole training lives held out to calibrate its variance
     methods: tuple[str, ...] = ("taylor_prior", "ekf", "supervised", "ppo")
+    train_scenarios: tuple[str, ...] = TRAIN_SCENARIOS
+    held_out_scenarios: tuple[str, ...] = HELD_OUT_SCENARIOS
     time_budget: float | None = None  # s: seeds not started within it are skipped (reported)
     cache: str | None = None  # folder for recorded tool lives (reused when present)
 
@@ -102,6 +105,14 @@ class BenchmarkConfig:
         unknown = set(self.methods) - {"taylor_prior", "ekf", "supervised", "ppo"}
         if unknown:
             raise ValueError(f"methods must be among taylor_prior, ekf, supervised, ppo; got {sorted(unknown)}")
+        for name in ("train_scenarios", "held_out_scenarios"):
+            for sc in getattr(self, name):
+                get_scenario(sc)  # KeyError listing the valid names
+        if not self.train_scenarios:
+            raise ValueError("train_scenarios must name at least one scenario, got none")
+        overlap = set(self.train_scenarios) & set(self.held_out_scenarios)
+        if overlap:
+            raise ValueError(f"held_out_scenarios must not be training scenarios, got {sorted(overlap)} in both")
         if self.time_budget is not None and not (np.isfinite(self.time_budget) and self.time_budget > 0):
             raise ValueError(f"time_budget must be a positive number of seconds, got {self.time_budget!r}")
 
@@ -223,15 +234,18 @@ def run_shift(tools: ToolSet, decide, seed: int, shift_passes: int) -> dict:
 
 
 def threshold_decider(tracks: dict[int, Track], threshold: float):
-    """Replace when the estimator's SOH after the next pass -- its last SOH less its last
-    pass's drop, as the oracle predicts -- would be at or below ``threshold``."""
+    """Replace when the lower end of the estimator's 90 % interval of the SOH after the next
+    pass -- its last SOH less its last pass's drop (as the oracle predicts), less 1.645 of its
+    SOH std where it has one -- would be at or below ``threshold``."""
     def decide(env, info):
-        t, soh = env.pass_index, tracks[env.tool_index].soh
+        tr = tracks[env.tool_index]
+        t, soh = env.pass_index, tr.soh
         if t < 1:
             return 0
         k = min(t, soh.size) - 1  # an estimate is held past the record's end
         drop = max(soh[k - 1] - soh[k], 0.0) if k >= 1 else 0.0
-        return int(soh[k] - drop <= threshold)
+        spread = Z_90 * tr.soh_std[k] if np.isfinite(tr.soh_std[k]) else 0.0
+        return int(soh[k] - drop - spread <= threshold)
     return decide
 
 
@@ -265,7 +279,7 @@ def make_estimators(config: BenchmarkConfig, train: ToolSet, seed: int) -> dict:
         elif name == "supervised":
             from agents.supervised import fit
 
-            out[name] = fit(train, seed=seed, epochs=config.supervised_epochs, first_pass=True,
+            out[name] = fit(train, seed=seed, epochs=config.supervised_epochs,
                             calibration_tools=config.supervised_calibration_tools)
         elif name == "ppo":
             from agents.rl import train as train_rl
@@ -285,22 +299,26 @@ def rl_decider(agent):
 
 
 def tune_threshold(tracks_by_scenario: dict, train_by_scenario: dict, config: BenchmarkConfig, seed: int) -> float:
-    """The SOH threshold of least mean cost per good part on the training tools."""
+    """The SOH threshold of least mean cost per good part on ``config.shifts`` replayed shifts
+    of each training scenario's tools."""
     best, best_cost = THRESHOLDS[0], np.inf
     for threshold in THRESHOLDS:
         cost = np.mean([run_shift(train_by_scenario[sc], threshold_decider(tracks_by_scenario[sc], threshold),
-                                  seed, config.shift_passes)["cost"] for sc in train_by_scenario])
+                                  TRAIN_SEED + 100 * seed + j, config.shift_passes)["cost"]
+                        for sc in train_by_scenario for j in range(config.shifts)])
         if cost < best_cost:
             best, best_cost = threshold, cost
     return best
 
 
 def tune_interval(train_by_scenario: dict, config: BenchmarkConfig, seed: int) -> float:
-    """The share of the nominal life of least mean cost per good part on the training tools."""
+    """The share of the nominal life of least mean cost per good part on ``config.shifts``
+    replayed shifts of each training scenario's tools."""
     best, best_cost = INTERVAL_SHARES[0], np.inf
     for share in INTERVAL_SHARES:
-        cost = np.mean([run_shift(tools, interval_decider(share * nominal_life_passes(sc, tools[0])), seed,
-                                  config.shift_passes)["cost"] for sc, tools in train_by_scenario.items()])
+        cost = np.mean([run_shift(tools, interval_decider(share * nominal_life_passes(sc, tools[0])),
+                                  TRAIN_SEED + 100 * seed + j, config.shift_passes)["cost"]
+                        for sc, tools in train_by_scenario.items() for j in range(config.shifts)])
         if cost < best_cost:
             best, best_cost = share, cost
     return best
@@ -335,9 +353,10 @@ def run(config: BenchmarkConfig = BenchmarkConfig(), progress: bool = True) -> d
     from tqdm import tqdm
 
     start = time.perf_counter()
-    train_by_scenario = {sc: _tools(sc, config.train_tools, TRAIN_SEED, config.cache, progress) for sc in TRAIN_SCENARIOS}
+    train_by_scenario = {sc: _tools(sc, config.train_tools, TRAIN_SEED, config.cache, progress)
+                         for sc in config.train_scenarios}
     train = ToolSet([t for ts in train_by_scenario.values() for t in ts])
-    test_scenarios = TRAIN_SCENARIOS + HELD_OUT_SCENARIOS
+    test_scenarios = tuple(config.train_scenarios) + tuple(config.held_out_scenarios)
     contexts = {sc: EstimatorContext.from_scenario(get_scenario(sc)) for sc in test_scenarios}
     estimation: dict = {}
     maintenance: dict = {}
@@ -384,7 +403,7 @@ def run(config: BenchmarkConfig = BenchmarkConfig(), progress: bool = True) -> d
     results = {
         "config": asdict(config), "machine": machine_info(), "wall_time_s": time.perf_counter() - start,
         "seeds_completed": completed, "seeds_skipped": skipped,
-        "splits": {"train_scenarios": list(TRAIN_SCENARIOS), "held_out_scenarios": list(HELD_OUT_SCENARIOS),
+        "splits": {"train_scenarios": list(config.train_scenarios), "held_out_scenarios": list(config.held_out_scenarios),
                    "train_seed": TRAIN_SEED, "test_seed": TEST_SEED, "tool_level": True},
         "estimation": {m: {sc: _aggregate(v) for sc, v in per.items()} for m, per in estimation.items()},
         "maintenance": {m: {sc: _aggregate(v) for sc, v in per.items()} for m, per in maintenance.items()},
@@ -397,7 +416,8 @@ def run(config: BenchmarkConfig = BenchmarkConfig(), progress: bool = True) -> d
 def targets(results: dict) -> dict:
     """The issue's targets, measured (not asserted)."""
     est, out = results["estimation"], {}
-    for sc in TRAIN_SCENARIOS + HELD_OUT_SCENARIOS:
+    splits = results["splits"]
+    for sc in splits["train_scenarios"] + splits["held_out_scenarios"]:
         prior = (est.get("taylor_prior", {}).get(sc) or {}).get("vb_rmse_um")
         for name in ("ekf", "ppo", "supervised"):
             mine = (est.get(name, {}).get(sc) or {}).get("vb_rmse_um")
@@ -428,9 +448,10 @@ def markdown(results: dict) -> str:
     lines = ["### Estimation and RUL (mean ± std over seeds)", "",
              "| method | scenario | VB RMSE [µm] | VB MAE [µm] | coverage 90 % | RUL RMSE [passes] | PHM08 / pred. | α-λ (α=0.2) | PH [share of life] |",
              "|---|---|---|---|---|---|---|---|---|"]
+    held_out = set(results["splits"]["held_out_scenarios"])
     for name, per in results["estimation"].items():
         for sc, m in per.items():
-            held = " (held out)" if sc in HELD_OUT_SCENARIOS else ""
+            held = " (held out)" if sc in held_out else ""
             lines.append(f"| {name} | {sc}{held} | {_fmt(m['vb_rmse_um'], 1)} | {_fmt(m['vb_mae_um'], 1)} | "
                          f"{_fmt(m['coverage_90'])} | {_fmt(m['rul_rmse'], 1)} | {_fmt(m['phm08'])} | "
                          f"{_fmt(m['alpha_lambda'])} | {_fmt(m['prognostic_horizon'])} |")
@@ -443,7 +464,7 @@ def markdown(results: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def figure(examples: dict, path: Path = FIGURE) -> Path:
+def figure(examples: dict, path: Path = FIGURE, held_out=HELD_OUT_SCENARIOS) -> Path:
     """Each method's SOH estimate (90 % band where it has one) vs the truth over one test
     tool per scenario."""
     import matplotlib
@@ -454,13 +475,13 @@ def figure(examples: dict, path: Path = FIGURE) -> Path:
     fig, axes = plt.subplots(1, len(examples), figsize=(5 * len(examples), 4), squeeze=False)
     for ax, (sc, (tool, tracks)) in zip(axes[0], examples.items()):
         t = np.arange(1, tool.passes + 1)
-        ax.plot(t, np.clip(tool.soh[1:], 0, 1), "k", lw=2.5, label="truth")
         for name, tr in tracks.items():
             (line,) = ax.plot(t, tr.soh, lw=1.2, label=name)
             if np.all(np.isfinite(tr.soh_std)):
                 ax.fill_between(t, tr.soh - Z_90 * tr.soh_std, tr.soh + Z_90 * tr.soh_std, color=line.get_color(),
                                 alpha=0.2, lw=0)
-        held = " (held out)" if sc in HELD_OUT_SCENARIOS else ""
+        ax.plot(t, np.clip(tool.soh[1:], 0, 1), "k--", lw=1.5, label="truth", zorder=5)
+        held = " (held out)" if sc in held_out else ""
         ax.set(title=f"{sc}{held}: tool k = {tool.rate_multiplier:.2f}", xlabel="pass", ylabel="SOH = 1 - VB / VB_lim",
                ylim=(-0.1, 1.05))
         ax.grid(alpha=0.3)
@@ -492,7 +513,7 @@ def write(results: dict, directory: Path = RESULTS_DIR, figure_path: Path | None
     if figure_path is None:
         figure_path = FIGURE if Path(directory).resolve() == RESULTS_DIR.resolve() else Path(directory) / FIGURE.name
     if examples:
-        figure(examples, figure_path)
+        figure(examples, figure_path, results["splits"]["held_out_scenarios"])
 
 
 def main(argv=None) -> dict:

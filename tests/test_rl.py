@@ -216,3 +216,12 @@ def test_bad_envs_are_refused(tools, estimation_agent):
     venv.close()
     with pytest.raises(ValueError, match="n_episodes"):
         rl.evaluate(estimation_agent, tools, n_episodes=0)
+
+
+def test_training_leaves_no_logger_folders(tools):
+    import tempfile
+    from pathlib import Path
+
+    before = {p.name for p in Path(tempfile.gettempdir()).glob("SB3-*")}
+    rl.train(tools, total_timesteps=64, n_envs=2, seed=3, algo_kwargs={"n_steps": 32, "batch_size": 32})
+    assert {p.name for p in Path(tempfile.gettempdir()).glob("SB3-*")} == before

@@ -78,3 +78,38 @@ def test_config_refuses_bad_settings():
         soh.BenchmarkConfig(methods=("ekf", "magic"))
     with pytest.raises(ValueError, match="time_budget"):
         soh.BenchmarkConfig(time_budget=-1.0)
+
+
+SMALL = dict(seeds=2, train_tools=2, test_tools=1, shifts=1, shift_passes=60, ppo_timesteps=1024,
+             ppo_maintenance_timesteps=1024, supervised_epochs=20, supervised_calibration_tools=1,
+             train_scenarios=("nasa-steel",), held_out_scenarios=("nasa-cast-iron",))
+
+
+def test_the_benchmark_end_to_end_on_a_small_split(tmp_path):
+    results = soh.run(soh.BenchmarkConfig(**SMALL), progress=False)
+    soh.write(results, tmp_path)
+    assert results["seeds_completed"] == [0, 1] and results["splits"]["tool_level"]
+    for method in ("taylor_prior", "ekf", "supervised", "ppo"):
+        for sc in ("nasa-steel", "nasa-cast-iron"):
+            cell = results["estimation"][method][sc]["vb_rmse_um"]
+            assert np.isfinite(cell["mean"]) and cell["std"] >= 0
+    ekf = results["estimation"]["ekf"]
+    assert ekf["nasa-steel"]["vb_rmse_um"]["mean"] < 3.0  # um; the physics transfers to the held-out material too
+    assert ekf["nasa-cast-iron"]["vb_rmse_um"]["mean"] < 5.0
+    assert 0 <= ekf["nasa-steel"]["coverage_90"]["mean"] <= 1 and results["estimation"]["ppo"]["nasa-steel"]["coverage_90"] is None
+    for policy in ("oracle", "fixed_interval", "threshold_ekf", "ppo_maintenance"):
+        assert results["maintenance"][policy]["nasa-steel"]["cost"]["mean"] > 0
+    import json
+
+    written = json.loads((tmp_path / "soh.json").read_text())
+    assert written["estimation"]["ekf"]["nasa-steel"]["vb_rmse_um"] == ekf["nasa-steel"]["vb_rmse_um"]
+    assert "| ekf | nasa-cast-iron (held out) |" in (tmp_path / "soh.md").read_text()
+    assert (tmp_path / "soh_benchmark.png").stat().st_size > 10_000
+
+
+def test_the_time_budget_skips_seeds(tmp_path):
+    config = soh.BenchmarkConfig(**{**SMALL, "train_tools": 1, "held_out_scenarios": (), "time_budget": 1e-6})
+    results = soh.run(config, progress=False)
+    assert results["seeds_completed"] == [] and results["seeds_skipped"] == [0, 1]
+    soh.write(results, tmp_path)
+    assert (tmp_path / "soh.json").exists()
