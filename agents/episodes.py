@@ -16,8 +16,6 @@ ratio, extrapolated linearly by the last pass's growth.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,6 +23,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from cnc_gym._atomic import atomic_write
 from cnc_gym._validation import positive_int
 from cnc_gym.env import CNCMillingVectorEnv, CNCMillMaintenanceEnv, estimation_reward, observation_bounds
 from cnc_gym.materials import get_tool
@@ -71,20 +70,12 @@ class ToolSet:
     def save(self, path: str | Path) -> Path:
         """Write atomically (temporary file in the same folder, then rename)."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {"scenarios": np.array([t.scenario for t in self.tools]),
                   "vb_limit": np.array([t.vb_limit for t in self.tools]),
                   "rate_multiplier": np.array([t.rate_multiplier for t in self.tools])}
         for k, t in enumerate(self.tools):
             arrays[f"obs_{k}"], arrays[f"vb_{k}"], arrays[f"soh_{k}"] = t.observations, t.vb, t.soh
-        fd, tmp = tempfile.mkstemp(suffix=".npz", dir=path.parent)
-        try:
-            with os.fdopen(fd, "wb") as handle:
-                np.savez_compressed(handle, **arrays)
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+        atomic_write(path, lambda handle: np.savez_compressed(handle, **arrays))
         return path
 
     @classmethod

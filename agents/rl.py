@@ -81,19 +81,15 @@ raw episode rewards, the mean length and, for estimation, the SOH mean absolute 
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import zipfile
 from collections import deque
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import torch
 from gymnasium import spaces
 from stable_baselines3 import DQN, PPO
 from stable_baselines3.common.base_class import BaseAlgorithm
@@ -102,8 +98,10 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecFrameStack, VecMonitor, VecNormalize
 from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
 
+from agents._torch import torch_threads
 from agents.baselines import CUT_TIME_FEATURE, Estimate, EstimatorContext
 from agents.episodes import ReplayEstimationEnv, ReplayMaintenanceEnv, ToolSet
+from cnc_gym._atomic import atomic_write
 from cnc_gym._validation import positive_int
 from cnc_gym.env import soh_from_action
 
@@ -206,17 +204,6 @@ def _check_spaces(task: str, observation_space: spaces.Space, action_space: spac
     wanted = spaces.Box if task == "estimation" else spaces.Discrete
     if not isinstance(action_space, wanted):
         raise ValueError(f"task {task!r} needs a {wanted.__name__} action space, the env has {action_space}")
-
-
-@contextmanager
-def _torch_threads(n: int = TORCH_THREADS) -> Iterator[None]:
-    """Run the block with ``n`` torch intra-op threads, then restore the caller's setting."""
-    previous = torch.get_num_threads()
-    torch.set_num_threads(n)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(previous)
 
 
 # --------------------------------------------------------------------------- envs
@@ -365,7 +352,7 @@ def train(env, task: str = "estimation", algo: str = "ppo", total_timesteps: int
     curve = LearningCurve()
     callbacks: list[BaseCallback] = [curve] + ([TqdmProgress()] if progress else []) + ([callback] if callback else [])
     try:
-        with _torch_threads():
+        with torch_threads(TORCH_THREADS):
             model = ALGOS[algo](POLICY, venv, seed=seed, device=DEVICE, verbose=0, policy_kwargs=policy_kwargs,
                                 **hyper)
             # a logger with no outputs: SB3's default (verbose=0) creates a folder in the temp dir per run
@@ -412,7 +399,7 @@ class RLAgent:
         if obs.shape[-1:] != (self.stacked_size,) or obs.ndim > 2:
             raise ValueError(f"stacked_observations must have shape (n, {self.stacked_size}) or "
                              f"({self.stacked_size},), got {obs.shape}")
-        with _torch_threads():
+        with torch_threads(TORCH_THREADS):
             actions, _ = self.model.predict(self.normalization(obs), deterministic=True)
         return actions
 
@@ -528,10 +515,10 @@ class RLAgent:
         """Write model.zip, normalization.npz and agent.json into ``directory`` (each atomically)."""
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
-        _atomic_write(directory / MODEL_FILE, self._write_model, check=self._check_model_file)
-        _atomic_write(directory / NORMALIZATION_FILE, lambda handle: np.savez(handle, **self._arrays()))
+        atomic_write(directory / MODEL_FILE, self._write_model, check=self._check_model_file)
+        atomic_write(directory / NORMALIZATION_FILE, lambda handle: np.savez(handle, **self._arrays()))
         text = json.dumps(self._metadata(), indent=1).encode()
-        _atomic_write(directory / META_FILE, lambda handle: handle.write(text))
+        atomic_write(directory / META_FILE, lambda handle: handle.write(text))
         return directory
 
     def _write_model(self, handle) -> None:
@@ -566,21 +553,6 @@ class RLAgent:
         model = ALGOS[algo].load(model_path, device=DEVICE, custom_objects=objects)
         return cls(model, meta["task"], algo, meta["n_stack"], normalization, meta["learning_curve"],
                    meta["hyperparameters"], meta["policy_kwargs"], meta["seed"])
-
-
-def _atomic_write(path: Path, write: Callable, check: Callable[[Path], None] | None = None) -> None:
-    """``write(handle)`` into a temporary file in ``path``'s folder, ``check(temporary path)``
-    if given, then rename it to ``path``."""
-    fd, tmp = tempfile.mkstemp(suffix=path.suffix, dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            write(handle)
-        if check is not None:
-            check(Path(tmp))
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def _pickled_entries(model_path: Path) -> set[str]:

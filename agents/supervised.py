@@ -61,11 +61,8 @@ what the saved one did.
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from collections import deque
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -73,8 +70,10 @@ import numpy as np
 import torch
 from torch import nn
 
+from agents._torch import torch_threads
 from agents.baselines import CUT_TIME_FEATURE, Estimate, EstimatorContext
 from agents.episodes import ToolLife, ToolSet
+from cnc_gym._atomic import atomic_write
 from cnc_gym._validation import finite_scalar, positive_int
 
 #: Features of one pass (CNCMill-v0's feature observation).
@@ -113,15 +112,6 @@ SAVE_VERSION = 1
 
 # --------------------------------------------------------------------------- data
 
-@contextmanager
-def _torch_threads(n: int = TORCH_THREADS) -> Iterator[None]:
-    """Run torch with ``n`` threads, then restore the caller's setting."""
-    previous = torch.get_num_threads()
-    torch.set_num_threads(n)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(previous)
 
 
 def _check_observations(name: str, observations, width: int = N_FEATURES) -> np.ndarray:
@@ -361,7 +351,7 @@ def fit(tools: ToolSet | Sequence[ToolLife], seed: int = 0, epochs: int = DEFAUL
                        _nonnegative_int("history", history), _check_flag("first_pass", first_pass),
                        positive_int("batch_size", batch_size), _nonnegative_int("calibration_tools", calibration_tools))
     scale = 1.0
-    with _torch_threads():
+    with torch_threads(TORCH_THREADS):
         if config.calibration_tools:
             train, held = _split_tools(tools, config.calibration_tools, config.seed)
             scale = _variance_scale(_train_estimator(train, config), held)
@@ -398,7 +388,7 @@ class SupervisedEstimator:
     # ------------------------------------------------------------------ batched prediction
     def _predict_inputs(self, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Unclipped VB mean and std [m] of network input rows (n, ``config.n_inputs``)."""
-        with torch.no_grad(), _torch_threads():
+        with torch.no_grad(), torch_threads(TORCH_THREADS):
             mean, var = self.network(self.standardiser(inputs))
         mean_um = mean.double().numpy() * self.target_std_um + self.target_mean_um
         std_um = np.sqrt(var.double().numpy() * self.variance_scale) * self.target_std_um
@@ -479,14 +469,7 @@ class SupervisedEstimator:
                    "target_mean_um": self.target_mean_um, "target_std_um": self.target_std_um,
                    "variance_scale": self.variance_scale, "new_tool_vb": self.new_tool_vb,
                    "new_tool_vb_std": self.new_tool_vb_std}
-        fd, tmp = tempfile.mkstemp(suffix=".pt", dir=path.parent)
-        try:
-            with os.fdopen(fd, "wb") as handle:
-                torch.save(payload, handle)
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+        atomic_write(path, lambda handle: torch.save(payload, handle))
         return path
 
     @classmethod

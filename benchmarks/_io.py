@@ -5,11 +5,12 @@ from __future__ import annotations
 import json
 import os
 import platform
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+
+from cnc_gym._atomic import atomic_write
 
 RESULTS_DIR = Path(__file__).resolve().parent / "results"
 
@@ -27,18 +28,8 @@ def machine_info() -> dict:
 
 def write_json(name: str, payload: dict, directory: Path = RESULTS_DIR) -> Path:
     """Write ``payload`` as ``directory/name`` atomically (temporary file, then rename)."""
-    directory.mkdir(parents=True, exist_ok=True)
-    target = directory / name
-    fd, tmp = tempfile.mkstemp(suffix=".json", dir=directory)
-    try:
-        with os.fdopen(fd, "w") as handle:
-            json.dump(payload, handle, indent=2, sort_keys=True)
-            handle.write("\n")
-        os.replace(tmp, target)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return target
+    text = (json.dumps(payload, indent=2, sort_keys=True) + "\n").encode()
+    return atomic_write(Path(directory) / name, lambda handle: handle.write(text))
 
 
 def best_of(func, repeats: int) -> float:

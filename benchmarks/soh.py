@@ -61,6 +61,7 @@ from agents.ekf import WearEKF
 from agents.episodes import ReplayMaintenanceEnv, ToolLife, ToolSet, record_tools
 from benchmarks._io import RESULTS_DIR, machine_info, write_json
 from cnc_gym import metrics
+from cnc_gym._atomic import atomic_write
 from cnc_gym.env import CNCMillMaintenanceEnv
 from cnc_gym.scenarios import get_scenario
 
@@ -496,20 +497,10 @@ def figure(examples: dict, path: Path = FIGURE, held_out=HELD_OUT_SCENARIOS) -> 
 def write(results: dict, directory: Path = RESULTS_DIR, figure_path: Path | None = None) -> None:
     """soh.json, soh.md (atomic) and the figure (``FIGURE`` for the published results folder,
     else ``directory/soh_benchmark.png``)."""
-    import os
-    import tempfile
-
     examples = results.pop("_examples")
     write_json("soh.json", results, directory)
     text = markdown(results)
-    fd, tmp = tempfile.mkstemp(suffix=".md", dir=directory)
-    try:
-        with os.fdopen(fd, "w") as handle:
-            handle.write(text)
-        os.replace(tmp, Path(directory) / "soh.md")
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    atomic_write(Path(directory) / "soh.md", lambda handle: handle.write(text.encode()))
     if figure_path is None:
         figure_path = FIGURE if Path(directory).resolve() == RESULTS_DIR.resolve() else Path(directory) / FIGURE.name
     if examples:

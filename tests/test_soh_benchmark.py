@@ -113,3 +113,23 @@ def test_the_time_budget_skips_seeds(tmp_path):
     assert results["seeds_completed"] == [] and results["seeds_skipped"] == [0, 1]
     soh.write(results, tmp_path)
     assert (tmp_path / "soh.json").exists()
+
+
+def test_cli_passes_its_options_to_the_benchmark(monkeypatch, tmp_path):
+    from benchmarks import cli
+
+    seen = {}
+
+    def fake_run(config, progress=True):
+        seen["config"], seen["progress"] = config, progress
+        return {"_examples": {}, "estimation": {}, "maintenance": {}, "splits": {"held_out_scenarios": []},
+                "wall_time_s": 0.0, "targets": {}}
+
+    monkeypatch.setattr(soh, "run", fake_run)
+    assert cli.main(["benchmark", "--quick", "--seeds", "3", "--time-budget", "60", "--methods", "ekf,taylor_prior",
+                     "--out", str(tmp_path), "--no-progress"]) == 0
+    config = seen["config"]
+    assert (config.seeds, config.time_budget, config.methods, config.train_tools) == (3, 60.0, ("ekf", "taylor_prior"),
+                                                                                       soh.QUICK.train_tools)
+    assert seen["progress"] is False and (tmp_path / "soh.json").exists()
+    assert cli.main(["nonsense"]) == 2 and cli.main([]) == 0

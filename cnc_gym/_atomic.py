@@ -1,0 +1,27 @@
+"""Atomic file writing: a temporary file in the target's folder, then a rename."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Callable
+
+
+def atomic_write(path: str | Path, write: Callable, check: Callable[[Path], None] | None = None) -> Path:
+    """``write(handle)`` (a binary file) into a temporary file beside ``path``, then
+    ``check(temporary path)`` if given, then rename it to ``path``: a reader sees the old file
+    or the whole new one, never a part; on any error the temporary file is removed."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(suffix=path.suffix, dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            write(handle)
+        if check is not None:
+            check(Path(tmp))
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
