@@ -4,7 +4,7 @@
 
 PPO for SOH estimation and PPO for maintenance (``agents.rl``), trained on the SOH
 benchmark's training tools (``benchmarks.soh``: 8 recorded lives each of steel-slot and
-nasa-cast-iron, seed ``TRAIN_SEED``) replayed, seed 0; evaluated on the benchmark's seed-0
+nasa-cast-iron) replayed, seed 0; evaluated on the benchmark's seed-0
 test tools of the same scenarios (held-out tools). Results -> benchmarks/results/rl_training.json
 (learning curves: timesteps vs mean episode reward; final scores) and the figure
 docs/figures/rl_learning_curves.png.
@@ -36,9 +36,9 @@ def main(argv=None) -> dict:
     args = parser.parse_args(argv)
     config = soh.BenchmarkConfig()
     start = time.perf_counter()
-    train_by = {sc: soh._tools(sc, config.train_tools, soh.TRAIN_SEED, args.cache, True) for sc in soh.TRAIN_SCENARIOS}
+    train_by = {sc: soh._tools(sc, config.train_tools, soh.tool_seed(soh.TRAIN_SEED, sc), args.cache, True) for sc in soh.TRAIN_SCENARIOS}
     train = ToolSet([t for ts in train_by.values() for t in ts])
-    tests = {sc: soh._tools(sc, config.test_tools, soh.TEST_SEED, args.cache, True) for sc in soh.TRAIN_SCENARIOS}
+    tests = {sc: soh._tools(sc, config.test_tools, soh.tool_seed(soh.TEST_SEED, sc, 0), args.cache, True) for sc in soh.TRAIN_SCENARIOS}
     out: dict = {"timesteps": args.timesteps, "machine": machine_info()}
     t0 = time.perf_counter()
     agent = rl.train(train, task="estimation", algo="ppo", total_timesteps=args.timesteps, seed=0, progress=True)

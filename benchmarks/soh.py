@@ -5,11 +5,12 @@
 
 **Splits** (fixed; tool-level: a tool's whole life is either training or test data).
 
-* Training tools: ``TRAIN_TOOLS`` randomized tool lives of each training scenario
+* Training tools: ``train_tools`` (8) randomized tool lives of each training scenario
   (``steel-slot``: Ø20 carbide slotting C45; ``nasa-cast-iron``: the NASA face milling of cast
-  iron), recorded once with seed ``TRAIN_SEED``.
-* Test tools per benchmark seed k (k = 0..4): ``TEST_TOOLS`` new tools of each test
-  scenario, seeded ``TEST_SEED + k``: the two training scenarios (held-out tools) and the
+  iron), recorded once, seeds ``tool_seed(TRAIN_SEED, scenario)``.
+* Test tools per benchmark seed k (k = 0..4): ``test_tools`` (2) new tools of each test
+  scenario, seeds ``tool_seed(TEST_SEED, scenario, k)`` (no two tools of the benchmark share a
+  seed): the two training scenarios (held-out tools) and the
   held-out scenario ``nasa-steel`` (a material and cutting conditions no learned method saw).
 
 Every tool draws a wear-rate multiplier U(0.7, 1.3) (+-30 % tool-to-tool), material strength
@@ -67,7 +68,11 @@ from cnc_gym.scenarios import get_scenario
 
 TRAIN_SCENARIOS = ("steel-slot", "nasa-cast-iron")
 HELD_OUT_SCENARIOS = ("nasa-steel",)
-TRAIN_SEED, TEST_SEED = 1000, 2000
+TRAIN_SEED, TEST_SEED = 10_000, 20_000
+#: Seeds of one recording are s .. s + 7 (one per sub-env): SEED_STRIDE between benchmark seeds,
+#: SCENARIO_STRIDE between scenarios, so no two tools of the benchmark share a seed.
+SEED_STRIDE, SCENARIO_STRIDE = 10, 1000
+MAX_SEEDS = SCENARIO_STRIDE // SEED_STRIDE
 Z_90 = 1.6449
 ALPHA = 0.2  # alpha of the alpha-lambda accuracy and the prognostic horizon
 LAMBDA_START = 0.5  # the last half of life
@@ -103,6 +108,8 @@ class BenchmarkConfig:
             value = getattr(self, name)
             if int(value) != value or value < 1:
                 raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        if self.seeds > MAX_SEEDS:
+            raise ValueError(f"seeds must be at most {MAX_SEEDS} (the seed layout), got {self.seeds!r}")
         unknown = set(self.methods) - {"taylor_prior", "ekf", "supervised", "ppo"}
         if unknown:
             raise ValueError(f"methods must be among taylor_prior, ekf, supervised, ppo; got {sorted(unknown)}")
@@ -123,6 +130,14 @@ QUICK = BenchmarkConfig(seeds=2, train_tools=2, test_tools=1, shifts=1, shift_pa
 
 
 # --------------------------------------------------------------------------- data
+
+def tool_seed(base: int, scenario: str, seed: int = 0) -> int:
+    """First sub-env seed of a recording: ``base`` (train or test) + the scenario's offset +
+    the benchmark seed's offset."""
+    from cnc_gym.scenarios import SCENARIOS
+
+    return base + SCENARIO_STRIDE * sorted(SCENARIOS).index(scenario) + SEED_STRIDE * seed
+
 
 def _tools(scenario: str, n: int, seed: int, cache: str | None, progress: bool) -> ToolSet:
     path = None if cache is None else Path(cache) / f"{scenario}_{n}_{seed}.npz"
@@ -354,7 +369,7 @@ def run(config: BenchmarkConfig = BenchmarkConfig(), progress: bool = True) -> d
     from tqdm import tqdm
 
     start = time.perf_counter()
-    train_by_scenario = {sc: _tools(sc, config.train_tools, TRAIN_SEED, config.cache, progress)
+    train_by_scenario = {sc: _tools(sc, config.train_tools, tool_seed(TRAIN_SEED, sc), config.cache, progress)
                          for sc in config.train_scenarios}
     train = ToolSet([t for ts in train_by_scenario.values() for t in ts])
     test_scenarios = tuple(config.train_scenarios) + tuple(config.held_out_scenarios)
@@ -382,7 +397,7 @@ def run(config: BenchmarkConfig = BenchmarkConfig(), progress: bool = True) -> d
             thresholds[name] = tune_threshold(tracks, train_by_scenario, config, seed)
         share = tune_interval(train_by_scenario, config, seed)
         for sc in test_scenarios:
-            tools = _tools(sc, config.test_tools, TEST_SEED + seed, config.cache, progress)
+            tools = _tools(sc, config.test_tools, tool_seed(TEST_SEED, sc, seed), config.cache, progress)
             tracks = {}
             for name, est in estimators.items():
                 tracks[name] = {k: track(est, contexts[sc], t) for k, t in enumerate(tools)}
@@ -405,7 +420,9 @@ def run(config: BenchmarkConfig = BenchmarkConfig(), progress: bool = True) -> d
         "config": asdict(config), "machine": machine_info(), "wall_time_s": time.perf_counter() - start,
         "seeds_completed": completed, "seeds_skipped": skipped,
         "splits": {"train_scenarios": list(config.train_scenarios), "held_out_scenarios": list(config.held_out_scenarios),
-                   "train_seed": TRAIN_SEED, "test_seed": TEST_SEED, "tool_level": True},
+                   "train_seeds": {sc: tool_seed(TRAIN_SEED, sc) for sc in config.train_scenarios},
+                   "test_seeds": {sc: [tool_seed(TEST_SEED, sc, k) for k in completed] for sc in test_scenarios},
+                   "tool_level": True},
         "estimation": {m: {sc: _aggregate(v) for sc, v in per.items()} for m, per in estimation.items()},
         "maintenance": {m: {sc: _aggregate(v) for sc, v in per.items()} for m, per in maintenance.items()},
     }

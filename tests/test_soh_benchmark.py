@@ -133,3 +133,14 @@ def test_cli_passes_its_options_to_the_benchmark(monkeypatch, tmp_path):
                                                                                        soh.QUICK.train_tools)
     assert seen["progress"] is False and (tmp_path / "soh.json").exists()
     assert cli.main(["nonsense"]) == 2 and cli.main([]) == 0
+
+
+def test_no_two_recordings_share_a_seed():
+    config = soh.BenchmarkConfig()
+    ranges = [(soh.tool_seed(soh.TRAIN_SEED, sc), min(config.train_tools, 8)) for sc in config.train_scenarios]
+    ranges += [(soh.tool_seed(soh.TEST_SEED, sc, k), min(config.test_tools, 8))
+               for sc in config.train_scenarios + config.held_out_scenarios for k in range(soh.MAX_SEEDS)]
+    seeds = [s + i for s, n in ranges for i in range(n)]  # sub-env i of a recording is seeded s + i
+    assert len(seeds) == len(set(seeds))
+    with pytest.raises(ValueError, match="seeds"):
+        soh.BenchmarkConfig(seeds=soh.MAX_SEEDS + 1)
