@@ -238,8 +238,15 @@ class WearEKF:
         return max(float(remaining / (k * self.model.clock_rate)), 0.0)
 
     def rul_interval(self, level_z: float = Z_90) -> tuple[float, float]:
-        """RUL [s] at k -+ z sigma_k (a faster-wearing tool has the shorter RUL): the 90 %
-        interval by default."""
+        """RUL [s of engaged cutting] at k -+ z sigma_k (a faster-wearing tool has the shorter
+        RUL): the 90 % interval by default."""
         vb, k = float(self.kf.x[0]), float(self.kf.x[1])
         sigma = float(np.sqrt(max(self.kf.P[1, 1], 0.0)))
         return self._rul(vb, max(k + level_z * sigma, K_FLOOR)), self._rul(vb, max(k - level_z * sigma, K_FLOOR))
+
+    def rul_interval_passes(self, level_z: float = Z_90) -> tuple[float, float]:
+        """``rul_interval`` in passes (at the largest engaged time per pass seen so far)."""
+        if self._pass_time <= 0:
+            return float("inf"), float("inf")
+        low, high = self.rul_interval(level_z)
+        return low / self._pass_time, high / self._pass_time

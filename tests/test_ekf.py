@@ -89,6 +89,24 @@ def test_ekf_learns_a_fast_tool_the_prior_misses():
     assert abs(est.vb - vb_true) < 3e-6 and abs(est.vb - vb_true) < 0.2 * abs(prior.vb - vb_true)
 
 
+def test_ekf_rul_interval_brackets_the_mean_and_narrows():
+    env = gym.make("CNCMill-v0", scenario="steel-slot")
+    env.reset(seed=5)
+    ekf = WearEKF()
+    ekf.reset(EstimatorContext.from_scenario(get_scenario("steel-slot")))
+    widths = []
+    for _ in range(40):
+        obs, *_ = env.step(np.zeros(1, np.float32))
+        ekf.update(obs)
+        est = ekf.estimate()
+        low, high = ekf.rul_interval()
+        low_p, high_p = ekf.rul_interval_passes()
+        assert low <= est.rul_seconds <= high and low_p <= est.rul_passes <= high_p
+        assert low_p == pytest.approx(low / (est.rul_seconds / est.rul_passes))
+        widths.append((high - low) / est.rul_seconds)
+    assert widths[-1] < 0.5 * widths[0]  # the wear rate is learned pass after pass
+
+
 @pytest.mark.parametrize("seed", [1, 2])
 def test_ekf_never_negative_vb_or_bad_covariance(seed):
     for vb_true, est, P, _ in _track(seed, passes=60, wear_scale=4.0):
