@@ -77,6 +77,15 @@ def finite_difference_jacobian(func, x: np.ndarray, steps: np.ndarray) -> np.nda
     return np.column_stack(cols)
 
 
+def _inside(x: np.ndarray) -> np.ndarray:
+    """Where the models clamp (VB >= 0, k >= K_FLOOR), evaluate the central differences one
+    step inside, so that x - h is not clamped (a half-size derivative otherwise)."""
+    x = np.array(x, dtype=float)
+    x[0] = max(x[0], FD_STEP[0])
+    x[1] = max(x[1], K_FLOOR + FD_STEP[1])
+    return x
+
+
 @dataclass(frozen=True)
 class PassModel:
     """Nominal physics of one pass of a scenario, tabulated on the simulator.
@@ -147,7 +156,9 @@ def calibrate_pass_model(scenario: Scenario) -> PassModel:
     z, design = np.concatenate(rows), np.concatenate(design)
     coefficients, *_ = np.linalg.lstsq(design, z, rcond=None)
     residual = design @ coefficients - z
-    return PassModel(float(np.median(rates)), coefficients.T.copy(), float(tool.vb_limit),
+    coefficients = coefficients.T.copy()
+    coefficients.setflags(write=False)  # shared by every filter of the scenario (lru_cache)
+    return PassModel(float(np.median(rates)), coefficients, float(tool.vb_limit),
                      tuple(float(v) for v in residual.std(axis=0)))
 
 
@@ -193,7 +204,7 @@ class WearEKF:
         return self.model.features(max(float(x[0]), 0.0), float(x[2]))
 
     def _H(self, x):
-        return finite_difference_jacobian(self._hx, x, FD_STEP)
+        return finite_difference_jacobian(self._hx, _inside(x), FD_STEP)
 
     # ------------------------------------------------------------------ interface
     def update(self, observation) -> None:
@@ -205,9 +216,10 @@ class WearEKF:
         self._pass_time = max(dt, self._pass_time)
         self._time = cut_time
         predict_update(self.kf, lambda x: self._fx(x, dt),
-                       lambda x: finite_difference_jacobian(lambda y: self._fx(y, dt), x, FD_STEP),
+                       lambda x: finite_difference_jacobian(lambda y: self._fx(y, dt), _inside(x), FD_STEP),
                        measured(obs), self._hx, self._H)
         self.kf.x[0] = max(self.kf.x[0], 0.0)  # VB never negative
+        self.kf.x[1] = max(self.kf.x[1], K_FLOOR)  # a wear rate stays positive (the clock needs k > 0)
 
     def estimate(self) -> Estimate:
         c = self.context

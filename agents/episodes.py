@@ -9,9 +9,10 @@ pickle); ``ReplayEstimationEnv`` and ``ReplayMaintenanceEnv`` are Gymnasium envs
 with the live envs' spaces and reward functions (``env.estimation_reward``,
 ``CNCMillMaintenanceEnv.pass_outcome``).
 
-A replayed maintenance shift differs from the live one in one way: a tool kept beyond its
-recorded end (the live env terminates a life at VB_limit) stays at its last recorded wear
-ratio, extrapolated linearly by the last pass's growth.
+A replayed maintenance shift differs from the live one for a tool kept beyond its recorded end
+(the live env terminates a life at VB_limit): its wear ratio goes on growing linearly by the
+last recorded pass's growth, and its observation stays the last recorded one (the cumulative
+cut time included).
 """
 
 from __future__ import annotations
@@ -41,6 +42,15 @@ class ToolLife:
     soh: np.ndarray  # (T + 1,)
     vb_limit: float
     rate_multiplier: float
+
+    def __post_init__(self) -> None:
+        obs = np.asarray(self.observations)
+        if obs.ndim != 2 or obs.shape[0] < 2:
+            raise ValueError(f"observations must be (T + 1, features) with T >= 1 passes, got shape {obs.shape}")
+        for name in ("vb", "soh"):
+            if np.shape(getattr(self, name)) != (obs.shape[0],):
+                raise ValueError(f"{name} must have one value per observation ({obs.shape[0]}), "
+                                 f"got shape {np.shape(getattr(self, name))}")
 
     @property
     def passes(self) -> int:

@@ -23,6 +23,7 @@ from agents.baselines import EstimatorContext
 from agents.episodes import ToolSet
 from benchmarks import soh
 from benchmarks._io import machine_info, write_json
+from cnc_gym._atomic import atomic_write
 from cnc_gym.scenarios import get_scenario
 
 FIGURE = Path(__file__).resolve().parents[1] / "docs" / "figures" / "rl_learning_curves.png"
@@ -79,8 +80,7 @@ def figure(out: dict, path: Path = FIGURE) -> Path:
         ax.set(title=f"PPO, {task} (replayed training tools)", xlabel="timesteps", ylabel=ylabel)
         ax.grid(alpha=0.3)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    atomic_write(path, lambda handle: fig.savefig(handle, format="png", dpi=110))
     plt.close(fig)
     return path
 

@@ -40,7 +40,11 @@ estimator's predicted SOH after the next pass, less its 90 % half-interval where
 ``ppo_maintenance`` (PPO on the replayed maintenance env of the training tools). Reported:
 ``cost`` (tool, scrap and breakage cost per good part, in part values), ``breaks``,
 ``scrap`` (passes finished beyond VB_lim or broken, per shift), ``unused_life`` (mean SOH
-left at a planned replacement beyond the oracle's).
+left at a planned replacement -- 0 for a tool already past VB_lim -- beyond the oracle's;
+``null`` when a policy planned none: its tools ran to breakage). A tool kept past its recorded
+life holds its last observation and estimate (see ``agents.episodes``): a policy that has not
+replaced it by then only loses it to breakage. The thresholds of the learned estimators are
+tuned on tracks over their own training tools (in-sample: optimistic).
 
 Results: ``benchmarks/results/soh.json`` and ``soh.md`` (Markdown tables); figure
 ``docs/figures/soh_benchmark.png`` (each method's SOH estimate against the truth over one
@@ -73,6 +77,11 @@ TRAIN_SEED, TEST_SEED = 10_000, 20_000
 #: SCENARIO_STRIDE between scenarios, so no two tools of the benchmark share a seed.
 SEED_STRIDE, SCENARIO_STRIDE = 10, 1000
 MAX_SEEDS = SCENARIO_STRIDE // SEED_STRIDE
+#: Shift seeds of benchmark seed k are base + 100 k + j, j < shifts: at most this many shifts.
+MAX_SHIFTS = 100
+#: Version of the recorded lives in a ``--cache`` folder (part of the file name): bump it when
+#: the simulator or the recording changes, so that stale lives are not reused.
+CACHE_VERSION = 1
 Z_90 = 1.6449
 ALPHA = 0.2  # alpha of the alpha-lambda accuracy and the prognostic horizon
 LAMBDA_START = 0.5  # the last half of life
@@ -108,6 +117,8 @@ class BenchmarkConfig:
             value = getattr(self, name)
             if int(value) != value or value < 1:
                 raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        if self.shifts > MAX_SHIFTS:
+            raise ValueError(f"shifts must be at most {MAX_SHIFTS} (the seed layout), got {self.shifts!r}")
         if self.seeds > MAX_SEEDS:
             raise ValueError(f"seeds must be at most {MAX_SEEDS} (the seed layout), got {self.seeds!r}")
         unknown = set(self.methods) - {"taylor_prior", "ekf", "supervised", "ppo"}
@@ -140,7 +151,7 @@ def tool_seed(base: int, scenario: str, seed: int = 0) -> int:
 
 
 def _tools(scenario: str, n: int, seed: int, cache: str | None, progress: bool) -> ToolSet:
-    path = None if cache is None else Path(cache) / f"{scenario}_{n}_{seed}.npz"
+    path = None if cache is None else Path(cache) / f"{scenario}_{n}_{seed}_v{CACHE_VERSION}.npz"
     if path is not None and path.exists():
         return ToolSet.load(path)
     tools = record_tools(scenario, n, seed, num_envs=min(n, 8), progress=progress)
@@ -193,7 +204,7 @@ def tool_metrics(tr: Track, tool: ToolLife) -> dict:
     """The estimation and RUL metrics of one track (module docstring)."""
     truth = tool.vb[1:]
     out = {"vb_rmse_um": metrics.vb_rmse_um(tr.vb, truth), "vb_mae_um": metrics.vb_mae_um(tr.vb, truth),
-           "soh_mae": metrics.soh_mae(tr.soh, np.clip(tool.soh[1:], 0.0, 1.0))}
+           "soh_mae": metrics.soh_mae(np.clip(tr.soh, 0.0, 1.0), np.clip(tool.soh[1:], 0.0, 1.0))}
     if np.all(np.isfinite(tr.soh_std)):
         half = Z_90 * tr.soh_std * tool.vb_limit
         out["coverage_90"] = metrics.coverage(tr.vb - half, tr.vb + half, truth)
@@ -202,7 +213,8 @@ def tool_metrics(tr: Track, tool: ToolLife) -> dict:
     eol = end_of_life(tool)
     t = np.arange(1, tool.passes + 1, dtype=float)
     before = t < eol
-    if np.all(np.isfinite(tr.rul_passes[before])) and before.sum() >= 2:
+    reached = bool(tool.vb[-1] >= tool.vb_limit)  # a truncated life has no end of life to score
+    if reached and np.all(np.isfinite(tr.rul_passes[before])) and before.sum() >= 2:
         rul_est, rul_true = tr.rul_passes[before], eol - t[before]
         out["rul_rmse"] = metrics.rul_rmse(rul_est, rul_true)
         out["phm08"] = metrics.phm08_score(rul_est, rul_true) / rul_true.size
@@ -232,8 +244,8 @@ def run_shift(tools: ToolSet, decide, seed: int, shift_passes: int) -> dict:
     planned_soh = []
     while True:
         action = decide(env, info)
-        if action == 1:
-            planned_soh.append(1.0 - env.wear_ratio())
+        if action == 1:  # SOH left at a planned replacement (0 for a tool already past VB_lim)
+            planned_soh.append(max(1.0 - env.wear_ratio(), 0.0))
         obs, reward, _, truncated, info = env.step(action)
         total += reward
         breaks += int(info["broke"])
@@ -473,7 +485,8 @@ def markdown(results: dict) -> str:
             lines.append(f"| {name} | {sc}{held} | {_fmt(m['vb_rmse_um'], 1)} | {_fmt(m['vb_mae_um'], 1)} | "
                          f"{_fmt(m['coverage_90'])} | {_fmt(m['rul_rmse'], 1)} | {_fmt(m['phm08'])} | "
                          f"{_fmt(m['alpha_lambda'])} | {_fmt(m['prognostic_horizon'])} |")
-    lines += ["", "### Maintenance (per shift; cost = tool, scrap and breakage cost per good part)", "",
+    lines += ["", "### Maintenance (per shift; cost = tool, scrap and breakage cost per good part; "
+              "unused life – : no planned replacement)", "",
               "| policy | scenario | cost | breaks | scrap passes | unused life [SOH] |", "|---|---|---|---|---|---|"]
     for name, per in results["maintenance"].items():
         for sc, m in per.items():
@@ -505,16 +518,16 @@ def figure(examples: dict, path: Path = FIGURE, held_out=HELD_OUT_SCENARIOS) -> 
         ax.grid(alpha=0.3)
     axes[0][0].legend(loc="lower left")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    atomic_write(path, lambda handle: fig.savefig(handle, format="png", dpi=110))
     plt.close(fig)
-    return path
+    return Path(path)
 
 
 def write(results: dict, directory: Path = RESULTS_DIR, figure_path: Path | None = None) -> None:
     """soh.json, soh.md (atomic) and the figure (``FIGURE`` for the published results folder,
     else ``directory/soh_benchmark.png``)."""
-    examples = results.pop("_examples")
+    results = dict(results)
+    examples = results.pop("_examples", {})
     write_json("soh.json", results, directory)
     text = markdown(results)
     atomic_write(Path(directory) / "soh.md", lambda handle: handle.write(text.encode()))

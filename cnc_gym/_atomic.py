@@ -11,13 +11,19 @@ from typing import Callable
 def atomic_write(path: str | Path, write: Callable, check: Callable[[Path], None] | None = None) -> Path:
     """``write(handle)`` (a binary file) into a temporary file beside ``path``, then
     ``check(temporary path)`` if given, then rename it to ``path``: a reader sees the old file
-    or the whole new one, never a part; on any error the temporary file is removed."""
+    or the whole new one, never a part; on any error the temporary file is removed. The file
+    gets the usual permissions (0666 less the umask)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(suffix=path.suffix, dir=path.parent)
     try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.fchmod(fd, 0o666 & ~umask)  # mkstemp's 0600 would otherwise survive the rename
         with os.fdopen(fd, "wb") as handle:
             write(handle)
+            handle.flush()
+            os.fsync(handle.fileno())  # on disk before it replaces the old file
         if check is not None:
             check(Path(tmp))
         os.replace(tmp, path)

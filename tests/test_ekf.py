@@ -122,3 +122,12 @@ def test_ekf_refuses_bad_noise_and_a_context_without_scenario():
     with pytest.raises(ValueError, match="scenario"):
         WearEKF().reset(EstimatorContext(ctx.wear_law, ctx.cutting_speed, ctx.feed_per_tooth, ctx.depth_of_cut,
                                          ctx.vb_limit))
+
+
+def test_measurement_jacobian_at_zero_wear_is_not_halved():
+    ekf = WearEKF()
+    ekf.reset(EstimatorContext.from_scenario(get_scenario("steel-slot")))
+    at_zero = ekf._H(np.array([0.0, 1.0, 1.0]))
+    nearby = ekf._H(np.array([2e-6, 1.0, 1.0]))
+    # the torque row (d torque / d VB ~ 15.7 N m/mm): a clamped x - h would halve its first entry
+    np.testing.assert_allclose(at_zero[0], nearby[0], rtol=0.01)

@@ -99,3 +99,10 @@ def test_replay_maintenance_rewards_follow_the_live_rules():
             rng.integers(1)
             t = 0
     assert total == pytest.approx(expected)
+
+
+def test_tool_life_refuses_an_empty_or_ragged_life():
+    with pytest.raises(ValueError, match="observations"):
+        ToolLife("steel-slot", np.zeros((1, 20), np.float32), np.zeros(1), np.ones(1), 3e-4, 1.0)
+    with pytest.raises(ValueError, match="vb"):
+        ToolLife("steel-slot", np.zeros((3, 20), np.float32), np.zeros(2), np.ones(3), 3e-4, 1.0)

@@ -31,7 +31,7 @@ def test_end_of_life_interpolates_the_crossing():
 def test_metrics_of_a_perfect_track():
     tool = _linear_tool(10)
     m = soh.tool_metrics(_perfect_track(tool), tool)
-    assert m["vb_rmse_um"] == 0 and m["vb_mae_um"] == 0 and m["soh_mae"] == pytest.approx(1 / 9.5 * 0.5 / 10, abs=1e-3)
+    assert m["vb_rmse_um"] == 0 and m["vb_mae_um"] == 0 and m["soh_mae"] == 0  # both clipped to [0, 1] as the reward
     assert m["coverage_90"] == 1.0 and m["rul_rmse"] == 0 and m["phm08"] == 0 and m["alpha_lambda"] == 1.0
     assert m["prognostic_horizon"] == pytest.approx((9.5 - 1) / 9.5)  # right from the first pass
 
@@ -144,3 +144,11 @@ def test_no_two_recordings_share_a_seed():
     assert len(seeds) == len(set(seeds))
     with pytest.raises(ValueError, match="seeds"):
         soh.BenchmarkConfig(seeds=soh.MAX_SEEDS + 1)
+
+
+def test_a_truncated_life_has_no_rul_scores():
+    tool = _linear_tool(10)
+    cut = ToolLife(tool.scenario, tool.observations[:8], tool.vb[:8], tool.soh[:8], LIMIT, 1.0)  # ends before VB_lim
+    tr = soh.Track(cut.vb[1:], cut.soh[1:], np.full(7, 1e-3), 9.5 - np.arange(1, 8.0))
+    m = soh.tool_metrics(tr, cut)
+    assert m["vb_rmse_um"] == 0 and m["rul_rmse"] is None and m["alpha_lambda"] is None
