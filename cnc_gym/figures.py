@@ -6,12 +6,11 @@ atomically (temporary file, then rename) and returns its path.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from cnc_gym._atomic import atomic_write
 from cnc_gym.kinematics import (
     TABLE_3_3_VERTICES,
     CLIKResult,
@@ -38,18 +37,10 @@ def pyplot():
 
 def save_figure(fig, path) -> Path:
     """Save ``fig`` as PNG to ``path`` atomically and close it."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".png", dir=path.parent)
-    os.close(fd)
     try:
-        fig.savefig(tmp, dpi=110, bbox_inches="tight")
-        os.replace(tmp, path)
+        return atomic_write(path, lambda handle: fig.savefig(handle, format="png", dpi=110, bbox_inches="tight"))
     finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
         pyplot().close(fig)
-    return path
 
 
 # --------------------------------------------------------------------------- CLIK
