@@ -193,7 +193,7 @@ def test_fit_errors_name_the_field(kwargs, field):
 def test_fit_rejects_empty_sets():
     with pytest.raises(ValueError, match="tools"):
         fit([])
-    with pytest.raises(ValueError, match="post-pass row"):
+    with pytest.raises(ValueError, match="T >= 1 passes"):  # a life without a pass is refused when built
         fit(ToolSet([_life(0)]))
     bad = ToolLife(SCENARIO, np.ones((4, 19), np.float32), np.zeros(4), np.ones(4), 3e-4, 1.0)
     with pytest.raises(ValueError, match=r"observations must have shape .*\(4, 19\)"):
