@@ -155,13 +155,11 @@ def _tool_list(tools) -> list[ToolLife]:
     tools = list(tools)
     if not tools:
         raise ValueError("tools must hold at least one tool life, got 0")
-    if sum(t.passes for t in tools) == 0:
-        raise ValueError(f"tools must hold at least one post-pass row, got {len(tools)} tool lives of 0 passes")
     return tools
 
 
 def _stack_tools(tools: list[ToolLife], history: int, first_pass: bool) -> tuple[np.ndarray, np.ndarray]:
-    rows = [_tool_rows(t, history, first_pass) for t in tools if t.passes > 0]
+    rows = [_tool_rows(t, history, first_pass) for t in tools]  # ToolLife holds >= 1 pass
     return np.concatenate([x for x, _ in rows]), np.concatenate([y for _, y in rows])
 
 
