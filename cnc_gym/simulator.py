@@ -456,9 +456,12 @@ class MachiningSimulator:
         self._tables: dict = {}  # moment tables of recurring profiles, shared by all machines (contact)
         self._samples: dict = {}  # the sampled toolpath of each (job, pass) of the programs
         self._coefficients: dict = {}  # linear-edge coefficients of each material seen
-        depth = self._max_depth()
-        self._cloud = edge_cloud(self.geometry, min(max(depth, self.stock.resolution), self.geometry.flute_length),
-                                 slices=config.axial_slices)
+        # one edge cloud per program, sliced over its own deepest cut: slices are counted
+        # whole (contact.engage_points), so a cloud sized for another job's depth would engage
+        # a whole number of its slices, not this job's a_p
+        self._clouds = tuple(edge_cloud(self.geometry, min(max(self._max_depth(p), self.stock.resolution),
+                                                           self.geometry.flute_length), slices=config.axial_slices)
+                             for p in programs)
         # one drive tuning per job's spindle speed (the contact controller is tuned for the
         # nominal load at that speed): a CNC switches its speed-loop parameter set per program
         self.drives = tuple(SpindleDrive.design(motor, config.sample_rate, contact_damping=self._nominal_damping(p))
@@ -576,10 +579,11 @@ class MachiningSimulator:
             out[on] = self.drives[j].equilibrium(np.full(int(on.sum()), self.programs[j].spindle_speed))
         return out
 
-    def _max_depth(self) -> float:
+    def _max_depth(self, program: MachiningProgram) -> float:
+        """The program's deepest cut below the stock's top [m]."""
         top = float(self.stock.heights.max())
         tips = [seg.trajectory.path.point(np.linspace(0, seg.trajectory.path.length, 5))[:, 2]
-                for prog in self.programs for tp in prog.passes for seg in tp.segments if seg.kind == CUT]
+                for tp in program.passes for seg in tp.segments if seg.kind == CUT]
         return max(top - float(np.min(np.concatenate(tips))), 0.0) if tips else 0.0
 
     def _nominal_damping(self, program: MachiningProgram) -> float:
@@ -664,7 +668,7 @@ class MachiningSimulator:
         for seg_index in np.unique(samples.segment):
             idx = np.flatnonzero(samples.segment == seg_index)
             seg = toolpath.segments[seg_index]
-            clock = self._segment(st, zmap, tables, samples, idx, seg, omega, theta0, clock, fields, contact)
+            clock = self._segment(st, zmap, tables, samples, idx, seg, omega, theta0, clock, fields, contact, job)
             if seg.kind == CUT:
                 removed += self._remove(zmap, seg)
         st.vb[:] = fields["vb"][:, -1]
@@ -710,8 +714,8 @@ class MachiningSimulator:
         )
         return result
 
-    def _segment(self, st, zmap, tables, samples, idx, seg, omega, theta0, clock, fields, contact):
-        """Contact, forces and wear of one toolpath segment (samples ``idx``)."""
+    def _segment(self, st, zmap, tables, samples, idx, seg, omega, theta0, clock, fields, contact, job):
+        """Contact, forces and wear of one toolpath segment (samples ``idx``) of job ``job``."""
         cfg, geo = self.config, self.geometry
         pos = samples.position[idx]
         vel = samples.velocity[idx, :2]
@@ -752,7 +756,7 @@ class MachiningSimulator:
         theta = theta0[:, None] + omega * samples.t[idx][None, :]
         if cfg.load_model == "physical":
             flutes = self._flute_terms(st)
-            eng = engagement_moments(profile, self._cloud, np.broadcast_to(f_z, theta.shape), theta,
+            eng = engagement_moments(profile, self._clouds[job], np.broadcast_to(f_z, theta.shape), theta,
                                      np.broadcast_to(position, theta.shape), chunk=cfg.chunk, cache=tables, **flutes)
             coefficients = self._coefficients_of(st)
             step = max(cfg.chunk // st.n, MIN_FORCE_CHUNK)  # keep the (N, chunk) temporaries in cache

@@ -231,3 +231,19 @@ def test_side_program_is_up_milling_at_the_given_radial_depth():
         assert prof.exit[0, 0] == pytest.approx(np.arccos(1 - 2 * a_e / d), abs=0.06)
         from cnc_gym.contact import cut_line
         cut_line(zmap, TOOL.geometry, cut.p_start[:2], cut.p_end[:2], cut.p_start[2])
+
+
+def test_a_job_of_the_mix_cuts_as_its_own_program():
+    """Each job of a mix engages its own a_p: the edge cloud is sliced per program (a cloud
+    sliced over the deepest job's 8 mm engaged slot-light's 2 mm as 1.6 mm, -20 %)."""
+    from dataclasses import replace as _replace
+
+    from cnc_gym.scenarios import build_simulator, episode, get_scenario
+
+    mix = get_scenario("job-shop")
+    for j, job in enumerate(mix.job_scenarios()):
+        alone = build_simulator(job, [episode(job, noise=0.0)])
+        inside = build_simulator(mix, [_replace(episode(mix, noise=0.0), job=j)])
+        a, b = (sim.run_pass([np.random.default_rng(0)]) for sim in (alone, inside))
+        np.testing.assert_allclose(b.tangential, a.tangential, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(b.true_torque, a.true_torque, rtol=1e-9, atol=1e-12)
