@@ -15,17 +15,28 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cnc_gym.features import DEFAULT_LAYOUT
+from cnc_gym.features import DEFAULT_LAYOUT, conditions_vector
+from cnc_gym.realism import Realism, get_realism
 from cnc_gym.scenarios import Scenario
 from cnc_gym.wear import WearLaw
 
 #: Index of the cumulative engaged cutting time in CNCMill-v0's feature observation.
 CUT_TIME_FEATURE = DEFAULT_LAYOUT.index("cutting_time")
+#: The features that name a part's program (what the CNC runs): a job is recognised by them.
+PROGRAM_FEATURES = tuple(DEFAULT_LAYOUT.index(n) for n in ("spindle_speed", "feed", "depth", "radial_depth", "path_id"))
 
 
 @dataclass(frozen=True)
 class EstimatorContext:
-    """Nominal knowledge of the controller: the scenario's conditions and nominal wear law."""
+    """Nominal knowledge of the controller, and nothing else.
+
+    The catalogue and the plan: the nominal wear law, the scenario's conditions, the VB limit,
+    the nominal scenario (tool, material grade, machine, the job mix and each job's program)
+    and the *published spreads* of the shop floor (``realism``: the distributions the
+    nuisances are drawn from -- never a tool's, a part's or a sensor chain's draws). An
+    estimator is given this and the observations; nothing of ``info`` or of an episode's
+    parameters reaches it (``tests/test_soh_benchmark.py`` proves it).
+    """
 
     wear_law: WearLaw
     cutting_speed: float  # m/s
@@ -33,14 +44,64 @@ class EstimatorContext:
     depth_of_cut: float  # m
     vb_limit: float  # m
     scenario: Scenario | None = None  # the nominal scenario (program, tool, material, machine)
+    realism: Realism = Realism.off()  # the published spreads of the nuisances
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.realism, Realism):
+            raise ValueError(f"realism must be a cnc_gym.realism.Realism, got {type(self.realism).__name__}")
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario) -> "EstimatorContext":
+    def from_scenario(cls, scenario: Scenario, realism: Realism | str = "clean") -> "EstimatorContext":
         from cnc_gym.materials import get_tool
 
         tool = get_tool(scenario.tool)
         return cls(scenario.wear_law(), scenario.spindle_speed * tool.geometry.radius, scenario.feed_per_tooth,
-                   scenario.depth, tool.vb_limit, scenario)
+                   scenario.depth, tool.vb_limit, scenario, get_realism(realism))
+
+    @property
+    def jobs(self) -> tuple[Scenario, ...]:
+        """The scenario's jobs as one-part scenarios (the scenario itself without a job mix)."""
+        if self.scenario is None:
+            return ()
+        return self.scenario.job_scenarios()
+
+    def job_of(self, observation) -> int:
+        """The job of the part an observation comes from, recognised by its programmed
+        conditions (``PROGRAM_FEATURES``: the program is the controller's own knowledge); 0
+        without a job mix. ``ValueError`` when no job of the mix has those conditions."""
+        jobs = self.jobs
+        if len(jobs) <= 1:
+            return 0
+        seen = np.asarray(observation, dtype=float)[list(PROGRAM_FEATURES)]
+        known = _program_table(self.scenario)
+        scale = np.maximum(np.abs(known).max(axis=0), 1e-12)
+        distance = np.abs((known - seen) / scale).max(axis=1)
+        k = int(np.argmin(distance))
+        if distance[k] > 1e-3:
+            raise ValueError(f"observation's programmed conditions {seen.tolist()} match no job of "
+                             f"scenario {self.scenario.name!r}")
+        return k
+
+    def clock_rates(self) -> np.ndarray:
+        """Nominal wear-clock rate R_j [m/s] of each job at its programmed conditions (eq. 3)."""
+        from cnc_gym.materials import get_tool
+
+        radius = get_tool(self.scenario.tool).geometry.radius if self.scenario is not None else None
+        if self.scenario is None:
+            return np.array([float(self.wear_law.clock_rate(self.cutting_speed, self.feed_per_tooth, self.depth_of_cut))])
+        return np.array([float(self.wear_law.clock_rate(j.spindle_speed * radius, j.feed_per_tooth, j.depth))
+                         for j in self.jobs])
+
+
+_PROGRAM_TABLES: dict = {}
+
+
+def _program_table(scenario: Scenario) -> np.ndarray:
+    """(jobs, PROGRAM_FEATURES) programmed conditions of a scenario's jobs (cached)."""
+    if scenario not in _PROGRAM_TABLES:
+        rows = [conditions_vector(j.part(), 0.0)[0, list(PROGRAM_FEATURES)] for j in scenario.job_scenarios()]
+        _PROGRAM_TABLES[scenario] = np.array(rows)
+    return _PROGRAM_TABLES[scenario]
 
 
 @dataclass(frozen=True)
@@ -57,10 +118,13 @@ class Estimate:
 class TaylorPrior:
     """Open-loop prior: the nominal wear law integrated over the observed engaged cutting time.
 
-    No sensor is used. VB(t) = law.vb(t) at the nominal conditions; its spread comes from the
-    tool-to-tool wear-rate spread (``rate_spread``, +-30 % uniform by default -> std 0.3/sqrt(3)
-    of the rate): the SOH standard deviation is propagated by evaluating the law at the rate
-    quantiles (1 +- std).
+    No sensor is used. Each pass advances the wear clock by R_j dt (eq. 3), R_j the nominal
+    law's clock rate at the conditions of the part's job (``EstimatorContext.job_of``: a job
+    mix changes them part to part), dt the pass's engaged time; VB = Phi(clock). At one
+    job's constant conditions this is law.vb(t). Its spread comes from the tool-to-tool
+    wear-rate spread (``rate_spread``, +-30 % uniform by default -> std 0.3/sqrt(3) of the
+    rate): the SOH standard deviation is propagated by evaluating the law at the rate
+    quantiles (1 +- std). RUL: the clock left to VB_lim at the last part's rate.
     """
 
     def __init__(self, rate_spread: float = 0.3) -> None:
@@ -68,34 +132,35 @@ class TaylorPrior:
             raise ValueError(f"rate_spread must lie in [0, 1), got {rate_spread!r}")
         self.rate_std = rate_spread / np.sqrt(3.0)
         self.context: EstimatorContext | None = None
-        self._time = 0.0
-        self._pass_time = 0.0
 
     def reset(self, context: EstimatorContext) -> None:
         self.context = context
+        self._rates = context.clock_rates()
+        self._rate = float(self._rates[0])
+        self._clock = 0.0
         self._time = 0.0
         self._pass_time = 0.0
 
     def update(self, observation) -> None:
         if self.context is None:
             raise RuntimeError("call reset(context) before update()")
-        cut_time = float(np.asarray(observation)[CUT_TIME_FEATURE])
-        self._pass_time = max(cut_time - self._time, self._pass_time)
+        obs = np.asarray(observation)
+        cut_time = float(obs[CUT_TIME_FEATURE])
+        dt = max(cut_time - self._time, 0.0)
+        self._pass_time = max(dt, self._pass_time)
         self._time = cut_time
-
-    def _vb(self, time: float, multiplier: float = 1.0) -> float:
-        c = self.context
-        return float(c.wear_law.vb(time, c.cutting_speed, c.feed_per_tooth, c.depth_of_cut, multiplier))
+        self._rate = float(self._rates[self.context.job_of(obs)])
+        self._clock += self._rate * dt  # eq. 3
 
     def estimate(self) -> Estimate:
         c = self.context
         if c is None:
             raise RuntimeError("call reset(context) before estimate()")
-        vb = self._vb(self._time)
+        law = c.wear_law
+        vb = float(law.vb_at_clock(self._clock))
         soh = 1.0 - vb / c.vb_limit
-        spread = [1.0 - self._vb(self._time, 1.0 + s * self.rate_std) / c.vb_limit for s in (-1.0, 1.0)]
-        life = float(c.wear_law.tool_life(c.cutting_speed, c.feed_per_tooth, c.depth_of_cut))
-        rul_seconds = max(life - self._time, 0.0)
+        spread = [1.0 - float(law.vb_at_clock(self._clock * (1.0 + s * self.rate_std))) / c.vb_limit for s in (-1.0, 1.0)]
+        rul_seconds = max((law.clock_to_limit - self._clock) / self._rate, 0.0)
         rul_passes = rul_seconds / self._pass_time if self._pass_time > 0 else float("inf")
         return Estimate(soh, abs(spread[0] - spread[1]) / 2.0, vb, rul_passes, rul_seconds)
 

@@ -1,33 +1,45 @@
-"""Extended Kalman filter of the tool wear (filterpy 2, ``ExtendedKalmanFilter``).
+"""Extended Kalman filters of the tool wear (filterpy 2, ``ExtendedKalmanFilter``).
 
-State x = [VB (m), k (this tool's wear-rate multiplier), s (the work material's strength
-factor)], one step per pass:
+Three members of one filter family, one class (``WearEKF``) and the knowledge it is given:
 
-* **process** (non-linear, the project's wear law): VB' = Phi(Phi^-1(VB) + k rho dt), with
+* ``WearEKF(FilterSettings.v1())`` -- cnc-gym 0.1's filter (``ekf_v1`` in the benchmark): the
+  nominal world of the ``clean`` track (one pass model, raw torque, no nuisance).
+* ``WearEKF()`` -- the shipped, honest filter (``ekf``): the same states and laws, and for
+  every published shop-floor spread (``EstimatorContext.realism``) a term that covers it
+  (``FilterSettings.nominal``): the torque referenced to the air-cut level of the same part
+  (spindle friction, its warm-up, a sensor offset and its drift cancel), one pass model per
+  job of the mix (recognised from the programmed conditions), a random-walk strength for
+  material batches, a per-tool torque offset for the edge-coefficient spread, the blank-to-
+  blank spread and the wear-curve shape as noise, a chipping hazard in the VB process noise.
+* ``ClairvoyantEKF`` -- the reference floor: the same filter told every draw of the tool,
+  part and sensor chain (``ToolTruth``); what is left to estimate is what no draw tells:
+  the sensor noise, the chips and the pass-to-pass phase.
+
+State x = [VB (m), k (this tool's wear-rate multiplier), s (the cutting-strength factor),
+b (torque offset, N m)], one step per pass:
+
+* **process** (non-linear, the project's wear law): VB' = Phi(Phi^-1(VB) + k rho_j(s) dt), with
   Phi the nominal law's wear clock (``WearLaw.vb_at_clock``), dt the pass's engaged cutting
-  time (observed, feature 19) and rho the clock's advance per engaged second of a nominal
-  pass -- the simulator's own integral of R(v_c, f_z, a_p) over the pass (the feed ramps and
-  the entry/exit engagement included); k' = k, s' = s. F = df/dx by central finite
+  time (observed) and rho_j the clock's advance per engaged second of a nominal pass of job j
+  -- the simulator's own integral of R(v_c, f_z, a_p) over the pass (feed ramps and entry/exit
+  engagement included); k' = k, s' = s (+ walk), b' = b. F = df/dx by central finite
   differences (``FD_STEP``, tested).
-* **measurement**: z = [mean in-cut spindle torque, amplitude at the tooth-passing frequency]
-  (features 0 and sqrt of 4). h(VB, s) is the project's physics: nominal, noise-free passes
-  of the scenario's program on the simulator over a grid of VB and material strength,
-  fitted by a polynomial in VB / VB_lim (cubic) times (1, s) (``PassModel``). The mean torque
-  grows with VB (the flank-wear land rubs on every engaged edge) and with s; the tooth-passing
-  amplitude scales with s but hardly with VB (the rubbing force is constant along an edge),
-  so the two separate the wear from the material's strength. The motor current is the same
-  torque through k_t (the default torque channel is derived from it) and adds nothing.
-  H = dh/dx by central differences.
+* **measurement**: z = [mean in-cut spindle torque (less the air-cut mean of the same part
+  when ``referenced``), amplitude at the tooth-passing frequency] (``measured``). h(VB, s) + [b, 0]
+  is the project's physics: nominal, noise-free passes of the job's program on the simulator
+  over a grid of VB and strength, fitted by a polynomial in VB / VB_lim (cubic) times (1, s)
+  (``PassModel``). The mean torque grows with VB (the flank-wear land rubs on every engaged
+  edge) and with s; the tooth-passing amplitude scales with s but hardly with VB, so the two
+  separate the wear from the strength. H = dh/dx by central differences.
 
-Only nominal knowledge is used (``EstimatorContext``: the scenario's conditions and law and
-the known spreads of the tool-to-tool randomisation); nothing is read from ``info``. Outputs
-the SOH and its standard deviation, and the RUL (seconds and passes) as a mean with a 90 %
-interval from the multiplier's uncertainty.
+Only ``EstimatorContext`` is used (the nominal scenario and the published spreads); nothing
+is read from ``info``. Outputs the SOH and its standard deviation, and the RUL (seconds and
+passes) as a mean with a 90 % interval from the multiplier's uncertainty.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
 import numpy as np
@@ -35,12 +47,15 @@ from filterpy.kalman import ExtendedKalmanFilter
 
 from agents.baselines import CUT_TIME_FEATURE, Estimate, EstimatorContext
 from cnc_gym.features import DEFAULT_LAYOUT, pass_features
+from cnc_gym.realism import EdgeHazard, ToolDraws
 from cnc_gym.scenarios import Scenario, build_simulator, episode
 
-#: Central finite-difference steps of the Jacobians, per state: VB [m], k [-], s [-].
-FD_STEP = np.array([1e-8, 1e-5, 1e-5])
-#: Measured features: mean in-cut torque and the tooth-passing energy (its sqrt is used).
+#: The filter's states (``WearEKF``) and the central finite-difference steps of its Jacobians.
+STATES = ("vb_n", "k", "s", "e_c", "e_e", "g_b", "g_a")
+FD_STEP = np.array([1e-8, 1e-5, 1e-5, 1e-5, 1e-5, 1e-4, 1e-4])
+#: Measured features: mean in-cut torque, its air-cut level and the tooth-passing energy.
 TORQUE_MEAN_FEATURE, TOOTH_ENERGY_FEATURE = DEFAULT_LAYOUT.index("torque.mean"), DEFAULT_LAYOUT.index("torque.tooth_energy")
+TORQUE_AIR_FEATURE = DEFAULT_LAYOUT.index("torque.air_mean")
 #: Calibration grid of the pass model: VB / VB_lim from 0 to this, and this many points.
 CALIBRATION_VB_MAX, CALIBRATION_VB_POINTS, CALIBRATION_S_POINTS = 1.3, 5, 3
 #: Passes per calibration machine (each starts at another spindle angle).
@@ -51,10 +66,22 @@ MODEL_DEGREE = 3
 #: a pass's thousands of samples (~1e-3 N m). The filter's R is the larger of this and the
 #: pass model's residual spread (the entry/exit phase from pass to pass).
 TORQUE_STD, AMPLITUDE_STD = 0.002, 0.002
-#: Process noise per pass: VB [m], k, s.
+#: Process noise per pass: VB [m], k, s (v1; the honest filter adds the published spreads).
 PROCESS_STD = np.array([0.1e-6, 1e-4, 1e-5])
 Z_90 = 1.6449
 K_FLOOR = 1e-3  # smallest wear-rate multiplier the filter evaluates
+#: Spread of the shop's pass features about a tool's own noise-free model, as a share of the
+#: feature: the sensor chain's drift within a pass, outliers and dropouts, the friction's
+#: change with the speed drop in the cut. Measured as the clairvoyant's residual on recorded
+#: shop lives (0.13-0.33 % torque, 0.32-0.37 % amplitude, docs/model.md sec. 9.1): 0.4 %.
+RELATIVE_NOISE = 0.004
+#: Gate of the chip test on the normalised innovation: chi-square with 2 dof at p = 1e-4.
+CHIP_GATE = 18.42
+#: The clairvoyant's per-tool calibration grid (VB points, strengths, passes): it is told the
+#: strength, so two strengths span its blanks' range (the model is linear in s).
+CLAIRVOYANT_GRID = (4, 2, 2)
+#: Variance of a state the filter is told (the clairvoyant's k, s, b): exact, yet positive.
+TOLD_VARIANCE = 1e-16
 
 
 def predict_update(kf: ExtendedKalmanFilter, fx, f_jacobian, z, hx, h_jacobian) -> None:
@@ -71,7 +98,7 @@ def finite_difference_jacobian(func, x: np.ndarray, steps: np.ndarray) -> np.nda
     """d func / dx by central differences with per-component ``steps``."""
     x = np.asarray(x, dtype=float).ravel()
     cols = []
-    for j, h in enumerate(steps):
+    for j, h in enumerate(steps[: x.size]):
         dx = np.zeros_like(x)
         dx[j] = h
         cols.append((np.asarray(func(x + dx)).ravel() - np.asarray(func(x - dx)).ravel()) / (2 * h))
@@ -89,19 +116,23 @@ def _inside(x: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class PassModel:
-    """Nominal physics of one pass of a scenario, tabulated on the simulator.
+    """Nominal physics of one pass of a job, tabulated on the simulator.
 
-    clock_rate : wear-clock advance per second of engaged cutting at rate multiplier 1
+    clock_rate : wear-clock advance per second of engaged cutting at rate multiplier 1 and s = 1
+    clock_slope : d ln(clock rate) / d s (the wear-land stress scales with the strength)
     coefficients : (2, (MODEL_DEGREE + 1) * 2) fit of z = [mean torque, tooth amplitude]
         on the basis (u^i, s u^i), u = VB / vb_limit, with VB the wear at the pass's end
     vb_limit : [m]
     residual_std : spread of the simulated passes about the fit, per feature [N m]
+    referenced : z[0] is the in-cut mean less the air-cut mean of the pass
     """
 
     clock_rate: float
     coefficients: np.ndarray
     vb_limit: float
     residual_std: tuple[float, float]
+    clock_slope: float = 0.0
+    referenced: bool = False
 
     @staticmethod
     def basis(vb: float, strength: float) -> np.ndarray:
@@ -112,95 +143,408 @@ class PassModel:
         """Predicted [mean torque, tooth amplitude] [N m] at VB [m] and strength factor s."""
         return self.coefficients @ self.basis(vb / self.vb_limit, strength)
 
+    def rate(self, strength: float) -> float:
+        """Clock rate [m/s] per engaged second at strength s (k = 1)."""
+        return self.clock_rate * max(1.0 + self.clock_slope * (strength - 1.0), K_FLOOR)
 
-def measured(observation: np.ndarray) -> np.ndarray:
-    """The EKF's measurement from a CNCMill-v0 feature observation."""
+
+def measured(observation: np.ndarray, referenced: bool = False) -> np.ndarray:
+    """The filter's measurement from a CNCMill-v0 feature observation: [mean in-cut torque
+    (less the part's air-cut mean when ``referenced``), sqrt(tooth-passing energy)]."""
     obs = np.asarray(observation, dtype=float)
-    return np.array([obs[TORQUE_MEAN_FEATURE], np.sqrt(max(obs[TOOTH_ENERGY_FEATURE], 0.0))])
+    torque = obs[TORQUE_MEAN_FEATURE] - (obs[TORQUE_AIR_FEATURE] if referenced else 0.0)
+    return np.array([torque, np.sqrt(max(obs[TOOTH_ENERGY_FEATURE], 0.0))])
 
 
-@lru_cache(maxsize=16)
-def calibrate_pass_model(scenario: Scenario) -> PassModel:
-    """Simulate ``CALIBRATION_PASSES`` nominal, noise-free passes of ``scenario`` for a grid
-    of initial wear and material strength (one batched simulator) and fit the ``PassModel``.
+@lru_cache(maxsize=256)
+def calibrate_pass_model(scenario: Scenario, referenced: bool = False, tool: ToolDraws = ToolDraws(),
+                         strength_range: tuple[float, float] | None = None, job: int = 0,
+                         grid: tuple[int, int, int] = (CALIBRATION_VB_POINTS, CALIBRATION_S_POINTS,
+                                                       CALIBRATION_PASSES)) -> PassModel:
+    """Simulate ``passes`` noise-free passes of job ``job`` of ``scenario`` for a grid of
+    ``vb_points`` initial wears and ``s_points`` strengths (``grid``; one batched simulator,
+    the env's own recipe ``scenarios.build_simulator``, every machine kept on the job) and
+    fit the ``PassModel``.
 
+    Without ``tool`` or ``strength_range``: the nominal tool, strengths over the scenario's
+    published strength spread, applied to the material (cnc-gym 0.1's filter). With them
+    (the honest and the clairvoyant filters): the strength is the blank's
+    (``MachineState.strength``: every cutting and edge coefficient and the wear-land stress,
+    as ``realism.MaterialBatches`` does) over ``strength_range``, on a tool with the draws
+    ``tool`` (runout, edge factors, wear shape; nominal ones for the honest filter).
     Successive passes start at other spindle angles (as in an episode), so the fit averages
     the entry/exit phase and its residual spread is the pass-to-pass model error.
     """
     from cnc_gym.materials import get_tool
 
-    tool = get_tool(scenario.tool)
-    spread = scenario.randomization.strength_spread
-    vb_grid = np.linspace(0.0, CALIBRATION_VB_MAX, CALIBRATION_VB_POINTS) * tool.vb_limit
-    s_grid = np.linspace(1 - spread, 1 + spread, CALIBRATION_S_POINTS) if spread > 0 else np.array([1.0])
+    vb_points, s_points, passes = grid
+    jobs = scenario.job_scenarios()
+    if not 0 <= job < len(jobs):
+        raise ValueError(f"job must index one of scenario {scenario.name!r}'s {len(jobs)} jobs, got {job!r}")
+    limit = get_tool(scenario.tool).vb_limit
+    blank = strength_range is not None
+    if blank:
+        lo, hi = strength_range
+    else:
+        spread = scenario.randomization.strength_spread
+        lo, hi = 1 - spread, 1 + spread
+    s_grid = np.linspace(lo, hi, s_points) if hi > lo else np.array([lo])
+    vb_grid = np.linspace(0.0, CALIBRATION_VB_MAX, vb_points) * limit
     cases = [(vb, s) for s in s_grid for vb in vb_grid]
     strength = np.array([s for _, s in cases])
     n = len(cases)
-    law = scenario.wear_law()
-    sim = build_simulator(scenario, [episode(scenario, strength=s, initial_vb=vb, noise=0.0) for vb, s in cases])
+    if blank:
+        episodes = [episode(scenario, initial_vb=vb, noise=0.0, tool=tool) for vb, _ in cases]
+    else:
+        episodes = [episode(scenario, strength=s, initial_vb=vb, noise=0.0, tool=tool) for vb, s in cases]
+    sim = build_simulator(scenario, [replace(p, job=job) for p in episodes])
+    if blank:
+        sim.state.strength[:] = strength
+    law = episodes[0].wear_law
+    part = jobs[job].part()
     rngs = [np.random.default_rng(0) for _ in range(n)]
     rates, rows, design = [], [], []
-    for _ in range(CALIBRATION_PASSES):
+    for _ in range(passes):
+        sim.state.job[:] = job  # the mix would draw the next part's job
         clock_before, time_before = law.clock(sim.vb.copy()), sim.cut_time.copy()
         res = sim.run_pass(rngs)
         rates.append((law.clock(sim.vb) - clock_before) / (sim.cut_time - time_before))
-        feats = pass_features(res, np.arange(n), scenario.part(), sim.cut_time, scenario.sample_rate)
-        rows.append(np.column_stack([feats[:, TORQUE_MEAN_FEATURE], np.sqrt(feats[:, TOOTH_ENERGY_FEATURE])]))
-        design.append(PassModel.basis(sim.vb / tool.vb_limit, strength))
+        feats = pass_features(res, np.arange(n), part, sim.cut_time, scenario.sample_rate)
+        torque = feats[:, TORQUE_MEAN_FEATURE] - (feats[:, TORQUE_AIR_FEATURE] if referenced else 0.0)
+        rows.append(np.column_stack([torque, np.sqrt(feats[:, TOOTH_ENERGY_FEATURE])]))
+        design.append(PassModel.basis(sim.vb / limit, strength))
     z, design = np.concatenate(rows), np.concatenate(design)
     coefficients, *_ = np.linalg.lstsq(design, z, rcond=None)
     residual = design @ coefficients - z
     coefficients = coefficients.T.copy()
-    coefficients.setflags(write=False)  # shared by every filter of the scenario (lru_cache)
-    return PassModel(float(np.median(rates)), coefficients, float(tool.vb_limit),
-                     tuple(float(v) for v in residual.std(axis=0)))
+    coefficients.setflags(write=False)  # shared by every filter of the job (lru_cache)
+    rate = np.median(np.array(rates), axis=0)  # per machine, over the passes
+    slope = 0.0
+    if blank and s_grid.size > 1:  # ln rate linear in s, at the nominal strength
+        fit = np.polyfit(strength, np.log(rate), 1)
+        slope = float(fit[0])
+        clock_rate = float(np.exp(np.polyval(fit, 1.0)))
+    else:
+        clock_rate = float(np.median(rate))
+    return PassModel(clock_rate, coefficients, float(limit), tuple(float(v) for v in residual.std(axis=0)),
+                     slope, referenced)
 
+
+# --------------------------------------------------------------------------- what the filter knows
+
+@dataclass(frozen=True)
+class FilterSettings:
+    """What the filter models, from nominal knowledge (``v1``, ``nominal``) -- frozen numbers.
+
+    referenced : measure the in-cut torque against the part's air-cut level
+    per_job : one pass model per job of the mix (else the scenario's first job)
+    blank_strength : calibrate the strength on the blank (every coefficient) as material
+        batches vary it (else on the material's k_c1.1, cnc-gym 0.1)
+    vb0_max : new tool's VB ~ U(0, vb0_max) [m]
+    rate_std, strength_std : prior std of k and s
+    strength_range : (low, high) of s the pass model is calibrated over
+    edge_std : prior std of the tool's K_tc and K_te factors (states e_c, e_e; 0: not modelled)
+    shape_std : (break-in, acceleration) log-std of the wear curve's shape (states g_b, g_a,
+        N(0, 1) each, through ``ShapeModes``; 0: not modelled)
+    strength_walk : per-pass std of s's random walk (material batches change)
+    part_strength_std : white blank-to-blank std of s (enters R through dh/ds)
+    chip_hazard, chip_mean_square : the published chipping hazard and E[jump^2] [m^2] (VB's
+        process noise p(VB / VB_lim) E[j^2]; ``None``: no chipping)
+    noise_floor : floor of R's std per feature [N m]
+    process_std : base process noise per pass [VB m, k, s]
+    relative_noise : floor of R's std as a share of each predicted feature (the shop's sensor
+        chain: drift within a pass, outliers, dropouts, the friction's change with the
+        speed drop in the cut -- ``RELATIVE_NOISE``)
+    """
+
+    referenced: bool
+    per_job: bool
+    blank_strength: bool
+    vb0_max: float
+    rate_std: float
+    strength_std: float
+    strength_range: tuple[float, float]
+    edge_std: float = 0.0
+    shape_std: tuple[float, float] = (0.0, 0.0)
+    strength_walk: float = 0.0
+    part_strength_std: float = 0.0
+    chip_hazard: EdgeHazard | None = None
+    chip_mean_square: float = 0.0
+    noise_floor: tuple[float, float] = (TORQUE_STD, AMPLITUDE_STD)
+    process_std: tuple[float, float, float] = tuple(PROCESS_STD)
+    relative_noise: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("vb0_max", "rate_std", "strength_std", "edge_std", "strength_walk", "part_strength_std",
+                     "chip_mean_square", "relative_noise"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not np.isfinite(value) or value < 0:
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        if len(self.shape_std) != 2 or any(not np.isfinite(v) or v < 0 for v in self.shape_std):
+            raise ValueError(f"shape_std must be two numbers >= 0, got {self.shape_std!r}")
+        for name in ("noise_floor", "process_std"):
+            if any(not np.isfinite(v) or v <= 0 for v in getattr(self, name)):
+                raise ValueError(f"{name} must hold positive numbers, got {getattr(self, name)!r}")
+
+    @classmethod
+    def v1(cls, context: EstimatorContext, torque_std: float = TORQUE_STD,
+           amplitude_std: float = AMPLITUDE_STD) -> "FilterSettings":
+        """cnc-gym 0.1's filter: the scenario's randomisation only (k, s, VB0 spreads)."""
+        rnd = context.scenario.randomization
+        spread = rnd.strength_spread
+        return cls(False, False, False, rnd.initial_vb_max, 2 * rnd.wear_rate_spread / np.sqrt(12),
+                   2 * spread / np.sqrt(12), (1 - spread, 1 + spread), noise_floor=(torque_std, amplitude_std))
+
+    @classmethod
+    def nominal(cls, context: EstimatorContext, torque_std: float = TORQUE_STD,
+                amplitude_std: float = AMPLITUDE_STD) -> "FilterSettings":
+        """The honest filter: every published spread of ``context.realism`` covered
+        (docs/model.md sec. 9.1). Uniform U(a, b) spreads enter as std (b - a) / sqrt(12)."""
+        rnd, real = context.scenario.randomization, context.realism
+        var_s = (2 * rnd.strength_spread) ** 2 / 12
+        walk = part = 0.0
+        if real.material.enabled:
+            lo, hi = real.material.batch_range
+            var_batch = (hi - lo) ** 2 / 12
+            var_s += var_batch
+            walk = np.sqrt(2 * var_batch / real.material.batch_parts)  # a new batch's jump, spread over its parts
+            part = 2 * real.material.part_spread / np.sqrt(12)
+        if real.sensors.enabled:
+            var_s += real.sensors.gain_std**2  # a torque-sensor gain acts as a strength
+        if real.thermal.enabled:  # k_t falls as the spindle warms: a gain 1 / (1 + c_k dT) <= rise_max c_k
+            var_s += (abs(real.thermal.kt_per_kelvin) * real.thermal.rise_range[1]) ** 2 / 12
+        s_std = float(np.sqrt(var_s))
+        shape = (real.wear_shape.break_in_std, real.wear_shape.accel_std) if real.wear_shape.enabled else (0.0, 0.0)
+        chip_hazard, chip_ms = None, 0.0
+        if real.chipping.enabled:
+            lo, hi = real.chipping.jump_range
+            chip_hazard, chip_ms = real.chipping.hazard, (lo * lo + lo * hi + hi * hi) / 3  # E[j^2] of U(lo, hi)
+        edge = real.edge_spread.std if real.edge_spread.enabled else 0.0
+        return cls(True, True, True, rnd.initial_vb_max, 2 * rnd.wear_rate_spread / np.sqrt(12), s_std,
+                   (max(1 - 3 * s_std, 0.5), 1 + 3 * s_std), edge, tuple(shape), float(walk), float(part),
+                   chip_hazard, chip_ms, noise_floor=(torque_std, amplitude_std),
+                   relative_noise=RELATIVE_NOISE if real.sensors.enabled else 0.0)
+
+
+#: Relative step of the edge-factor calibrations (K_tc, K_te x (1 + EDGE_STEP)).
+EDGE_STEP = 0.07
+#: Clock fractions of the shape modes' tables (past 1: a tool kept beyond its life).
+SHAPE_GRID = 1.5 * np.linspace(0.0, 1.0, 601) ** 2  # dense near 0: a break-in can be over in 1 % of a life
+
+
+@lru_cache(maxsize=64)
+def edge_models(scenario: Scenario, strength_range: tuple[float, float], job: int = 0) -> tuple[PassModel, PassModel]:
+    """Pass models of a nominal tool with K_tc, then K_te, x (1 + ``EDGE_STEP``): their
+    difference to the nominal model is dh/de_c, dh/de_e (the torque's response to a tool's
+    edge factors; K_rc and K_re act radially and leave the spindle torque alone)."""
+    step = 1.0 + EDGE_STEP
+    return tuple(calibrate_pass_model(scenario, True, ToolDraws(edge_factors=e), strength_range, job)
+                 for e in ((step, 1.0, 1.0, 1.0), (1.0, 1.0, step, 1.0)))
+
+
+@dataclass(frozen=True)
+class ShapeModes:
+    """VB's response to the wear curve's shape: u_b(phi), u_a(phi) [m] at the clock fraction
+    phi = Phi^-1(VB) / H of the nominal law, the half-difference of the laws with the
+    break-in (acceleration) gains x exp(+-sigma) (``WearLaw.with_shape``) at the same clock
+    fraction (their lives to VB_lim are equal). A tool's VB = Phi(tau) + g_b u_b + g_a u_a,
+    g ~ N(0, 1): the first-order effect of the published shape spread."""
+
+    grid: np.ndarray
+    modes: np.ndarray  # (2, grid)
+
+    def __call__(self, phi: float) -> np.ndarray:
+        return np.array([np.interp(phi, self.grid, m) for m in self.modes])
+
+
+@lru_cache(maxsize=32)
+def shape_modes(law, break_in_std: float, accel_std: float) -> ShapeModes:
+    modes = []
+    for factors in (((np.exp(break_in_std), 1.0), (np.exp(-break_in_std), 1.0)),
+                    ((1.0, np.exp(accel_std)), (1.0, np.exp(-accel_std)))):
+        hi, lo = (law.with_shape(*f) for f in factors)
+        modes.append(0.5 * (hi.vb_at_clock(SHAPE_GRID * hi.clock_to_limit) - lo.vb_at_clock(SHAPE_GRID * lo.clock_to_limit)))
+    return ShapeModes(SHAPE_GRID, np.array(modes))
+
+
+@dataclass(frozen=True)
+class ToolTruth:
+    """Every draw of one tool life (the clairvoyant's knowledge, from the env's ``info``):
+    the tool's (rate multiplier, initial VB, wear shape, runout, edge factors, thermal
+    rise), the torque sensor's gain, and per pass t = 1..T the blank's strength (the
+    episode's strength factor x the part's), the spindle's temperature rise and the job."""
+
+    rate_multiplier: float
+    initial_vb: float
+    tool: ToolDraws
+    torque_gain: float
+    kt_per_kelvin: float
+    strength: np.ndarray = field(repr=False)  # (T,)
+    spindle_rise: np.ndarray = field(repr=False)  # (T,) K at the pass's end
+    job: np.ndarray = field(repr=False)  # (T,)
+
+    @classmethod
+    def from_draws(cls, draws: dict, context: EstimatorContext) -> "ToolTruth":
+        """From a recorded life's draws (``agents.episodes.ToolLife.draws``: the env's
+        ``info["scenario"]`` over the life) and the context's published k_t drift."""
+        gain = draws["sensor_gain"]
+        torque_gain = 1.0 if gain is None or np.size(gain) == 0 else float(np.ravel(gain)[0])
+        tool = ToolDraws(runout=(float(draws["runout_offset"]), float(draws["runout_phase"])),
+                         edge_factors=tuple(float(v) for v in draws["edge_factors"]),
+                         wear_shape=tuple(float(v) for v in draws["wear_shape"]))
+        thermal = context.realism.thermal
+        return cls(float(draws["rate_multiplier"]), float(draws["initial_vb"]), tool, torque_gain,
+                   thermal.kt_per_kelvin if thermal.enabled else 0.0,
+                   float(draws["strength_factor"]) * np.asarray(draws["part_strength"], dtype=float),
+                   np.asarray(draws["spindle_rise"], dtype=float), np.asarray(draws["job"], dtype=int))
+
+
+# --------------------------------------------------------------------------- the filter
 
 class WearEKF:
     """EKF estimator with the baselines' interface (reset / update / estimate).
 
-    Prior of a new tool: the scenario's randomisation (known spreads): VB ~ U(0, VB0_max),
-    k ~ U(1 -+ wear_rate_spread), s ~ U(1 -+ strength_spread), as Gaussians of the same
-    mean and variance.
+    State x = [VB_n, k, s, e_c, e_e, g_b, g_a] (``STATES``): VB_n the wear on the nominal
+    curve's clock, k the wear-rate multiplier, s the strength, e_c and e_e the tool's K_tc
+    and K_te factors less 1, g_b and g_a its wear-shape deviates. The tool's VB is
+    VB_n + g_b u_b(phi) + g_a u_a(phi) (``ShapeModes``). States a setting does not model keep
+    a told (zero) value.
+
+    ``settings``: a ``FilterSettings``, or a function of the context that makes one (default
+    ``FilterSettings.nominal``: the honest filter; ``FilterSettings.v1``: cnc-gym 0.1's).
+    Prior of a new tool: VB ~ U(0, VB0_max), k ~ 1 +- rate_std, s ~ 1 +- strength_std,
+    e ~ 0 +- edge_std, g ~ N(0, 1), as Gaussians of the same mean and variance.
     """
 
-    def __init__(self, torque_std: float = TORQUE_STD, amplitude_std: float = AMPLITUDE_STD) -> None:
+    def __init__(self, torque_std: float = TORQUE_STD, amplitude_std: float = AMPLITUDE_STD,
+                 settings=FilterSettings.nominal) -> None:
         for name, value in (("torque_std", torque_std), ("amplitude_std", amplitude_std)):
             if not np.isfinite(value) or value <= 0:
                 raise ValueError(f"{name} must be a positive number [N m], got {value!r}")
+        if not (isinstance(settings, FilterSettings) or callable(settings)):
+            raise ValueError(f"settings must be a FilterSettings or a function of the context, got {settings!r}")
         self.noise_floor = np.array([torque_std, amplitude_std])
+        self._settings = settings
         self.context: EstimatorContext | None = None
+
+    @classmethod
+    def v1(cls, **kwargs) -> "WearEKF":
+        """cnc-gym 0.1's filter (``ekf_v1``)."""
+        return cls(settings=FilterSettings.v1, **kwargs)
+
+    # ------------------------------------------------------------------ set-up
+    def _settings_for(self, context: EstimatorContext) -> FilterSettings:
+        if isinstance(self._settings, FilterSettings):
+            return self._settings
+        return self._settings(context, *self.noise_floor)
+
+    def _calibrate(self, context: EstimatorContext, settings: FilterSettings, tool: ToolDraws = ToolDraws(),
+                   grid: tuple[int, int, int] = (CALIBRATION_VB_POINTS, CALIBRATION_S_POINTS, CALIBRATION_PASSES)) -> None:
+        """The pass models (and edge responses) of every job the filter tells apart."""
+        sc = context.scenario
+        jobs = range(len(context.jobs) if settings.per_job else 1)
+        if settings.blank_strength:
+            self.models = [calibrate_pass_model(sc, settings.referenced, tool, settings.strength_range, j, grid)
+                           for j in jobs]
+        else:
+            self.models = [calibrate_pass_model(sc, job=j) for j in jobs]
+        self.edges = [edge_models(sc, settings.strength_range, j) for j in jobs] if settings.edge_std > 0 else None
+        self.model = self.models[0]
 
     def reset(self, context: EstimatorContext) -> None:
         if context.scenario is None:
             raise ValueError("WearEKF needs the context's nominal scenario (EstimatorContext.from_scenario)")
         self.context = context
-        self.model = calibrate_pass_model(context.scenario)
-        rnd = context.scenario.randomization
-        self.kf = ExtendedKalmanFilter(dim_x=3, dim_z=2)
-        self.kf.x = np.array([rnd.initial_vb_max / 2, 1.0, 1.0])
-        self.kf.P = np.diag([rnd.initial_vb_max**2 / 12 + 1e-14, (2 * rnd.wear_rate_spread) ** 2 / 12 + 1e-8,
-                             (2 * rnd.strength_spread) ** 2 / 12 + 1e-8])
-        self.kf.Q = np.diag(PROCESS_STD**2)
-        self.kf.R = np.diag(np.maximum(self.noise_floor, self.model.residual_std) ** 2)
+        self.settings = st = self._settings_for(context)
+        self._calibrate(context, st)
+        self._shape_law = context.wear_law
+        g = st.shape_std
+        self.shapes = shape_modes(context.wear_law, *g) if max(g) > 0 else None
+        told = TOLD_VARIANCE
+        self._init_filter(np.array([st.vb0_max / 2, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0]),
+                          np.array([st.vb0_max**2 / 12 + 1e-14, st.rate_std**2 + 1e-8, st.strength_std**2 + 1e-8,
+                                    max(st.edge_std**2, told), max(st.edge_std**2, told),
+                                    1.0 if g[0] > 0 else told, 1.0 if g[1] > 0 else told]))
+
+    def _init_filter(self, x0: np.ndarray, var0: np.ndarray) -> None:
+        st = self.settings
+        self.kf = ExtendedKalmanFilter(dim_x=len(STATES), dim_z=2)
+        self.kf.x = x0.astype(float)
+        self.kf.P = np.diag(var0)
+        self._q = np.zeros(len(STATES))
+        self._q[:3] = np.asarray(st.process_std) ** 2
+        self._q[2] += st.strength_walk**2
+        self.kf.Q = np.diag(self._q)
         self._time = 0.0
         self._pass_time = 0.0
+        self._job = 0
 
     # ------------------------------------------------------------------ models
+    def _law(self):
+        """The law of the filter's clock (the nominal one; the clairvoyant's is the tool's)."""
+        return self._shape_law
+
+    def _rate(self, x) -> float:
+        return self.models[self._job].rate(float(x[2]))
+
     def _fx(self, x, dt):
-        law = self.context.wear_law
+        law = self._law()
         vb = max(float(x[0]), 0.0)
         k = max(float(x[1]), K_FLOOR)
-        new_vb = float(law.vb_at_clock(law.clock(vb) + k * self.model.clock_rate * dt))
-        return np.array([new_vb, x[1], x[2]])
+        out = np.array(x, dtype=float)
+        out[0] = float(law.vb_at_clock(law.clock(vb) + k * self._rate(x) * dt))
+        return out
+
+    def vb_of(self, x) -> float:
+        """The tool's VB [m] in state x: VB_n plus the shape modes' share."""
+        vb = max(float(x[0]), 0.0)
+        if self.shapes is not None:
+            law = self._law()
+            vb += float(self.shapes(float(law.clock(vb)) / law.clock_to_limit) @ np.asarray(x[5:7], dtype=float))
+        return max(vb, 0.0)
+
+    def _gain(self) -> float:
+        """Known gain of the torque channel (1: the nominal filters know none)."""
+        return 1.0
 
     def _hx(self, x):
-        return self.model.features(max(float(x[0]), 0.0), float(x[2]))
+        vb, strength = self.vb_of(x), float(x[2])
+        z = self.models[self._job].features(vb, strength)
+        if self.edges is not None:
+            base = z.copy()
+            for e, model in zip(x[3:5], self.edges[self._job]):
+                z = z + float(e) / EDGE_STEP * (model.features(vb, strength) - base)
+        return self._gain() * z
 
     def _H(self, x):
         return finite_difference_jacobian(self._hx, _inside(x), FD_STEP)
 
+    def _noise(self, x, dt):
+        """Q and R of this pass: the base terms plus the published spreads (``settings``)."""
+        st = self.settings
+        q = self._q.copy()
+        if st.chip_hazard is not None:
+            q[0] += float(st.chip_hazard.probability(self.vb_of(x) / self.context.vb_limit)) * st.chip_mean_square
+        R = self._measurement_noise(x)
+        if st.part_strength_std > 0:
+            ds = finite_difference_jacobian(self._hx, _inside(x), FD_STEP)[:, 2]
+            R = R + np.outer(ds, ds) * st.part_strength_std**2
+        return np.diag(q), R
+
+    def _measurement_noise(self, x) -> np.ndarray:
+        """R's diagonal: the largest of the noise floor, the pass model's residual spread and
+        ``relative_noise`` x the predicted features."""
+        st, model = self.settings, self.models[self._job]
+        std = np.maximum(np.asarray(st.noise_floor), model.residual_std)
+        if st.relative_noise > 0:
+            std = np.maximum(std, st.relative_noise * np.abs(self._hx(x)))
+        return np.diag(std**2)
+
     # ------------------------------------------------------------------ interface
+    def _before(self, obs: np.ndarray) -> None:
+        """Per-pass knowledge before the update (the job; the clairvoyant's draws)."""
+        self._job = self.context.job_of(obs) if self.settings.per_job else 0
+
     def update(self, observation) -> None:
         if self.context is None:
             raise RuntimeError("call reset(context) before update()")
@@ -209,20 +553,49 @@ class WearEKF:
         dt = max(cut_time - self._time, 0.0)
         self._pass_time = max(dt, self._pass_time)
         self._time = cut_time
-        predict_update(self.kf, lambda x: self._fx(x, dt),
-                       lambda x: finite_difference_jacobian(lambda y: self._fx(y, dt), _inside(x), FD_STEP),
-                       measured(obs), self._hx, self._H)
+        self._before(obs)
+        self.kf.Q, self.kf.R = self._noise(self.kf.x, dt)
+        fx = lambda x: self._fx(x, dt)  # noqa: E731
+        f_jacobian = lambda x: finite_difference_jacobian(lambda y: self._fx(y, dt), _inside(x), FD_STEP)  # noqa: E731
+        z = measured(obs, self.settings.referenced)
+        self.chipped = self._chip_gate(fx, f_jacobian, z)
+        if self.chipped:  # the measurement says a chip: the jump's variance in this pass's Q
+            self.kf.Q = self.kf.Q.copy()
+            self.kf.Q[0, 0] += self.settings.chip_mean_square
+        predict_update(self.kf, fx, f_jacobian, z, self._hx, self._H)
         self.kf.x[0] = max(self.kf.x[0], 0.0)  # VB never negative
         self.kf.x[1] = max(self.kf.x[1], K_FLOOR)  # a wear rate stays positive (the clock needs k > 0)
+
+    def _chip_gate(self, fx, f_jacobian, z) -> bool:
+        """A chip is a jump, not the Gaussian trickle of its hazard in Q: when the chipping
+        hazard is published and the predicted measurement's normalised innovation
+        y^T S^-1 y exceeds ``CHIP_GATE`` (chi-square, 2 dof, p = 1e-4), the pass is taken to
+        have chipped (Willsky & Jones 1976: a jump detected on the innovation, handled by
+        widening the process noise of that step)."""
+        st = self.settings
+        if st.chip_hazard is None or st.chip_mean_square <= 0:
+            return False
+        F = f_jacobian(self.kf.x)
+        x = fx(self.kf.x)
+        P = F @ self.kf.P @ F.T + self.kf.Q
+        H = self._H(x)
+        S = H @ P @ H.T + self.kf.R
+        y = z - self._hx(x)
+        return bool(y @ np.linalg.solve(S, y) > CHIP_GATE)
+
+    def vb_variance(self) -> float:
+        """Var(VB) [m^2] of the state: J P J^T, J = d vb_of / dx."""
+        J = finite_difference_jacobian(lambda y: np.array([self.vb_of(y)]), _inside(self.kf.x), FD_STEP)[0]
+        return float(max(J @ self.kf.P @ J, 0.0))
 
     def estimate(self) -> Estimate:
         c = self.context
         if c is None:
             raise RuntimeError("call reset(context) before estimate()")
-        vb, k = float(self.kf.x[0]), max(float(self.kf.x[1]), K_FLOOR)
+        vb, k = self.vb_of(self.kf.x), max(float(self.kf.x[1]), K_FLOOR)
         soh = 1.0 - vb / c.vb_limit
-        soh_std = float(np.sqrt(max(self.kf.P[0, 0], 0.0) + self.model_vb_variance())) / c.vb_limit
-        rul = self._rul(vb, k)
+        soh_std = float(np.sqrt(self.vb_variance() + self.model_vb_variance())) / c.vb_limit
+        rul = self._rul(float(self.kf.x[0]), k)
         rul_passes = rul / self._pass_time if self._pass_time > 0 else float("inf")
         return Estimate(soh, soh_std, vb, rul_passes, rul)
 
@@ -232,16 +605,19 @@ class WearEKF:
         (every calibration machine runs the same phase sequence), standard error
         residual_std / sqrt(CALIBRATION_PASSES) per feature; mapped to VB as if VB and s were
         solved from those two features: (H^T R_c^-1 H)^-1 [0, 0], H = dh/d(VB, s). The
-        reported SOH spread adds it to P[0, 0]."""
+        reported SOH spread adds it to the state's."""
+        model = self.models[self._job]
         H = self._H(self.kf.x)[:, [0, 2]]
-        info = H.T @ np.linalg.inv(self.kf.R / CALIBRATION_PASSES) @ H
+        R = np.diag(np.maximum(self.settings.noise_floor, model.residual_std) ** 2)  # the fit's own spread
+        info = H.T @ np.linalg.inv(R / CALIBRATION_PASSES) @ H
         return float(np.linalg.inv(info)[0, 0])
 
-    def _rul(self, vb: float, k: float) -> float:
-        """Engaged seconds from VB to the limit at multiplier k."""
-        law = self.context.wear_law
-        remaining = law.clock(self.context.vb_limit) - law.clock(min(vb, self.context.vb_limit))
-        return max(float(remaining / (k * self.model.clock_rate)), 0.0)
+    def _rul(self, vb_n: float, k: float) -> float:
+        """Engaged seconds from the state's clock to the limit's at multiplier k (the last
+        job's rate; the shape modes vanish at VB_lim: every shape has the same life)."""
+        law = self._law()
+        remaining = law.clock(self.context.vb_limit) - law.clock(min(vb_n, self.context.vb_limit))
+        return max(float(remaining / (k * self._rate(self.kf.x))), 0.0)
 
     def rul_interval(self, level_z: float = Z_90) -> tuple[float, float]:
         """RUL [s of engaged cutting] at k -+ z sigma_k (a faster-wearing tool has the shorter
@@ -256,3 +632,56 @@ class WearEKF:
             return float("inf"), float("inf")
         low, high = self.rul_interval(level_z)
         return low / self._pass_time, high / self._pass_time
+
+
+class ClairvoyantEKF(WearEKF):
+    """The reference floor: ``WearEKF`` told every draw of the tool, part and sensor chain
+    (``ToolTruth``). Its pass models are calibrated on this tool (its runout and edge
+    factors; strengths over its blanks' range), its clock runs the tool's own wear law (its
+    shape) at its multiplier from its initial wear, the blank's strength and the spindle's
+    k_t drift of each pass are set, the torque gain divided out. Left unknown: the sensor
+    noise, outliers and drift walk (the air-cut reference cancels the walk), the chips (the
+    published hazard stays in its process noise) and the pass-to-pass phase.
+
+    ``reset(context, truth=...)`` -- the benchmark hands it the recorded draws; nothing else
+    gets them.
+    """
+
+    def __init__(self, torque_std: float = TORQUE_STD, amplitude_std: float = AMPLITUDE_STD) -> None:
+        super().__init__(torque_std, amplitude_std, FilterSettings.nominal)
+
+    def reset(self, context: EstimatorContext, truth: ToolTruth | None = None) -> None:
+        if not isinstance(truth, ToolTruth):
+            raise ValueError(f"ClairvoyantEKF needs the tool's draws (truth=ToolTruth(...)), got {truth!r}")
+        if context.scenario is None:
+            raise ValueError("ClairvoyantEKF needs the context's nominal scenario (EstimatorContext.from_scenario)")
+        self.context = context
+        self.truth = truth
+        base = FilterSettings.nominal(context, *self.noise_floor)
+        lo, hi = float(np.min(truth.strength)), float(np.max(truth.strength))
+        pad = max(0.02 * (hi + lo) / 2, (hi - lo) * 0.1)
+        # told: no strength walk, no blank spread, no edge or shape states (its own tool and law)
+        self.settings = replace(base, strength_walk=0.0, part_strength_std=0.0, edge_std=0.0, shape_std=(0.0, 0.0),
+                                strength_range=(round(lo - pad, 6), round(hi + pad, 6)))
+        self._calibrate(context, self.settings, truth.tool, CLAIRVOYANT_GRID)
+        law = context.wear_law
+        self._shape_law = law if truth.tool.wear_shape == (1.0, 1.0) else law.with_shape(*truth.tool.wear_shape)
+        self.shapes = None
+        self._pass = 0
+        told = TOLD_VARIANCE
+        self._init_filter(np.array([truth.initial_vb, truth.rate_multiplier, float(truth.strength[0]), 0, 0, 0, 0]),
+                          np.array([told * 1e-6, told, told, told, told, told, told]))
+        self._q[1:] = 0.0
+
+    def _gain(self) -> float:
+        """The torque sensor's gain / the k_t drift of the spindle's rise during the pass
+        (its value at the previous pass's end: the simulator warms the spindle after a pass)."""
+        t = min(self._pass, self.truth.spindle_rise.size) - 2
+        rise = float(self.truth.spindle_rise[t]) if t >= 0 else 0.0
+        return self.truth.torque_gain / (1.0 + self.truth.kt_per_kelvin * rise)
+
+    def _before(self, obs: np.ndarray) -> None:
+        t = min(self._pass, self.truth.strength.size - 1)
+        self._job = int(self.truth.job[t])
+        self.kf.x[2] = float(self.truth.strength[t])  # the blank's strength, told
+        self._pass += 1

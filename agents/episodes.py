@@ -31,6 +31,10 @@ from cnc_gym.materials import get_tool
 from cnc_gym.scenarios import get_scenario
 
 
+#: The tool-level draws of ``info["scenario"]`` a ToolLife keeps, and the per-pass ones.
+TOOL_DRAWS = ("rate_multiplier", "strength_factor", "initial_vb", "noise_scale", "runout_offset", "runout_phase",
+              "edge_factors", "wear_shape", "thermal_rise", "thermal_tau", "sensor_gain", "sensor_offset")
+PASS_DRAWS = ("part_strength", "batch_strength", "spindle_rise", "chips", "job")
 #: Headroom of a replay env's bounds over its recorded observations (share of their magnitude).
 REPLAY_BOUND_MARGIN = 0.1
 
@@ -46,6 +50,9 @@ class ToolLife:
     soh: np.ndarray  # (T + 1,)
     vb_limit: float
     rate_multiplier: float
+    #: Every draw of the life, for the clairvoyant reference only (never an estimator's input):
+    #: the tool's (``TOOL_DRAWS``) as recorded at reset, and per pass t = 1..T (``PASS_DRAWS``).
+    draws: dict | None = None
 
     def __post_init__(self) -> None:
         obs = np.asarray(self.observations)
@@ -97,6 +104,8 @@ class ToolSet:
                   "rate_multiplier": np.array([t.rate_multiplier for t in self.tools])}
         for k, t in enumerate(self.tools):
             arrays[f"obs_{k}"], arrays[f"vb_{k}"], arrays[f"soh_{k}"] = t.observations, t.vb, t.soh
+            for name, value in (t.draws or {}).items():
+                arrays[f"draw_{k}_{name}"] = np.asarray([] if value is None else value, dtype=float)
         atomic_write(path, lambda handle: np.savez_compressed(handle, **arrays))
         return path
 
@@ -104,8 +113,16 @@ class ToolSet:
     def load(cls, path: str | Path) -> "ToolSet":
         with np.load(Path(path), allow_pickle=False) as data:
             n = data["scenarios"].size
-            return cls([ToolLife(str(data["scenarios"][k]), data[f"obs_{k}"], data[f"vb_{k}"], data[f"soh_{k}"],
-                                 float(data["vb_limit"][k]), float(data["rate_multiplier"][k])) for k in range(n)])
+            tools = []
+            for k in range(n):
+                prefix = f"draw_{k}_"
+                draws = {key[len(prefix):]: data[key] for key in data.files if key.startswith(prefix)} or None
+                if draws is not None:
+                    draws = {name: (None if v.size == 0 and name in ("sensor_gain", "sensor_offset")
+                                    else (v.item() if v.ndim == 0 else v)) for name, v in draws.items()}
+                tools.append(ToolLife(str(data["scenarios"][k]), data[f"obs_{k}"], data[f"vb_{k}"], data[f"soh_{k}"],
+                                      float(data["vb_limit"][k]), float(data["rate_multiplier"][k]), draws))
+            return cls(tools)
 
 
 def record_tools(scenario: str, n_tools: int, seed: int, num_envs: int = 8, workers: int = 2,
@@ -153,7 +170,10 @@ def _tool_life(scenario: str, steps: list) -> ToolLife:
     vb = np.array([i["vb"] for _, i in steps])
     soh = np.array([i["soh"] for _, i in steps])
     limit = get_tool(get_scenario(scenario).tool).vb_limit
-    return ToolLife(scenario, obs, vb, soh, float(limit), float(steps[0][1]["scenario"]["rate_multiplier"]))
+    first = steps[0][1]["scenario"]
+    draws = {name: first[name] for name in TOOL_DRAWS}
+    draws.update({name: np.array([i["scenario"][name] for _, i in steps[1:]], dtype=float) for name in PASS_DRAWS})
+    return ToolLife(scenario, obs, vb, soh, float(limit), float(first["rate_multiplier"]), draws)
 
 
 def _check_tools(tools) -> ToolSet:

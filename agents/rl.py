@@ -371,6 +371,9 @@ class RLAgent:
     """A trained SB3 model with its frame-stack length, task and observation statistics; for the
     estimation task also an SOH estimator (reset / update / estimate, module docstring)."""
 
+    #: ``reset`` takes the reset observation (``first_observation=``) to build its history.
+    wants_first_observation = True
+
     def __init__(self, model: BaseAlgorithm, task: str, algo: str, n_stack: int, normalization: ObsNormalization,
                  learning_curve: Sequence[tuple[int, float]] = (), hyperparameters: dict | None = None,
                  policy_kwargs: dict | None = None, seed: int = 0) -> None:

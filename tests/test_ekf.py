@@ -133,3 +133,94 @@ def test_measurement_jacobian_at_zero_wear_is_not_halved():
     nearby = ekf._H(np.array([2e-6, 1.0, 1.0]))
     # the torque row (d torque / d VB ~ 15.7 N m/mm): a clamped x - h would halve its first entry
     np.testing.assert_allclose(at_zero[0], nearby[0], rtol=0.01)
+
+
+# --------------------------------------------------------------------------- the honest filter (issue 11)
+
+from agents.ekf import (EDGE_STEP, RELATIVE_NOISE, STATES, FilterSettings, edge_models,  # noqa: E402
+                        shape_modes)
+from cnc_gym.realism import Realism  # noqa: E402
+
+
+def test_nominal_settings_cover_the_published_spreads():
+    clean = FilterSettings.nominal(EstimatorContext.from_scenario(get_scenario("steel-slot"), "clean"))
+    shop = FilterSettings.nominal(EstimatorContext.from_scenario(get_scenario("steel-slot"), "shop"))
+    # clean: only the scenario's own randomisation (strength U(0.95, 1.05): std 0.1 / sqrt(12))
+    assert clean.strength_std == pytest.approx(0.1 / np.sqrt(12))
+    assert (clean.edge_std, clean.shape_std, clean.strength_walk, clean.chip_hazard) == (0.0, (0.0, 0.0), 0.0, None)
+    # shop: batches U(570, 720) / 645 -> walk sqrt(2 var / 50); blanks U(1 -+ 0.03) -> 0.06 / sqrt(12)
+    var_batch = ((720 - 570) / 645) ** 2 / 12
+    assert shop.strength_walk == pytest.approx(np.sqrt(2 * var_batch / 50))
+    assert shop.part_strength_std == pytest.approx(0.06 / np.sqrt(12))
+    assert shop.edge_std == 0.07 and shop.shape_std == (0.3, 0.3) and shop.relative_noise == RELATIVE_NOISE
+    lo, hi = 20e-6, 60e-6
+    assert shop.chip_mean_square == pytest.approx((lo**2 + lo * hi + hi**2) / 3)  # E[j^2] of U(lo, hi)
+    assert shop.strength_std > clean.strength_std
+    v1 = FilterSettings.v1(EstimatorContext.from_scenario(get_scenario("steel-slot"), "shop"))
+    assert not (v1.referenced or v1.per_job or v1.blank_strength) and v1.edge_std == 0.0  # 0.1's filter, unchanged
+    with pytest.raises(ValueError, match="edge_std"):
+        FilterSettings(True, True, True, 2e-5, 0.1, 0.1, (0.9, 1.1), edge_std=-1.0)
+
+
+def test_shape_modes_vanish_at_a_new_edge_and_at_the_limit():
+    law = get_scenario("steel-slot").wear_law()
+    modes = shape_modes(law, 0.3, 0.3)
+    at = lambda phi: modes(phi)  # noqa: E731
+    np.testing.assert_allclose(at(0.0), 0.0, atol=1e-12)
+    np.testing.assert_allclose(at(1.0), 0.0, atol=1e-7)  # every shape has the same Taylor life (VB_lim at phi = 1)
+    mid = at(0.5)
+    # mid-life the shape moves VB by micrometres (steel: ~12 um per sigma of the break-in gain), not millimetres
+    assert 5e-6 < abs(mid[0]) < 50e-6 and 1e-6 < abs(mid[1]) < 50e-6
+    # the mode is the half-difference of the +-sigma laws at the same clock fraction
+    hi, lo = law.with_shape(np.exp(0.3), 1.0), law.with_shape(np.exp(-0.3), 1.0)
+    assert mid[0] == pytest.approx(0.5 * float(hi.vb_at_clock(0.5 * hi.clock_to_limit) - lo.vb_at_clock(0.5 * lo.clock_to_limit)),
+                                   rel=1e-3)
+
+
+def test_edge_models_respond_as_the_coefficients_do():
+    sc = get_scenario("steel-slot")
+    base = calibrate_pass_model(sc, True, strength_range=(0.8, 1.2))
+    cutting, edge = edge_models(sc, (0.8, 1.2))
+    h0 = base.features(0.0, 1.0)
+    d_cut, d_edge = cutting.features(0.0, 1.0) - h0, edge.features(0.0, 1.0) - h0
+    # K_tc x 1.07 raises the torque and the tooth-passing amplitude ~ in proportion; K_te x 1.07
+    # raises the mean torque only (a constant force along the engaged edge, like the wear land)
+    assert 0.03 < d_cut[0] / h0[0] < EDGE_STEP and 0.03 < d_cut[1] / h0[1] < EDGE_STEP
+    assert 0.005 < d_edge[0] / h0[0] < 0.05 and abs(d_edge[1] / h0[1]) < 1e-3
+
+
+def test_job_of_recognises_each_job_of_the_mix_and_refuses_a_stranger():
+    from cnc_gym.features import conditions_vector
+
+    sc = get_scenario("job-shop")
+    ctx = EstimatorContext.from_scenario(sc, "shop")
+    for k, job in enumerate(sc.job_scenarios()):
+        assert ctx.job_of(conditions_vector(job.part(), 12.0)[0]) == k
+    stranger = conditions_vector(get_scenario("nasa-steel").part(), 0.0)[0]
+    with pytest.raises(ValueError, match="match no job"):
+        ctx.job_of(stranger)
+    assert EstimatorContext.from_scenario(get_scenario("steel-slot")).job_of(stranger) == 0  # one job: no question
+
+
+def test_honest_filter_tracks_a_shop_tool_and_v1_does_not():
+    """A shop-floor steel-slot life (every nuisance on): the honest filter's error stays within
+    a few of its own sigmas; cnc-gym 0.1's filter is off by tens of micrometres."""
+    env = gym.make("CNCMill-v0", scenario="steel-slot", realism="shop")
+    env.reset(seed=4)
+    ctx = EstimatorContext.from_scenario(get_scenario("steel-slot"), "shop")
+    honest, v1 = WearEKF(), WearEKF.v1()
+    honest.reset(ctx)
+    v1.reset(ctx)
+    errs, sig, errs_v1 = [], [], []
+    for _ in range(120):
+        obs, *_, info = env.step(np.zeros(1, np.float32))
+        for f in (honest, v1):
+            f.update(obs)
+        e = honest.estimate()
+        errs.append(e.vb - info["vb"])
+        sig.append(e.soh_std * ctx.vb_limit)
+        errs_v1.append(v1.estimate().vb - info["vb"])
+    errs, sig = np.array(errs), np.array(sig)
+    assert honest.kf.x.size == len(STATES)
+    assert np.sqrt(np.mean(errs**2)) < 12e-6 and np.mean(np.abs(errs) <= 1.645 * sig) > 0.7
+    assert np.sqrt(np.mean(np.square(errs_v1))) > 2 * np.sqrt(np.mean(errs**2))

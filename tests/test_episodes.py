@@ -108,3 +108,16 @@ def test_tool_life_refuses_an_empty_or_ragged_life():
         ToolLife("steel-slot", np.zeros((1, 20), np.float32), np.zeros(1), np.ones(1), 3e-4, 1.0)
     with pytest.raises(ValueError, match="vb"):
         ToolLife("steel-slot", np.zeros((3, 20), np.float32), np.zeros(2), np.ones(3), 3e-4, 1.0)
+
+
+def test_a_tool_set_keeps_the_draws_of_its_lives(tmp_path):
+    """The clairvoyant reference's knowledge survives a save / load (no pickle)."""
+    tools = record_tools("nasa-steel", 1, 77, num_envs=1, realism="shop")
+    life = tools[0]
+    assert life.draws["part_strength"].shape == (life.passes,) and len(life.draws["edge_factors"]) == 4
+    back = ToolSet.load(tools.save(tmp_path / "t.npz"))[0]
+    for name, value in life.draws.items():
+        if value is None:
+            assert back.draws[name] is None
+        else:
+            np.testing.assert_array_equal(np.asarray(back.draws[name], dtype=float), np.asarray(value, dtype=float))
