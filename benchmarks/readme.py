@@ -87,9 +87,13 @@ def _maintenance(d):
 
 
 def _soh(d):
-    return ("`cnc-gym benchmark` (`benchmarks/soh.py`): SOH methods, "
-            f"{len(d['seeds_completed'])} seeds, realism `{d['config'].get('realism', 'clean')}`",
-            f"tables below (generated); {d['wall_time_s'] / 60:.1f} min", "≤ 15 min")
+    tracks = d["tracks"]
+    seeds = {name: len(T["seeds_completed"]) for name, T in tracks.items()}
+    parts = ", ".join(f"{name} {T['wall_time_s'] / 60:.1f} min" for name, T in tracks.items())
+    return ("`cnc-gym benchmark` (`benchmarks/soh.py`): SOH methods, tracks "
+            + ", ".join(f"`{n}` ({k} seeds)" for n, k in seeds.items()),
+            f"tables below (generated); {d['wall_time_s'] / 60:.1f} min ({parts}; recorded lives from the cache, "
+            f"see docs/model.md sec. 9)", "≤ 20 min, both tracks")
 
 
 def _rl(d):

@@ -1,80 +1,82 @@
-"""The SOH-method benchmark: tool-wear estimation, RUL prognostics and tool maintenance.
+"""The SOH-method benchmark (v2): tool-wear estimation, RUL prognostics and tool maintenance,
+on two tracks.
 
-    cnc-gym benchmark [--quick] [--time-budget SECONDS] [--seeds 5]
+    cnc-gym benchmark [--quick] [--time-budget SECONDS] [--seeds 5] [--tracks clean,shop]
     python -m benchmarks.soh   (the same)
 
-**Splits** (fixed; tool-level: a tool's whole life is either training or test data).
+**Tracks** (``TRACKS``): ``clean`` -- cnc-gym 0.1's physics (``realism="clean"``: tools differ
+by wear rate, strength, initial wear and noise level only), training scenarios ``steel-slot``
+and ``nasa-cast-iron``; ``shop`` -- every shop-floor nuisance at its published spread
+(``realism="shop"``, ``cnc_gym.realism``), training scenarios ``steel-slot``,
+``nasa-cast-iron`` and ``job-shop`` (a job mix: slots, side milling, pockets). Each track has one
+held-out scenario, ``nasa-steel`` (a material and conditions no learned method saw).
 
-* Training tools: ``train_tools`` (8) randomized tool lives of each training scenario
-  (``steel-slot``: Ø20 carbide slotting C45; ``nasa-cast-iron``: the NASA face milling of cast
-  iron), recorded once, seeds ``tool_seed(TRAIN_SEED, scenario)``.
-* Test tools per benchmark seed k (k = 0..4): ``test_tools`` (2) new tools of each test
-  scenario, seeds ``tool_seed(TEST_SEED, scenario, k)`` (no two tools of the benchmark share a
-  seed): the two training scenarios (held-out tools) and the
-  held-out scenario ``nasa-steel`` (a material and cutting conditions no learned method saw).
+**Splits** (fixed; tool-level: a tool's whole life is either training or test data). Training
+tools: ``train_tools`` randomized lives per training scenario, seeds ``tool_seed(TRAIN_SEED,
+scenario)``. Test tools per benchmark seed k (k = 0..4): ``test_tools`` new tools per test
+scenario, seeds ``tool_seed(TEST_SEED, scenario, k)`` (no two tools of a track share a seed).
 
-Every tool draws a wear-rate multiplier U(0.7, 1.3) (+-30 % tool-to-tool), material strength
-+-5 %, initial wear U(0, 20 um) and a sensor-noise level x U(0.5, 2).
+**Rules of the game** (docs/model.md sec. 9): an estimator gets nominal knowledge only --
+``agents.baselines.EstimatorContext`` (the catalogue, the nominal wear law, the job mix and
+each job's program, the *published spreads* of the nuisances) and, after each pass, what
+``CNCMill-v0`` shows (the replayed observation). Never a tool's draws, never ``info``
+(``tests/test_soh_benchmark.py`` proves it). The one exception is the reference:
 
-**Methods**, one interface (``agents.baselines``): ``taylor_prior`` (open loop), ``ekf``
-(``agents.ekf.WearEKF``), ``supervised`` (``agents.supervised``, trained per seed on the
-training tools), ``ppo`` (``agents.rl``, PPO with a 4-pass observation history trained per
-seed on the training tools). Each estimator sees exactly what ``CNCMill-v0`` shows after each
-pass: recorded lives are replayed (``agents.episodes``; the estimation action does not change
-the machine, so the replay is exact).
+**Methods**: ``taylor_prior`` (open loop), ``clairvoyant`` (``agents.ekf.ClairvoyantEKF``: the
+filter family told every draw of the tool, part and sensor chain -- the floor of what any
+filter can do with these sensors), ``ekf_v1`` (cnc-gym 0.1's EKF, ``WearEKF.v1()``), ``ekf``
+(the shipped, honest ``WearEKF()``), ``supervised`` (``agents.supervised``, trained per seed
+and track on the training tools), ``ppo`` (``agents.rl``, PPO with a 4-pass history, trained
+per seed and track on the training tools).
 
 **Metrics** (``cnc_gym.metrics``) per tool, averaged over a seed's tools, then mean and std
 over the seeds: ``vb_rmse_um``, ``vb_mae_um``, ``soh_mae``, ``coverage_90`` (share of passes
-with the true VB inside the estimator's 90 % interval, +-1.645 sigma), and on RUL in passes
-(time = pass index, end of life = the interpolated pass where VB reaches VB_lim):
-``rul_rmse`` (passes), ``phm08`` (mean PHM08 score per prediction, d in passes),
-``alpha_lambda`` (alpha = 0.2, over the last half of life), ``prognostic_horizon`` (alpha =
-0.2, as a share of the tool's life). Methods without an interval or an RUL report ``null``.
+with the true VB inside the 90 % interval, +-1.645 sigma), ``gap_closed`` = (prior - method)
+/ (prior - clairvoyant) on the seed's VB RMSE (1: as good as the clairvoyant; 0: no better
+than the prior; negative: worse), and on RUL in passes (end of life = the interpolated pass
+where VB reaches VB_lim): ``rul_rmse``, ``phm08`` (per prediction), ``alpha_lambda`` (alpha =
+0.2, last half of life), ``prognostic_horizon`` (alpha = 0.2, share of life). Methods without
+an interval or an RUL report ``null``.
+
+**Robustness profile** (tracks with ``robustness``): each nuisance alone at 2x its default
+spread (``Realism.only(effect, 2)``), ``robustness_tools`` lives of ``robustness_scenario``;
+every method as trained for the track (seed 0) and with the track's published knowledge (it
+is not told which nuisance is present nor that it doubled): VB RMSE and 90 % coverage.
 
 **Maintenance** (the rules of ``CNCMillMaintenance-v0``, replayed: ``ReplayMaintenanceEnv``):
-``SHIFTS`` shifts of ``SHIFT_PASSES`` passes per seed and test scenario, the seed's test tools
-drawn as new tools. Policies: ``oracle`` (perfect VB), ``fixed_interval`` (replace after a
-share of the nominal Taylor life, the share tuned on the training tools), a threshold on each
-estimator's predicted SOH after the next pass, less its 90 % half-interval where it has one
-(``threshold_<method>``, the threshold tuned on the training tools) and
-``ppo_maintenance`` (PPO on the replayed maintenance env of the training tools). Reported:
-``cost`` (tool, scrap and breakage cost per good part, in part values), ``breaks``,
-``scrap`` (passes finished beyond VB_lim or broken, per shift), ``unused_life`` (mean SOH
-left at a planned replacement -- 0 for a tool already past VB_lim -- beyond the oracle's;
-``null`` when a policy planned none: its tools ran to breakage). A tool kept past its recorded
-life holds its last observation and estimate (see ``agents.episodes``): a policy that has not
-replaced it by then only loses it to breakage. The thresholds of the learned estimators are
-tuned on tracks over their own training tools (in-sample: optimistic).
+``shifts`` shifts of ``shift_passes`` passes per seed and test scenario. Policies: ``oracle``
+(perfect VB), ``fixed_interval`` (replace after a share of the nominal life, tuned on the
+training tools), ``threshold_<method>`` (replace when the predicted SOH after the next pass,
+less its 90 % half-interval, is at or below a threshold tuned on the training tools) and
+``ppo_maintenance``. Reported: ``cost`` (tool, scrap and breakage cost per good part, in part
+values), ``breaks``, ``scrap``, ``unused_life``. The learned estimators' thresholds are tuned
+on their own training tools (in-sample: optimistic).
 
-Results: ``benchmarks/results/soh.json`` and ``soh.md`` (Markdown tables); figure
-``docs/figures/soh_benchmark.png`` (each method's SOH estimate against the truth over one
-held-out tool's life).
+Results: ``benchmarks/results/soh.json`` (``{"config", "tracks": {"clean": T, "shop": T},
+"targets"}``, T with ``estimation``, ``maintenance``, ``robustness``), ``soh.md``; figures
+``docs/figures/soh_<track>.png`` (each method's SOH with its 90 % band against the truth, one
+test tool per scenario); the README's table.
 """
 
 from __future__ import annotations
 
 import argparse
-import inspect
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-from agents.baselines import CUT_TIME_FEATURE, EstimatorContext, OraclePolicy, TaylorPrior
-from agents.ekf import WearEKF
+from agents.baselines import EstimatorContext, OraclePolicy, TaylorPrior
+from agents.ekf import ClairvoyantEKF, ToolTruth, WearEKF
 from agents.episodes import ReplayMaintenanceEnv, ToolLife, ToolSet, record_tools
 from benchmarks._io import RESULTS_DIR, machine_info, replace_between_markers, write_json
 from cnc_gym import metrics
 from cnc_gym._atomic import atomic_write
-
+from cnc_gym.realism import EFFECTS, Realism, get_realism
 from cnc_gym.scenarios import get_scenario
 
-#: The v1 benchmark's physics: ``clean`` (no shop-floor nuisances; the shop track is issue 11).
-REALISM = "clean"
-TRAIN_SCENARIOS = ("steel-slot", "nasa-cast-iron")
-HELD_OUT_SCENARIOS = ("nasa-steel",)
-TRAIN_SEED, TEST_SEED = 10_000, 20_000
+TRAIN_SEED, TEST_SEED, ROBUST_SEED = 10_000, 20_000, 30_000
 #: Seeds of one recording are s .. s + 7 (one per sub-env): SEED_STRIDE between benchmark seeds,
 #: SCENARIO_STRIDE between scenarios, so no two tools of the benchmark share a seed.
 SEED_STRIDE, SCENARIO_STRIDE = 10, 1000
@@ -83,7 +85,7 @@ MAX_SEEDS = SCENARIO_STRIDE // SEED_STRIDE
 MAX_SHIFTS = 100
 #: Version of the recorded lives in a ``--cache`` folder (part of the file name): bump it when
 #: the simulator or the recording changes, so that stale lives are not reused.
-CACHE_VERSION = 2
+CACHE_VERSION = 3
 Z_90 = 1.6449
 ALPHA = 0.2  # alpha of the alpha-lambda accuracy and the prognostic horizon
 LAMBDA_START = 0.5  # the last half of life
@@ -91,7 +93,43 @@ LAMBDA_START = 0.5  # the last half of life
 #: training tools.
 THRESHOLDS = (0.0, 0.01, 0.02, 0.03, 0.05, 0.08, 0.12, 0.2)
 INTERVAL_SHARES = (0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
-FIGURE = Path(__file__).resolve().parents[1] / "docs" / "figures" / "soh_benchmark.png"
+#: The robustness profile's factor on one nuisance's spread.
+ROBUSTNESS_FACTOR = 2.0
+METHODS = ("taylor_prior", "clairvoyant", "ekf_v1", "ekf", "supervised", "ppo")
+FIGURES = Path(__file__).resolve().parents[1] / "docs" / "figures"
+
+
+@dataclass(frozen=True)
+class TrackSpec:
+    """One track: its physics (``realism``), training and held-out scenarios, and whether
+    it reports the robustness profile."""
+
+    name: str
+    realism: str
+    train_scenarios: tuple[str, ...]
+    held_out_scenarios: tuple[str, ...]
+    robustness: bool = False
+
+    def __post_init__(self) -> None:
+        get_realism(self.realism)  # KeyError listing the valid names
+        for sc in self.train_scenarios + self.held_out_scenarios:
+            get_scenario(sc)
+        if not self.train_scenarios:
+            raise ValueError(f"track {self.name!r}: train_scenarios must name at least one scenario, got none")
+        overlap = set(self.train_scenarios) & set(self.held_out_scenarios)
+        if overlap:
+            raise ValueError(f"track {self.name!r}: held_out_scenarios must not be training scenarios, "
+                             f"got {sorted(overlap)} in both")
+
+    @property
+    def test_scenarios(self) -> tuple[str, ...]:
+        return tuple(self.train_scenarios) + tuple(self.held_out_scenarios)
+
+
+TRACKS = (
+    TrackSpec("clean", "clean", ("steel-slot", "nasa-cast-iron"), ("nasa-steel",)),
+    TrackSpec("shop", "shop", ("steel-slot", "nasa-cast-iron", "job-shop"), ("nasa-steel",), robustness=True),
+)
 
 
 @dataclass(frozen=True)
@@ -99,47 +137,46 @@ class BenchmarkConfig:
     """Sizes of the benchmark (the defaults are the published run)."""
 
     seeds: int = 5
-    train_tools: int = 8  # per training scenario
-    test_tools: int = 2  # per seed and test scenario
+    train_tools: int = 6  # per training scenario
+    test_tools: int = 1  # per seed and test scenario
     shifts: int = 4  # maintenance shifts per seed and test scenario
     shift_passes: int = 600
-    ppo_timesteps: int = 50_000
-    ppo_maintenance_timesteps: int = 50_000
+    ppo_timesteps: int = 30_000
+    ppo_maintenance_timesteps: int = 30_000
     supervised_epochs: int = 100
     supervised_calibration_tools: int = 3  # whole training lives held out to calibrate its variance
-    methods: tuple[str, ...] = ("taylor_prior", "ekf", "supervised", "ppo")
-    train_scenarios: tuple[str, ...] = TRAIN_SCENARIOS
-    held_out_scenarios: tuple[str, ...] = HELD_OUT_SCENARIOS
+    robustness_tools: int = 2  # per nuisance
+    robustness_scenario: str = "steel-slot"
+    methods: tuple[str, ...] = METHODS
+    tracks: tuple[TrackSpec, ...] = TRACKS
     time_budget: float | None = None  # s: seeds not started within it are skipped (reported)
     cache: str | None = None  # folder for recorded tool lives (reused when present)
 
     def __post_init__(self) -> None:
         for name in ("seeds", "train_tools", "test_tools", "shifts", "shift_passes", "ppo_timesteps",
-                     "ppo_maintenance_timesteps", "supervised_epochs"):
+                     "ppo_maintenance_timesteps", "supervised_epochs", "robustness_tools"):
             value = getattr(self, name)
-            if int(value) != value or value < 1:
+            if isinstance(value, bool) or int(value) != value or value < 1:
                 raise ValueError(f"{name} must be a positive integer, got {value!r}")
         if self.shifts > MAX_SHIFTS:
             raise ValueError(f"shifts must be at most {MAX_SHIFTS} (the seed layout), got {self.shifts!r}")
         if self.seeds > MAX_SEEDS:
             raise ValueError(f"seeds must be at most {MAX_SEEDS} (the seed layout), got {self.seeds!r}")
-        unknown = set(self.methods) - {"taylor_prior", "ekf", "supervised", "ppo"}
+        unknown = set(self.methods) - set(METHODS)
         if unknown:
-            raise ValueError(f"methods must be among taylor_prior, ekf, supervised, ppo; got {sorted(unknown)}")
-        for name in ("train_scenarios", "held_out_scenarios"):
-            for sc in getattr(self, name):
-                get_scenario(sc)  # KeyError listing the valid names
-        if not self.train_scenarios:
-            raise ValueError("train_scenarios must name at least one scenario, got none")
-        overlap = set(self.train_scenarios) & set(self.held_out_scenarios)
-        if overlap:
-            raise ValueError(f"held_out_scenarios must not be training scenarios, got {sorted(overlap)} in both")
+            raise ValueError(f"methods must be among {', '.join(METHODS)}; got {sorted(unknown)}")
+        if not self.tracks or not all(isinstance(t, TrackSpec) for t in self.tracks):
+            raise ValueError(f"tracks must be one or more TrackSpec, got {self.tracks!r}")
+        if len({t.name for t in self.tracks}) != len(self.tracks):
+            raise ValueError(f"tracks must have distinct names, got {[t.name for t in self.tracks]}")
+        get_scenario(self.robustness_scenario)
         if self.time_budget is not None and not (np.isfinite(self.time_budget) and self.time_budget > 0):
             raise ValueError(f"time_budget must be a positive number of seconds, got {self.time_budget!r}")
 
 
 QUICK = BenchmarkConfig(seeds=2, train_tools=2, test_tools=1, shifts=1, shift_passes=200, ppo_timesteps=2000,
-                        ppo_maintenance_timesteps=2000, supervised_epochs=30, supervised_calibration_tools=1)
+                        ppo_maintenance_timesteps=2000, supervised_epochs=30, supervised_calibration_tools=1,
+                        robustness_tools=1, robustness_scenario="nasa-steel")
 
 
 # --------------------------------------------------------------------------- data
@@ -152,12 +189,15 @@ def tool_seed(base: int, scenario: str, seed: int = 0) -> int:
     return base + SCENARIO_STRIDE * sorted(SCENARIOS).index(scenario) + SEED_STRIDE * seed
 
 
-def _tools(scenario: str, n: int, seed: int, cache: str | None, progress: bool) -> ToolSet:
-    path = None if cache is None else Path(cache) / f"{scenario}_{n}_{seed}_v{CACHE_VERSION}.npz"
+def _tools(scenario: str, n: int, seed: int, cache: str | None, progress: bool, realism: Realism | str) -> ToolSet:
+    """``n`` recorded lives of ``scenario`` under ``realism`` (from ``cache`` when there)."""
+    realism = get_realism(realism)
+    path = None if cache is None else Path(cache) / f"{realism.name}_{scenario}_{n}_{seed}_v{CACHE_VERSION}.npz"
     if path is not None and path.exists():
         return ToolSet.load(path)
-    tools = record_tools(scenario, n, seed, num_envs=min(n, 8), progress=progress, realism=REALISM)
+    tools = record_tools(scenario, n, seed, num_envs=min(n, 8), progress=progress, realism=realism)
     if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
         tools.save(path)
     return tools
 
@@ -175,8 +215,15 @@ class Track:
 
 
 def track(estimator, context: EstimatorContext, tool: ToolLife) -> Track:
-    """Replay ``tool`` to ``estimator``: reset, then update / estimate after every pass."""
-    if "first_observation" in inspect.signature(estimator.reset).parameters:
+    """Replay ``tool`` to ``estimator``: reset, then update / estimate after every pass.
+
+    The estimator is given ``context`` and the observations only -- except the
+    ``ClairvoyantEKF`` reference, which is also told the life's recorded draws."""
+    if isinstance(estimator, ClairvoyantEKF):
+        if tool.draws is None:
+            raise ValueError("the clairvoyant needs recorded draws (ToolLife.draws); this life has none")
+        estimator.reset(context, truth=ToolTruth.from_draws(tool.draws, context))
+    elif getattr(estimator, "wants_first_observation", False):
         estimator.reset(context, first_observation=tool.observations[0])
     else:
         estimator.reset(context)
@@ -229,11 +276,16 @@ def tool_metrics(tr: Track, tool: ToolLife) -> dict:
 
 # --------------------------------------------------------------------------- maintenance
 
-def nominal_life_passes(scenario: str, tool: ToolLife) -> float:
-    """Nominal Taylor life in passes, from the law and the tool's per-pass engaged time."""
-    ctx = EstimatorContext.from_scenario(get_scenario(scenario))
-    life = float(ctx.wear_law.tool_life(ctx.cutting_speed, ctx.feed_per_tooth, ctx.depth_of_cut))
-    return life / float(tool.observations[1, CUT_TIME_FEATURE])
+def nominal_life_passes(context: EstimatorContext, tool: ToolLife) -> float:
+    """Nominal life in passes: the wear clock to VB_lim over the nominal clock advance per
+    pass of this tool's recorded parts (the nominal law at each part's programmed
+    conditions, ``TaylorPrior``; what the controller knows of the programs it ran)."""
+    prior = TaylorPrior()
+    prior.reset(context)
+    for obs in tool.observations[1:]:
+        prior.update(obs)
+    per_pass = prior._clock / tool.passes
+    return float(context.wear_law.clock_to_limit / per_pass)
 
 
 def run_shift(tools: ToolSet, decide, seed: int, shift_passes: int) -> dict:
@@ -304,6 +356,10 @@ def make_estimators(config: BenchmarkConfig, train: ToolSet, seed: int) -> dict:
     for name in config.methods:
         if name == "taylor_prior":
             out[name] = TaylorPrior()
+        elif name == "clairvoyant":
+            out[name] = ClairvoyantEKF()
+        elif name == "ekf_v1":
+            out[name] = WearEKF.v1()
         elif name == "ekf":
             out[name] = WearEKF()
         elif name == "supervised":
@@ -341,12 +397,12 @@ def tune_threshold(tracks_by_scenario: dict, train_by_scenario: dict, config: Be
     return best
 
 
-def tune_interval(train_by_scenario: dict, config: BenchmarkConfig, seed: int) -> float:
+def tune_interval(train_by_scenario: dict, contexts: dict, config: BenchmarkConfig, seed: int) -> float:
     """The share of the nominal life of least mean cost per good part on ``config.shifts``
     replayed shifts of each training scenario's tools."""
     best, best_cost = INTERVAL_SHARES[0], np.inf
     for share in INTERVAL_SHARES:
-        cost = np.mean([run_shift(tools, interval_decider(share * nominal_life_passes(sc, tools[0])),
+        cost = np.mean([run_shift(tools, interval_decider(share * nominal_life_passes(contexts[sc], tools[0])),
                                   TRAIN_SEED + 100 * seed + j, config.shift_passes)["cost"]
                         for sc, tools in train_by_scenario.items() for j in range(config.shifts)])
         if cost < best_cost:
@@ -378,51 +434,74 @@ def _mean_over_tools(rows: list[dict]) -> dict:
     return {k: (None if any(r[k] is None for r in rows) else float(np.mean([r[k] for r in rows]))) for k in rows[0]}
 
 
-def run(config: BenchmarkConfig = BenchmarkConfig(), progress: bool = True) -> dict:
-    """Run the benchmark (module docstring); returns the results dict written to soh.json."""
+def gap_closed(prior: float, method: float, clairvoyant: float) -> float | None:
+    """(prior - method) / (prior - clairvoyant) on VB RMSE; ``None`` when the clairvoyant
+    is no better than the prior (no gap to close)."""
+    gap = prior - clairvoyant
+    return None if not gap > 0 else float((prior - method) / gap)
+
+
+def run_track(spec: TrackSpec, config: BenchmarkConfig, progress: bool = True, start: float | None = None) -> dict:
+    """One track of the benchmark (module docstring): its results dict ``T``."""
     from tqdm import tqdm
 
-    start = time.perf_counter()
-    train_by_scenario = {sc: _tools(sc, config.train_tools, tool_seed(TRAIN_SEED, sc), config.cache, progress)
-                         for sc in config.train_scenarios}
+    start = time.perf_counter() if start is None else start
+    track_start = time.perf_counter()
+    realism = get_realism(spec.realism)
+    train_by_scenario = {sc: _tools(sc, config.train_tools, tool_seed(TRAIN_SEED, sc), config.cache, progress, realism)
+                         for sc in spec.train_scenarios}
     train = ToolSet([t for ts in train_by_scenario.values() for t in ts])
-    test_scenarios = tuple(config.train_scenarios) + tuple(config.held_out_scenarios)
-    contexts = {sc: EstimatorContext.from_scenario(get_scenario(sc)) for sc in test_scenarios}
+    contexts = {sc: EstimatorContext.from_scenario(get_scenario(sc), realism) for sc in spec.test_scenarios}
     estimation: dict = {}
     maintenance: dict = {}
     examples: dict = {}
     completed, skipped = [], []
-    for seed in tqdm(range(config.seeds), desc="seeds", disable=not progress):
+    fixed_tracks: dict = {}  # the untrained estimators' tracks of the training tools (the same every seed)
+    robust_estimators = None
+    for seed in tqdm(range(config.seeds), desc=f"{spec.name} seeds", disable=not progress):
         if config.time_budget is not None and time.perf_counter() - start > config.time_budget:
             skipped.append(seed)
             continue
         estimators = make_estimators(config, train, seed)
+        if seed == 0:
+            robust_estimators = estimators
         policies = {}
         if "ppo" in config.methods:
             from agents.rl import train as train_rl
 
             policies["ppo_maintenance"] = train_rl(train, task="maintenance", algo="ppo",
                                                    total_timesteps=config.ppo_maintenance_timesteps, seed=seed)
-        # thresholds tuned on the training tools, for each estimator
         thresholds = {}
         for name, est in estimators.items():
-            tracks = {sc: {k: track(est, contexts[sc], t) for k, t in enumerate(ts)}
-                      for sc, ts in train_by_scenario.items()}
+            if name == "clairvoyant":
+                continue  # a reference, not a policy's estimator
+            learned = name in ("supervised", "ppo")
+            if learned or name not in fixed_tracks:
+                tracks = {sc: {k: track(est, contexts[sc], t) for k, t in enumerate(ts)}
+                          for sc, ts in train_by_scenario.items()}
+                if not learned:
+                    fixed_tracks[name] = tracks
+            tracks = tracks if learned else fixed_tracks[name]
             thresholds[name] = tune_threshold(tracks, train_by_scenario, config, seed)
-        share = tune_interval(train_by_scenario, config, seed)
-        for sc in test_scenarios:
-            tools = _tools(sc, config.test_tools, tool_seed(TEST_SEED, sc, seed), config.cache, progress)
-            tracks = {}
+        share = tune_interval(train_by_scenario, contexts, config, seed)
+        for sc in spec.test_scenarios:
+            tools = _tools(sc, config.test_tools, tool_seed(TEST_SEED, sc, seed), config.cache, progress, realism)
+            tracks, rows = {}, {}
             for name, est in estimators.items():
                 tracks[name] = {k: track(est, contexts[sc], t) for k, t in enumerate(tools)}
-                rows = [tool_metrics(tracks[name][k], t) for k, t in enumerate(tools)]
-                estimation.setdefault(name, {}).setdefault(sc, []).append(_mean_over_tools(rows))
+                rows[name] = _mean_over_tools([tool_metrics(tracks[name][k], t) for k, t in enumerate(tools)])
+            prior, clair = rows.get("taylor_prior"), rows.get("clairvoyant")
+            for name, row in rows.items():
+                row["gap_closed"] = (gap_closed(prior["vb_rmse_um"], row["vb_rmse_um"], clair["vb_rmse_um"])
+                                     if prior is not None and clair is not None else None)
+                estimation.setdefault(name, {}).setdefault(sc, []).append(row)
             if seed == 0:
                 examples[sc] = (tools[0], {name: tracks[name][0] for name in tracks})
             shift_seeds = [TEST_SEED + 100 * seed + j for j in range(config.shifts)]
             oracle = [run_shift(tools, oracle_decider(), s, config.shift_passes) for s in shift_seeds]
-            deciders = {"oracle": None, "fixed_interval": lambda: interval_decider(share * nominal_life_passes(sc, tools[0]))}
-            for name in estimators:
+            life = nominal_life_passes(contexts[sc], tools[0])
+            deciders = {"oracle": None, "fixed_interval": lambda: interval_decider(share * life)}
+            for name in thresholds:
                 deciders[f"threshold_{name}"] = (lambda n=name: threshold_decider(tracks[n], thresholds[n]))
             for name, agent in policies.items():
                 deciders[name] = (lambda a=agent: rl_decider(a))
@@ -430,40 +509,85 @@ def run(config: BenchmarkConfig = BenchmarkConfig(), progress: bool = True) -> d
                 shifts = oracle if make is None else [run_shift(tools, make(), s, config.shift_passes) for s in shift_seeds]
                 maintenance.setdefault(name, {}).setdefault(sc, []).append(shift_summary(shifts, oracle))
         completed.append(seed)
-    results = {
-        "config": {**asdict(config), "realism": REALISM}, "machine": machine_info(), "wall_time_s": time.perf_counter() - start,
-        "seeds_completed": completed, "seeds_skipped": skipped,
-        "splits": {"train_scenarios": list(config.train_scenarios), "held_out_scenarios": list(config.held_out_scenarios),
-                   "train_seeds": {sc: tool_seed(TRAIN_SEED, sc) for sc in config.train_scenarios},
-                   "test_seeds": {sc: [tool_seed(TEST_SEED, sc, k) for k in completed] for sc in test_scenarios},
+    out = {
+        "realism": realism.name, "seeds_completed": completed, "seeds_skipped": skipped,
+        "splits": {"train_scenarios": list(spec.train_scenarios), "held_out_scenarios": list(spec.held_out_scenarios),
+                   "train_seeds": {sc: tool_seed(TRAIN_SEED, sc) for sc in spec.train_scenarios},
+                   "test_seeds": {sc: [tool_seed(TEST_SEED, sc, k) for k in completed] for sc in spec.test_scenarios},
                    "tool_level": True},
         "estimation": {m: {sc: _aggregate(v) for sc, v in per.items()} for m, per in estimation.items()},
         "maintenance": {m: {sc: _aggregate(v) for sc, v in per.items()} for m, per in maintenance.items()},
     }
+    if spec.robustness and robust_estimators is not None:
+        out["robustness"] = robustness_profile(robust_estimators, config, realism, progress)
+    out["wall_time_s"] = time.perf_counter() - track_start
+    out["_examples"] = examples
+    return out
+
+
+def robustness_profile(estimators: dict, config: BenchmarkConfig, knowledge: Realism, progress: bool = False) -> dict:
+    """{nuisance: {method: {"vb_rmse_um", "coverage_90"}}}: each nuisance of ``EFFECTS`` alone
+    at ``ROBUSTNESS_FACTOR`` x its spread on ``config.robustness_tools`` lives of
+    ``config.robustness_scenario``; the estimators keep the track's knowledge (``knowledge``:
+    the published spreads, not the doubled one)."""
+    sc = config.robustness_scenario
+    context = EstimatorContext.from_scenario(get_scenario(sc), knowledge)
+    out = {}
+    for i, effect in enumerate(EFFECTS):
+        realism = Realism().only(effect, ROBUSTNESS_FACTOR)
+        tools = _tools(sc, config.robustness_tools, tool_seed(ROBUST_SEED, sc, i), config.cache, progress, realism)
+        out[effect] = {}
+        for name, est in estimators.items():
+            rows = [tool_metrics(track(est, context, t), t) for t in tools]
+            out[effect][name] = {"vb_rmse_um": float(np.mean([r["vb_rmse_um"] for r in rows])),
+                                 "coverage_90": (None if any(r["coverage_90"] is None for r in rows)
+                                                 else float(np.mean([r["coverage_90"] for r in rows])))}
+    return out
+
+
+def run(config: BenchmarkConfig = BenchmarkConfig(), progress: bool = True) -> dict:
+    """Run the benchmark's tracks (module docstring); returns the results dict written to soh.json."""
+    start = time.perf_counter()
+    tracks = {spec.name: run_track(spec, config, progress, start) for spec in config.tracks}
+    results = {"config": _config_dict(config), "machine": machine_info(), "wall_time_s": time.perf_counter() - start,
+               "tracks": tracks}
     results["targets"] = targets(results)
-    results["_examples"] = examples
     return results
 
 
+def _config_dict(config: BenchmarkConfig) -> dict:
+    out = asdict(config)
+    out["tracks"] = [asdict(t) for t in config.tracks]
+    return out
+
+
 def targets(results: dict) -> dict:
-    """The issue's targets, measured (not asserted)."""
-    est, out = results["estimation"], {}
-    splits = results["splits"]
-    for sc in splits["train_scenarios"] + splits["held_out_scenarios"]:
-        prior = (est.get("taylor_prior", {}).get(sc) or {}).get("vb_rmse_um")
-        for name in ("ekf", "ppo", "supervised"):
-            mine = (est.get(name, {}).get(sc) or {}).get("vb_rmse_um")
-            if prior and mine:
-                out[f"{name}_vb_rmse_over_prior/{sc}"] = mine["mean"] / prior["mean"]
-        ekf = est.get("ekf", {}).get(sc) or {}
-        if ekf.get("coverage_90"):
-            out[f"ekf_coverage_90/{sc}"] = ekf["coverage_90"]["mean"]
-        if ekf.get("alpha_lambda"):
-            out[f"ekf_alpha_lambda/{sc}"] = ekf["alpha_lambda"]["mean"]
-        oracle = (results["maintenance"].get("oracle", {}).get(sc) or {}).get("cost")
-        for name, per in results["maintenance"].items():
-            if name != "oracle" and oracle and per.get(sc):
-                out[f"{name}_cost_over_oracle/{sc}"] = per[sc]["cost"]["mean"] / oracle["mean"]
+    """The issue's targets, measured (not asserted): per track and scenario."""
+    out = {}
+    for name, T in results["tracks"].items():
+        est, splits = T["estimation"], T["splits"]
+        for sc in splits["train_scenarios"] + splits["held_out_scenarios"]:
+            cell = lambda m, k: ((est.get(m, {}).get(sc) or {}).get(k) or {}).get("mean")  # noqa: E731
+            clair, v1 = cell("clairvoyant", "vb_rmse_um"), cell("ekf_v1", "vb_rmse_um")
+            if clair and v1:
+                out[f"{name}/ekf_v1_over_clairvoyant/{sc}"] = v1 / clair
+            gaps = {m: cell(m, "gap_closed") for m in ("ekf", "supervised", "ppo") if cell(m, "gap_closed") is not None}
+            if gaps:
+                best = max(gaps, key=gaps.get)
+                out[f"{name}/best_gap_closed/{sc}"] = {"method": best, "gap_closed": gaps[best]}
+            prior = cell("taylor_prior", "vb_rmse_um")
+            if prior and clair and cell("ekf", "vb_rmse_um"):  # the gap of the seed-mean RMSEs (robust to one lucky prior)
+                out[f"{name}/ekf_gap_closed_of_means/{sc}"] = gap_closed(prior, cell("ekf", "vb_rmse_um"), clair)
+            for key in ("coverage_90", "alpha_lambda"):
+                if cell("ekf", key) is not None:
+                    out[f"{name}/ekf_{key}/{sc}"] = cell("ekf", key)
+            maint = T["maintenance"]
+            oracle = ((maint.get("oracle", {}).get(sc) or {}).get("cost") or {}).get("mean")
+            for policy, per in maint.items():
+                if policy != "oracle" and oracle and per.get(sc):
+                    out[f"{name}/{policy}_cost_over_oracle/{sc}"] = per[sc]["cost"]["mean"] / oracle
+        out[f"{name}/wall_time_s"] = T["wall_time_s"]
+    out["wall_time_s"] = results["wall_time_s"]
     return out
 
 
@@ -475,25 +599,45 @@ def _fmt(cell, digits: int = 2) -> str:
     return f"{cell['mean']:.{digits}f} ± {cell['std']:.{digits}f}"
 
 
+def _held(sc: str, T: dict) -> str:
+    return " (held out)" if sc in set(T["splits"]["held_out_scenarios"]) else ""
+
+
 def markdown(results: dict) -> str:
-    """The results as Markdown tables (estimation, then maintenance)."""
-    lines = ["### Estimation and RUL (mean ± std over seeds)", "",
-             "| method | scenario | VB RMSE [µm] | VB MAE [µm] | coverage 90 % | RUL RMSE [passes] | PHM08 / pred. | α-λ (α=0.2) | PH [share of life] |",
-             "|---|---|---|---|---|---|---|---|---|"]
-    held_out = set(results["splits"]["held_out_scenarios"])
-    for name, per in results["estimation"].items():
-        for sc, m in per.items():
-            held = " (held out)" if sc in held_out else ""
-            lines.append(f"| {name} | {sc}{held} | {_fmt(m['vb_rmse_um'], 1)} | {_fmt(m['vb_mae_um'], 1)} | "
-                         f"{_fmt(m['coverage_90'])} | {_fmt(m['rul_rmse'], 1)} | {_fmt(m['phm08'])} | "
-                         f"{_fmt(m['alpha_lambda'])} | {_fmt(m['prognostic_horizon'])} |")
-    lines += ["", "### Maintenance (per shift; cost = tool, scrap and breakage cost per good part; "
-              "unused life – : no planned replacement)", "",
-              "| policy | scenario | cost | breaks | scrap passes | unused life [SOH] |", "|---|---|---|---|---|---|"]
-    for name, per in results["maintenance"].items():
-        for sc, m in per.items():
-            lines.append(f"| {name} | {sc} | {_fmt(m['cost'], 4)} | {_fmt(m['breaks'])} | {_fmt(m['scrap'])} | "
-                         f"{_fmt(m['unused_life'], 3)} |")
+    """The results as Markdown tables: per track estimation, robustness and maintenance."""
+    lines = []
+    for name, T in results["tracks"].items():
+        lines += [f"## Track `{name}` (realism `{T['realism']}`)", "", "### Estimation and RUL (mean ± std over seeds)", "",
+                  "| method | scenario | VB RMSE [µm] | gap closed | coverage 90 % | VB MAE [µm] | RUL RMSE [passes] | "
+                  "PHM08 / pred. | α-λ (α=0.2) | PH [share of life] |", "|---|---|---|---|---|---|---|---|---|---|"]
+        for method, per in T["estimation"].items():
+            for sc, m in per.items():
+                lines.append(f"| {method} | {sc}{_held(sc, T)} | {_fmt(m['vb_rmse_um'], 1)} | {_fmt(m.get('gap_closed'))} | "
+                             f"{_fmt(m['coverage_90'])} | {_fmt(m['vb_mae_um'], 1)} | {_fmt(m['rul_rmse'], 1)} | "
+                             f"{_fmt(m['phm08'])} | {_fmt(m['alpha_lambda'])} | {_fmt(m['prognostic_horizon'])} |")
+        if T.get("robustness"):
+            lines += ["", robustness_table(T["robustness"], results["config"].get("robustness_scenario", ""))]
+        lines += ["", "### Maintenance (per shift; cost = tool, scrap and breakage cost per good part; "
+                  "unused life – : no planned replacement)", "",
+                  "| policy | scenario | cost | breaks | scrap passes | unused life [SOH] |", "|---|---|---|---|---|---|"]
+        for policy, per in T["maintenance"].items():
+            for sc, m in per.items():
+                lines.append(f"| {policy} | {sc} | {_fmt(m['cost'], 4)} | {_fmt(m['breaks'])} | {_fmt(m['scrap'])} | "
+                             f"{_fmt(m['unused_life'], 3)} |")
+        lines.append("")
+    return "\n".join(lines) + "\n"
+
+
+def robustness_table(profile: dict, scenario: str) -> str:
+    """One row per nuisance (alone at 2x its spread), per method 'VB RMSE / coverage'."""
+    methods = list(next(iter(profile.values())))
+    lines = [f"### Robustness ({scenario}: each nuisance alone at {ROBUSTNESS_FACTOR:g}x its spread; "
+             "VB RMSE [µm] / 90 % coverage)", "",
+             "| nuisance | " + " | ".join(f"`{m}`" for m in methods) + " |", "|---|" + "---|" * len(methods)]
+    for effect, per in profile.items():
+        cells = [f"{per[m]['vb_rmse_um']:.1f} / " + ("–" if per[m]["coverage_90"] is None else f"{per[m]['coverage_90']:.2f}")
+                 for m in methods]
+        lines.append(f"| {effect} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -502,32 +646,53 @@ README_MARKERS = ("<!-- soh-table: generated by benchmarks/soh.py; do not edit -
 
 
 def readme_table(results: dict) -> str:
-    """The README's summary tables: VB RMSE per scenario, 90 % coverage and RUL alpha-lambda;
-    each maintenance policy's cost per good part and its ratio to the oracle's."""
-    splits = results["splits"]
-    scenarios = list(splits["train_scenarios"]) + list(splits["held_out_scenarios"])
-    held_out = set(splits["held_out_scenarios"])
-    order = [m for m in results["config"].get("methods", ()) if m in results["estimation"]]
-    order += [m for m in results["estimation"] if m not in order]
-    head = " | ".join(f"{sc}{' (held out)' if sc in held_out else ''} VB RMSE [µm]" for sc in scenarios)
-    lines = [f"| method | {head} | 90 % coverage ({' / '.join(scenarios)}) | RUL α-λ (α = {ALPHA}, last half) |",
-             "|---|" + "---|" * (len(scenarios) + 2)]
+    """The README's summary: per method, both tracks side by side -- VB RMSE per scenario,
+    gap closed, 90 % coverage and RUL alpha-lambda; then each maintenance policy's cost per
+    good part over the oracle's, per track; then the robustness profile."""
+    tracks = results["tracks"]
+    order = [m for m in results["config"].get("methods", ()) if any(m in T["estimation"] for T in tracks.values())]
+    head, rule = ["method"], ["---"]
+    for name, T in tracks.items():
+        scs = T["splits"]["train_scenarios"] + T["splits"]["held_out_scenarios"]
+        label = " / ".join(f"{sc}{'*' if _held(sc, T) else ''}" for sc in scs)
+        head += [f"{name}: VB RMSE [µm] ({label})", f"{name}: gap closed", f"{name}: 90 % coverage",
+                 f"{name}: RUL α-λ"]
+        rule += ["---"] * 4
 
-    def means(per, key, digits):
-        cells = [per[sc][key] for sc in scenarios]
+    def joined(per, scs, key, digits):
+        cells = [(per.get(sc) or {}).get(key) for sc in scs]
         return "–" if all(c is None for c in cells) else " / ".join("–" if c is None else f"{c['mean']:.{digits}f}"
                                                                       for c in cells)
-    for name in order:
-        per = results["estimation"][name]
-        rmse = " | ".join(_fmt(per[sc]["vb_rmse_um"], 1) for sc in scenarios)
-        lines.append(f"| `{name}` | {rmse} | {means(per, 'coverage_90', 2)} | {means(per, 'alpha_lambda', 2)} |")
-    lines += ["", "| maintenance policy | " + " | ".join(f"{sc} cost per good part" for sc in scenarios)
-              + " | × the oracle's |", "|---|" + "---|" * (len(scenarios) + 1)]
-    oracle = results["maintenance"].get("oracle")
-    for name, per in results["maintenance"].items():
-        ratio = "–" if oracle is None else " / ".join(f"{per[sc]['cost']['mean'] / oracle[sc]['cost']['mean']:.2f}"
-                                                      for sc in scenarios)
-        lines.append(f"| `{name}` | " + " | ".join(_fmt(per[sc]["cost"], 3) for sc in scenarios) + f" | {ratio} |")
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join(rule) + "|"]
+    for method in order:
+        row = [f"`{method}`"]
+        for T in tracks.values():
+            scs = T["splits"]["train_scenarios"] + T["splits"]["held_out_scenarios"]
+            per = T["estimation"].get(method, {})
+            row += [joined(per, scs, "vb_rmse_um", 1), joined(per, scs, "gap_closed", 2),
+                    joined(per, scs, "coverage_90", 2), joined(per, scs, "alpha_lambda", 2)]
+        lines.append("| " + " | ".join(row) + " |")
+    lines += ["", "\\* held out. gap closed = (prior − method) / (prior − clairvoyant) on VB RMSE.", "",
+              "| maintenance policy | " + " | ".join(f"{n}: cost per good part / × oracle's" for n in tracks) + " |",
+              "|---|" + "---|" * len(tracks)]
+    policies = []
+    for T in tracks.values():
+        policies += [p for p in T["maintenance"] if p not in policies]
+    for policy in policies:
+        cells = []
+        for T in tracks.values():
+            per, oracle = T["maintenance"].get(policy), T["maintenance"].get("oracle")
+            scs = T["splits"]["train_scenarios"] + T["splits"]["held_out_scenarios"]
+            if per is None:
+                cells.append("–")
+                continue
+            cost = " / ".join(f"{per[sc]['cost']['mean']:.3f}" for sc in scs)
+            ratio = " / ".join(f"{per[sc]['cost']['mean'] / oracle[sc]['cost']['mean']:.2f}" for sc in scs)
+            cells.append(f"{cost} (× {ratio})")
+        lines.append(f"| `{policy}` | " + " | ".join(cells) + " |")
+    for T in tracks.values():
+        if T.get("robustness"):
+            lines += ["", robustness_table(T["robustness"], results["config"].get("robustness_scenario", "")).rstrip()]
     return "\n".join(lines) + "\n"
 
 
@@ -537,7 +702,7 @@ def update_readme(results: dict, path: Path = README) -> bool:
     return replace_between_markers(path, README_MARKERS, readme_table(results))
 
 
-def figure(examples: dict, path: Path = FIGURE, held_out=HELD_OUT_SCENARIOS) -> Path:
+def figure(examples: dict, path: Path, held_out=(), title: str = "") -> Path:
     """Each method's SOH estimate (90 % band where it has one) vs the truth over one test
     tool per scenario."""
     import matplotlib
@@ -545,39 +710,46 @@ def figure(examples: dict, path: Path = FIGURE, held_out=HELD_OUT_SCENARIOS) -> 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(examples), figsize=(5 * len(examples), 4), squeeze=False)
+    fig, axes = plt.subplots(1, len(examples), figsize=(4.6 * len(examples), 4.2), squeeze=False)
     for ax, (sc, (tool, tracks)) in zip(axes[0], examples.items()):
         t = np.arange(1, tool.passes + 1)
         for name, tr in tracks.items():
-            (line,) = ax.plot(t, tr.soh, lw=1.2, label=name)
+            (line,) = ax.plot(t, tr.soh, lw=1.1, label=name)
             if np.all(np.isfinite(tr.soh_std)):
                 ax.fill_between(t, tr.soh - Z_90 * tr.soh_std, tr.soh + Z_90 * tr.soh_std, color=line.get_color(),
-                                alpha=0.2, lw=0)
+                                alpha=0.15, lw=0)
         ax.plot(t, np.clip(tool.soh[1:], 0, 1), "k--", lw=1.5, label="truth", zorder=5)
         held = " (held out)" if sc in held_out else ""
         ax.set(title=f"{sc}{held}: tool k = {tool.rate_multiplier:.2f}", xlabel="pass", ylabel="SOH = 1 - VB / VB_lim",
                ylim=(-0.1, 1.05))
         ax.grid(alpha=0.3)
-    axes[0][0].legend(loc="lower left")
+    axes[0][0].legend(loc="lower left", fontsize=8)
+    if title:
+        fig.suptitle(title)
     fig.tight_layout()
-    atomic_write(path, lambda handle: fig.savefig(handle, format="png", dpi=110))
+    atomic_write(path, lambda handle: fig.savefig(handle, format="png", dpi=100))
     plt.close(fig)
     return Path(path)
 
 
-def write(results: dict, directory: Path = RESULTS_DIR, figure_path: Path | None = None) -> None:
-    """soh.json, soh.md (atomic) and the figure (``FIGURE`` for the published results folder,
-    else ``directory/soh_benchmark.png``)."""
+def write(results: dict, directory: Path = RESULTS_DIR, figure_dir: Path | None = None) -> None:
+    """soh.json, soh.md (atomic) and one figure per track (``docs/figures/soh_<track>.png``
+    for the published results folder, else ``directory/soh_<track>.png``)."""
     results = dict(results)
-    examples = results.pop("_examples", {})
+    examples = {name: T.get("_examples", {}) for name, T in results["tracks"].items()}
+    results["tracks"] = {name: {k: v for k, v in T.items() if k != "_examples"} for name, T in results["tracks"].items()}
     write_json("soh.json", results, directory)
     text = markdown(results)
     atomic_write(Path(directory) / "soh.md", lambda handle: handle.write(text.encode()))
-    if figure_path is None:
-        figure_path = FIGURE if Path(directory).resolve() == RESULTS_DIR.resolve() else Path(directory) / FIGURE.name
-    if examples:
-        figure(examples, figure_path, results["splits"]["held_out_scenarios"])
-    if Path(directory).resolve() == RESULTS_DIR.resolve():
+    published = Path(directory).resolve() == RESULTS_DIR.resolve()
+    if figure_dir is None:
+        figure_dir = FIGURES if published else Path(directory)
+    for name, ex in examples.items():
+        if ex:
+            T = results["tracks"][name]
+            figure(ex, Path(figure_dir) / f"soh_{name}.png", T["splits"]["held_out_scenarios"],
+                   f"track {name} (realism {T['realism']}): SOH estimates with 90 % bands, seed 0")
+    if published:
         update_readme(results)  # the published results: README's table is generated from them
 
 
@@ -586,7 +758,8 @@ def main(argv=None) -> dict:
     parser.add_argument("--quick", action="store_true", help="a small run (CI smoke test sizes)")
     parser.add_argument("--seeds", type=int, default=None)
     parser.add_argument("--time-budget", type=float, default=None, help="seconds; later seeds are skipped")
-    parser.add_argument("--methods", default=None, help="comma-separated subset of taylor_prior,ekf,supervised,ppo")
+    parser.add_argument("--methods", default=None, help=f"comma-separated subset of {','.join(METHODS)}")
+    parser.add_argument("--tracks", default=None, help="comma-separated subset of " + ",".join(t.name for t in TRACKS))
     parser.add_argument("--cache", default=None, help="folder to keep recorded tool lives in")
     parser.add_argument("--out", default=str(RESULTS_DIR), help="results folder")
     parser.add_argument("--no-progress", action="store_true")
@@ -599,6 +772,13 @@ def main(argv=None) -> dict:
         changes["time_budget"] = args.time_budget
     if args.methods:
         changes["methods"] = tuple(m.strip() for m in args.methods.split(","))
+    if args.tracks:
+        names = [t.strip() for t in args.tracks.split(",")]
+        known = {t.name: t for t in config.tracks}
+        unknown = [n for n in names if n not in known]
+        if unknown:
+            parser.error(f"--tracks must name tracks among {sorted(known)}, got {unknown}")
+        changes["tracks"] = tuple(known[n] for n in names)
     if args.cache:
         changes["cache"] = args.cache
     config = replace(config, **changes)

@@ -139,7 +139,6 @@ def test_measurement_jacobian_at_zero_wear_is_not_halved():
 
 from agents.ekf import (EDGE_STEP, RELATIVE_NOISE, STATES, FilterSettings, edge_models,  # noqa: E402
                         shape_modes)
-from cnc_gym.realism import Realism  # noqa: E402
 
 
 def test_nominal_settings_cover_the_published_spreads():

@@ -78,40 +78,83 @@ def test_config_refuses_bad_settings():
         soh.BenchmarkConfig(methods=("ekf", "magic"))
     with pytest.raises(ValueError, match="time_budget"):
         soh.BenchmarkConfig(time_budget=-1.0)
+    with pytest.raises(ValueError, match="held_out_scenarios"):
+        soh.TrackSpec("x", "shop", ("steel-slot",), ("steel-slot",))
+    with pytest.raises(KeyError):
+        soh.TrackSpec("x", "factory", ("steel-slot",), ())
+    with pytest.raises(ValueError, match="distinct"):
+        soh.BenchmarkConfig(tracks=(soh.TRACKS[0], soh.TRACKS[0]))
 
 
+def test_the_tracks_are_the_issue_s():
+    clean, shop = soh.TRACKS
+    assert (clean.name, clean.realism, shop.name, shop.realism) == ("clean", "clean", "shop", "shop")
+    assert "job-shop" in shop.train_scenarios and shop.robustness and not clean.robustness
+    for t in soh.TRACKS:  # one held-out scenario per track, never trained on
+        assert len(t.held_out_scenarios) == 1 and not set(t.held_out_scenarios) & set(t.train_scenarios)
+    assert soh.BenchmarkConfig().seeds == 5
+    assert soh.METHODS == ("taylor_prior", "clairvoyant", "ekf_v1", "ekf", "supervised", "ppo")
+
+
+def test_gap_closed_by_hand():
+    assert soh.gap_closed(20.0, 5.0, 0.0) == pytest.approx(0.75)  # 15 of the 20 um gap
+    assert soh.gap_closed(10.0, 12.0, 2.0) == pytest.approx(-0.25)  # worse than the prior
+    assert soh.gap_closed(10.0, 2.0, 2.0) == pytest.approx(1.0) and soh.gap_closed(8.0, 8.0, 2.0) == 0.0
+    assert soh.gap_closed(3.0, 1.0, 3.0) is None  # no gap to close
+
+
+SMALL_TRACKS = (soh.TrackSpec("clean", "clean", ("nasa-steel",), ("nasa-cast-iron",)),
+                soh.TrackSpec("shop", "shop", ("nasa-steel",), ()))
 SMALL = dict(seeds=2, train_tools=2, test_tools=1, shifts=1, shift_passes=60, ppo_timesteps=1024,
              ppo_maintenance_timesteps=1024, supervised_epochs=20, supervised_calibration_tools=1,
-             train_scenarios=("nasa-steel",), held_out_scenarios=("nasa-cast-iron",))
+             robustness_tools=1, robustness_scenario="nasa-steel", tracks=SMALL_TRACKS)
 
 
-def test_the_benchmark_end_to_end_on_a_small_split(tmp_path):
+@pytest.fixture(scope="module")
+def small_results(tmp_path_factory):
     results = soh.run(soh.BenchmarkConfig(**SMALL), progress=False)
-    soh.write(results, tmp_path)
-    assert results["seeds_completed"] == [0, 1] and results["splits"]["tool_level"]
-    for method in ("taylor_prior", "ekf", "supervised", "ppo"):
+    out = tmp_path_factory.mktemp("soh")
+    soh.write(results, out)
+    return results, out
+
+
+def test_the_benchmark_end_to_end_on_a_small_split(small_results):
+    results, out = small_results
+    clean, shop = results["tracks"]["clean"], results["tracks"]["shop"]
+    assert clean["seeds_completed"] == [0, 1] and clean["splits"]["tool_level"] and shop["realism"] == "shop"
+    for method in soh.METHODS:
         for sc in ("nasa-steel", "nasa-cast-iron"):
-            cell = results["estimation"][method][sc]["vb_rmse_um"]
+            cell = clean["estimation"][method][sc]["vb_rmse_um"]
             # the seeds have different test tools: their errors differ, so the spread is not 0
             assert np.isfinite(cell["mean"]) and cell["std"] > 0
-    ekf = results["estimation"]["ekf"]
+        assert np.isfinite(shop["estimation"][method]["nasa-steel"]["vb_rmse_um"]["mean"])
+    ekf = clean["estimation"]["ekf"]
     assert ekf["nasa-steel"]["vb_rmse_um"]["mean"] < 3.0  # um; the physics transfers to the held-out material too
     assert ekf["nasa-cast-iron"]["vb_rmse_um"]["mean"] < 5.0
-    assert 0 <= ekf["nasa-steel"]["coverage_90"]["mean"] <= 1 and results["estimation"]["ppo"]["nasa-steel"]["coverage_90"] is None
-    for policy in ("oracle", "fixed_interval", "threshold_ekf", "ppo_maintenance"):
-        assert results["maintenance"][policy]["nasa-steel"]["cost"]["mean"] > 0
+    assert 0 <= ekf["nasa-steel"]["coverage_90"]["mean"] <= 1 and clean["estimation"]["ppo"]["nasa-steel"]["coverage_90"] is None
+    # gap_closed: the prior 0 and the clairvoyant 1 by construction
+    for T in (clean, shop):
+        assert T["estimation"]["taylor_prior"]["nasa-steel"]["gap_closed"]["mean"] == pytest.approx(0.0)
+        assert T["estimation"]["clairvoyant"]["nasa-steel"]["gap_closed"]["mean"] == pytest.approx(1.0)
+    for policy in ("oracle", "fixed_interval", "threshold_ekf", "threshold_ekf_v1", "ppo_maintenance"):
+        assert results["tracks"]["clean"]["maintenance"][policy]["nasa-steel"]["cost"]["mean"] > 0
     import json
 
-    written = json.loads((tmp_path / "soh.json").read_text())
-    assert written["estimation"]["ekf"]["nasa-steel"]["vb_rmse_um"] == ekf["nasa-steel"]["vb_rmse_um"]
-    assert "| ekf | nasa-cast-iron (held out) |" in (tmp_path / "soh.md").read_text()
-    assert (tmp_path / "soh_benchmark.png").stat().st_size > 10_000
+    written = json.loads((out / "soh.json").read_text())
+    assert set(written) >= {"config", "tracks", "targets"} and set(written["tracks"]) == {"clean", "shop"}
+    assert written["tracks"]["clean"]["estimation"]["ekf"]["nasa-steel"]["vb_rmse_um"] == ekf["nasa-steel"]["vb_rmse_um"]
+    assert "| ekf | nasa-cast-iron (held out) |" in (out / "soh.md").read_text()
+    for name in ("clean", "shop"):
+        assert (out / f"soh_{name}.png").stat().st_size > 10_000
+    assert "shop/ekf_coverage_90/nasa-steel" in results["targets"]
 
 
 def test_the_time_budget_skips_seeds(tmp_path):
-    config = soh.BenchmarkConfig(**{**SMALL, "train_tools": 1, "held_out_scenarios": (), "time_budget": 1e-6})
+    config = soh.BenchmarkConfig(**{**SMALL, "train_tools": 1, "supervised_calibration_tools": 1,
+                                    "methods": ("taylor_prior", "ekf"), "tracks": SMALL_TRACKS[1:],
+                                    "time_budget": 1e-6})
     results = soh.run(config, progress=False)
-    assert results["seeds_completed"] == [] and results["seeds_skipped"] == [0, 1]
+    assert results["tracks"]["shop"]["seeds_completed"] == [] and results["tracks"]["shop"]["seeds_skipped"] == [0, 1]
     soh.write(results, tmp_path)
     assert (tmp_path / "soh.json").exists()
 
@@ -123,26 +166,29 @@ def test_cli_passes_its_options_to_the_benchmark(monkeypatch, tmp_path):
 
     def fake_run(config, progress=True):
         seen["config"], seen["progress"] = config, progress
-        return {"_examples": {}, "estimation": {}, "maintenance": {}, "splits": {"held_out_scenarios": []},
-                "wall_time_s": 0.0, "targets": {}}
+        return {"config": {}, "tracks": {}, "wall_time_s": 0.0, "targets": {}}
 
     monkeypatch.setattr(soh, "run", fake_run)
     assert cli.main(["benchmark", "--quick", "--seeds", "3", "--time-budget", "60", "--methods", "ekf,taylor_prior",
-                     "--out", str(tmp_path), "--no-progress"]) == 0
+                     "--tracks", "shop", "--out", str(tmp_path), "--no-progress"]) == 0
     config = seen["config"]
     assert (config.seeds, config.time_budget, config.methods, config.train_tools) == (3, 60.0, ("ekf", "taylor_prior"),
                                                                                        soh.QUICK.train_tools)
+    assert [t.name for t in config.tracks] == ["shop"]
     assert seen["progress"] is False and (tmp_path / "soh.json").exists()
     assert cli.main(["nonsense"]) == 2 and cli.main([]) == 0
 
 
 def test_no_two_recordings_share_a_seed():
     config = soh.BenchmarkConfig()
-    ranges = [(soh.tool_seed(soh.TRAIN_SEED, sc), min(config.train_tools, 8)) for sc in config.train_scenarios]
-    ranges += [(soh.tool_seed(soh.TEST_SEED, sc, k), min(config.test_tools, 8))
-               for sc in config.train_scenarios + config.held_out_scenarios for k in range(soh.MAX_SEEDS)]
-    seeds = [s + i for s, n in ranges for i in range(n)]  # sub-env i of a recording is seeded s + i
-    assert len(seeds) == len(set(seeds))
+    for spec in config.tracks:
+        ranges = [(soh.tool_seed(soh.TRAIN_SEED, sc), min(config.train_tools, 8)) for sc in spec.train_scenarios]
+        ranges += [(soh.tool_seed(soh.TEST_SEED, sc, k), min(config.test_tools, 8))
+                   for sc in spec.test_scenarios for k in range(soh.MAX_SEEDS)]
+        ranges += [(soh.tool_seed(soh.ROBUST_SEED, config.robustness_scenario, i), min(config.robustness_tools, 8))
+                   for i in range(len(soh.EFFECTS))]
+        seeds = [s + i for s, n in ranges for i in range(n)]  # sub-env i of a recording is seeded s + i
+        assert len(seeds) == len(set(seeds))
     with pytest.raises(ValueError, match="seeds"):
         soh.BenchmarkConfig(seeds=soh.MAX_SEEDS + 1)
 
@@ -166,8 +212,119 @@ def test_readme_table_is_generated_between_its_markers(tmp_path):
     assert soh.update_readme(results, readme)
     text = readme.read_text()
     assert "stale row" not in text and text.startswith("intro\n") and text.endswith("outro\n")
-    ekf = results["estimation"]["ekf"]["steel-slot"]["vb_rmse_um"]
-    assert f"| `ekf` | {ekf['mean']:.1f} ± {ekf['std']:.1f} |" in text
+    ekf = results["tracks"]["shop"]["estimation"]["ekf"]["steel-slot"]["vb_rmse_um"]
+    assert f"{ekf['mean']:.1f}" in next(line for line in text.splitlines() if line.startswith("| `ekf` |"))
+    assert "clean: VB RMSE" in text and "shop: VB RMSE" in text  # both tracks side by side
     plain = tmp_path / "plain.md"
     plain.write_text("no markers\n")
     assert not soh.update_readme(results, plain) and plain.read_text() == "no markers\n"
+
+
+# --------------------------------------------------------------------------- nominal knowledge and the reference
+
+@pytest.fixture(scope="module")
+def shop_life():
+    """One recorded shop-floor life of nasa-steel (short: ~25 passes), with its draws."""
+    from agents.episodes import record_tools
+
+    return record_tools("nasa-steel", 1, 31_337, num_envs=1, realism="shop")[0]
+
+
+def test_an_estimator_sees_the_context_and_the_observations_only(shop_life):
+    from dataclasses import fields
+
+    from agents.baselines import EstimatorContext, TaylorPrior
+    from agents.ekf import WearEKF
+    from cnc_gym.realism import REALISMS, Realism, ToolDraws
+    from cnc_gym.scenarios import EpisodeParams, Scenario, get_scenario
+
+    ctx = EstimatorContext.from_scenario(get_scenario("nasa-steel"), "shop")
+    # the context is the catalogue and the published spreads: a function of two names, nothing drawn
+    assert [f.name for f in fields(EstimatorContext)] == ["wear_law", "cutting_speed", "feed_per_tooth", "depth_of_cut",
+                                                          "vb_limit", "scenario", "realism"]
+    assert ctx == EstimatorContext.from_scenario(get_scenario("nasa-steel"), "shop")
+    assert ctx.scenario is get_scenario("nasa-steel") and isinstance(ctx.scenario, Scenario)
+    assert ctx.realism == REALISMS["shop"] and isinstance(ctx.realism, Realism)
+    for f in fields(EstimatorContext):
+        assert not isinstance(getattr(ctx, f.name), (ToolDraws, EpisodeParams, dict))
+
+    class Spy:
+        def reset(self, context):
+            self.seen = [("reset", context)]
+
+        def update(self, observation):
+            self.seen.append(("update", np.array(observation)))
+
+        def estimate(self):
+            from agents.baselines import Estimate
+
+            return Estimate(1.0, 0.1, 0.0, 1.0, 1.0)
+
+    spy = Spy()
+    soh.track(spy, ctx, shop_life)
+    assert spy.seen[0] == ("reset", ctx) and len(spy.seen) == shop_life.passes + 1
+    for (kind, obs), row in zip(spy.seen[1:], shop_life.observations[1:]):
+        assert kind == "update" and np.array_equal(obs, row)
+    # the hidden truth of the replay (VB, SOH, the draws) cannot change any estimate: scrambled, the same tracks
+    rng = np.random.default_rng(0)
+    blind = ToolLife(shop_life.scenario, shop_life.observations, rng.uniform(0, 1e-3, shop_life.vb.size),
+                     rng.uniform(size=shop_life.soh.size), shop_life.vb_limit, 9.0, None)
+    for est in (TaylorPrior(), WearEKF.v1(), WearEKF()):
+        a, b = soh.track(est, ctx, shop_life), soh.track(est, ctx, blind)
+        np.testing.assert_array_equal(a.vb, b.vb)
+        np.testing.assert_array_equal(a.soh_std, b.soh_std)
+
+
+def test_only_the_clairvoyant_is_told_the_draws(shop_life):
+    from agents.baselines import EstimatorContext
+    from agents.ekf import ClairvoyantEKF
+    from cnc_gym.scenarios import get_scenario
+
+    ctx = EstimatorContext.from_scenario(get_scenario("nasa-steel"), "shop")
+    with pytest.raises(ValueError, match="draws"):
+        ClairvoyantEKF().reset(ctx)
+    no_draws = ToolLife(shop_life.scenario, shop_life.observations, shop_life.vb, shop_life.soh, shop_life.vb_limit, 1.0)
+    with pytest.raises(ValueError, match="draws"):
+        soh.track(ClairvoyantEKF(), ctx, no_draws)
+    assert set(shop_life.draws) >= {"rate_multiplier", "edge_factors", "part_strength", "spindle_rise", "job"}
+
+
+def test_the_clairvoyant_is_at_or_below_every_filter_on_a_noiseless_tool():
+    """No sensor noise (the shop's other nuisances on): what is left is the model; the filter
+    told every draw is the floor of the family."""
+    from agents.baselines import EstimatorContext, TaylorPrior
+    from agents.ekf import ClairvoyantEKF, WearEKF
+    from agents.episodes import record_tools
+    from cnc_gym.scenarios import get_scenario
+
+    ctx = EstimatorContext.from_scenario(get_scenario("nasa-steel"), "shop")
+    for seed in (5,):
+        tool = record_tools("nasa-steel", 1, seed, num_envs=1, realism="shop", noise=0.0)[0]
+        tracks = {name: soh.track(est, ctx, tool) for name, est in
+                  (("clairvoyant", ClairvoyantEKF()), ("ekf", WearEKF()), ("ekf_v1", WearEKF.v1()), ("prior", TaylorPrior()))}
+        rmse = {name: soh.tool_metrics(tr, tool)["vb_rmse_um"] for name, tr in tracks.items()}
+        assert all(rmse["clairvoyant"] <= v for v in rmse.values()), rmse
+        # until a flute chips (an event no draw tells; seed 5's tool chips in its last pass) it is within 1.5 um
+        clean = tool.draws["chips"] == 0
+        err = (tracks["clairvoyant"].vb - tool.vb[1:])[clean]
+        assert clean.sum() >= 20 and np.sqrt(np.mean(err**2)) < 1.5e-6
+
+
+def test_the_robustness_profile_has_one_row_per_nuisance(monkeypatch):
+    from agents.baselines import TaylorPrior
+    from cnc_gym.realism import EFFECTS, REALISMS
+
+    asked = []
+
+    def fake_tools(scenario, n, seed, cache, progress, realism):
+        asked.append((realism.name, seed))
+        return ToolSet([_linear_tool(10)])
+
+    monkeypatch.setattr(soh, "_tools", fake_tools)
+    config = soh.BenchmarkConfig(robustness_scenario="steel-slot", robustness_tools=1)
+    profile = soh.robustness_profile({"taylor_prior": TaylorPrior(), "same": TaylorPrior()}, config, REALISMS["shop"])
+    assert list(profile) == list(EFFECTS) and all(set(row) == {"taylor_prior", "same"} for row in profile.values())
+    assert [name for name, _ in asked] == [f"{e}x2" for e in EFFECTS] and len({s for _, s in asked}) == len(EFFECTS)
+    table = soh.robustness_table(profile, "steel-slot")
+    rows = [line for line in table.splitlines() if line.startswith("| ") and not line.startswith("| nuisance")]
+    assert [r.split(" | ")[0][2:] for r in rows] == list(EFFECTS)
