@@ -604,8 +604,9 @@ def _held(sc: str, T: dict) -> str:
 
 
 def markdown(results: dict) -> str:
-    """The results as Markdown tables: per track estimation, robustness and maintenance."""
-    lines = []
+    """The results as Markdown tables: the summary with both tracks side by side (README's),
+    then per track estimation, robustness and maintenance."""
+    lines = ["## Summary (both tracks side by side)", "", readme_table(results)]
     for name, T in results["tracks"].items():
         lines += [f"## Track `{name}` (realism `{T['realism']}`)", "", "### Estimation and RUL (mean ± std over seeds)", "",
                   "| method | scenario | VB RMSE [µm] | gap closed | coverage 90 % | VB MAE [µm] | RUL RMSE [passes] | "
