@@ -109,9 +109,20 @@ def _soak(d):
             f"{d['wall_s']:.0f} s", "no NaN, no memory growth")
 
 
+def _profile(d):
+    cases = d["cases"]
+    parts = []
+    for name, c in cases.items():
+        top = sorted(c["stage_share"].items(), key=lambda kv: -kv[1])[:3]
+        parts.append(f"{name} {c['step_ms_best']:.0f} ms (" + ", ".join(f"{k} {100 * v:.0f} %" for k, v in top) + ")")
+    return ("`python -m benchmarks.profile`: a CNCMill-v0 step by stage", "; ".join(parts),
+            "≤ 1.5 ms a step (issue 12)")
+
+
 ROWS = (("kinematics.json", _kinematics), ("cutting.json", _cutting), ("wear_calibration.json", _wear),
         ("simulator.json", _simulator), ("throughput.json", _throughput), ("realism.json", _realism),
-        ("maintenance.json", _maintenance), ("soh.json", _soh), ("rl_training.json", _rl), ("soak.json", _soak))
+        ("maintenance.json", _maintenance), ("soh.json", _soh), ("rl_training.json", _rl), ("soak.json", _soak),
+        ("profile.json", _profile))
 
 
 def table(directory: Path = RESULTS_DIR) -> str:

@@ -422,11 +422,14 @@ def shift_summary(shifts: list[dict], oracle_shifts: list[dict]) -> dict:
 # --------------------------------------------------------------------------- the run
 
 def _aggregate(per_seed: list[dict]) -> dict:
-    """{metric: {"mean", "std"}} over seeds (None where a method has no such number)."""
+    """{metric: {"mean", "std"}} over seeds; None where a method has no such number, or where
+    a seed's is not finite (a PHM08 score of an RUL thousands of passes off overflows: JSON
+    has no infinity, and a mean with one infinite seed says nothing more than null)."""
     out = {}
     for key in per_seed[0]:
         values = [d[key] for d in per_seed if d.get(key) is not None]
-        out[key] = None if not values else {"mean": float(np.mean(values)), "std": float(np.std(values))}
+        finite = bool(values) and bool(np.all(np.isfinite(values)))
+        out[key] = {"mean": float(np.mean(values)), "std": float(np.std(values))} if finite else None
     return out
 
 

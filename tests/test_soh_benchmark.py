@@ -328,3 +328,16 @@ def test_the_robustness_profile_has_one_row_per_nuisance(monkeypatch):
     table = soh.robustness_table(profile, "steel-slot")
     rows = [line for line in table.splitlines() if line.startswith("| ") and not line.startswith("| nuisance")]
     assert [r.split(" | ")[0][2:] for r in rows] == list(EFFECTS)
+
+
+def test_a_non_finite_seed_makes_the_cell_null_and_the_published_json_is_strict():
+    import json
+    from pathlib import Path
+
+    cells = soh._aggregate([{"phm08": float("inf"), "vb_rmse_um": 2.0}, {"phm08": 1.0, "vb_rmse_um": 4.0}])
+    assert cells["phm08"] is None and cells["vb_rmse_um"] == {"mean": 3.0, "std": 1.0}
+
+    def refuse(constant):
+        raise ValueError(f"soh.json holds {constant}: not JSON")
+
+    json.loads((Path(soh.__file__).parent / "results" / "soh.json").read_text(), parse_constant=refuse)

@@ -1,0 +1,97 @@
+"""Where a ``CNCMill-v0`` step spends its time, stage by stage (the compiled core's baseline).
+
+    python -m benchmarks.profile [--steps 20]
+
+One single env (features mode) per scenario and realism, ``--steps`` steps after a warm-up;
+the step's wall time (best of the per-step times and their median), then the share of each
+physics stage from a cProfile of the same steps (cumulative time of the function that owns the
+stage, so nested calls are counted once, in their own stage):
+
+| stage | owner |
+|---|---|
+| engagement | ``contact.engagement_moments`` (profiles, moment tables, per-flute terms) |
+| forces | ``cutting.mechanistic_forces`` and the wear-land rubbing |
+| spindle | ``spindle.SpindleDrive.simulate`` (the modal recursions, limits, stall) |
+| sensors | ``sensors.SensorModel.measure`` |
+| features | ``features.pass_features`` |
+| other | the step less the stages: segment bookkeeping, wear integration, env, info |
+
+cProfile's own overhead inflates the many-small-call stages; the shares are for ranking the
+stages, the step time is measured without the profiler. Results ->
+``benchmarks/results/profile.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import pstats
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import cnc_gym  # noqa: F401  (registers the envs)
+from benchmarks._io import machine_info, write_json
+
+#: (stage, module file suffix, function name) whose cumulative time is the stage's.
+STAGES = (
+    ("engagement", "cnc_gym/contact.py", "engagement_moments"),
+    ("forces", "cnc_gym/cutting.py", "mechanistic_forces"),
+    ("spindle", "cnc_gym/spindle.py", "simulate"),
+    ("sensors", "cnc_gym/sensors.py", "measure"),
+    ("features", "cnc_gym/features.py", "pass_features"),
+)
+CASES = (("steel-slot", "clean"), ("steel-slot", "shop"), ("nasa-cast-iron", "shop"), ("job-shop", "shop"))
+
+
+def profile_case(scenario: str, realism: str, steps: int) -> dict:
+    """Step time and per-stage shares of ``steps`` steps of one env."""
+    env = gym.make("CNCMill-v0", scenario=scenario, realism=realism)
+    env.reset(seed=0)
+    action = np.zeros(1, np.float32)
+    for _ in range(3):  # warm-up: tables, sampled paths, first-touch allocations
+        env.step(action)
+    times = []
+    for _ in range(steps):
+        start = time.perf_counter()
+        _, _, terminated, truncated, _ = env.step(action)
+        times.append(time.perf_counter() - start)
+        if terminated or truncated:
+            env.reset()
+    profiler = cProfile.Profile()
+    profiler.enable()
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset()
+    profiler.disable()
+    stats = pstats.Stats(profiler).stats
+    total = sum(tt for (_, _, _), (_, _, tt, _, _) in stats.items())
+    shares = {}
+    for stage, path, name in STAGES:
+        shares[stage] = sum(ct for (file, _, func), (_, _, _, ct, _) in stats.items()
+                            if file.replace("\\", "/").endswith(path) and func == name) / total
+    shares["other"] = max(1.0 - sum(shares.values()), 0.0)
+    env.close()
+    return {"step_ms_best": 1e3 * min(times), "step_ms_median": 1e3 * float(np.median(times)),
+            "stage_share": shares, "steps": steps}
+
+
+def main(argv=None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=20)
+    args = parser.parse_args(argv)
+    if args.steps < 1:
+        parser.error(f"--steps must be a positive integer, got {args.steps}")
+    results = {"machine": machine_info(), "cases": {}}
+    for scenario, realism in CASES:
+        results["cases"][f"{scenario}/{realism}"] = case = profile_case(scenario, realism, args.steps)
+        shares = ", ".join(f"{k} {100 * v:.0f} %" for k, v in case["stage_share"].items())
+        print(f"{scenario} ({realism}): step {case['step_ms_best']:.1f} ms best, {case['step_ms_median']:.1f} median; {shares}")
+    write_json("profile.json", results)
+    return results
+
+
+if __name__ == "__main__":
+    main()
