@@ -12,6 +12,7 @@ Every estimator has one interface, so a benchmark treats them alike:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -86,22 +87,19 @@ class EstimatorContext:
         """Nominal wear-clock rate R_j [m/s] of each job at its programmed conditions (eq. 3)."""
         from cnc_gym.materials import get_tool
 
-        radius = get_tool(self.scenario.tool).geometry.radius if self.scenario is not None else None
         if self.scenario is None:
             return np.array([float(self.wear_law.clock_rate(self.cutting_speed, self.feed_per_tooth, self.depth_of_cut))])
+        radius = get_tool(self.scenario.tool).geometry.radius
         return np.array([float(self.wear_law.clock_rate(j.spindle_speed * radius, j.feed_per_tooth, j.depth))
                          for j in self.jobs])
 
 
-_PROGRAM_TABLES: dict = {}
-
-
+@lru_cache(maxsize=32)
 def _program_table(scenario: Scenario) -> np.ndarray:
-    """(jobs, PROGRAM_FEATURES) programmed conditions of a scenario's jobs (cached)."""
-    if scenario not in _PROGRAM_TABLES:
-        rows = [conditions_vector(j.part(), 0.0)[0, list(PROGRAM_FEATURES)] for j in scenario.job_scenarios()]
-        _PROGRAM_TABLES[scenario] = np.array(rows)
-    return _PROGRAM_TABLES[scenario]
+    """(jobs, PROGRAM_FEATURES) programmed conditions of a scenario's jobs (cached, read-only)."""
+    table = np.array([conditions_vector(j.part(), 0.0)[0, list(PROGRAM_FEATURES)] for j in scenario.job_scenarios()])
+    table.setflags(write=False)
+    return table
 
 
 @dataclass(frozen=True)
@@ -151,6 +149,11 @@ class TaylorPrior:
         self._time = cut_time
         self._rate = float(self._rates[self.context.job_of(obs)])
         self._clock += self._rate * dt  # eq. 3
+
+    @property
+    def clock(self) -> float:
+        """The nominal wear clock [m] the observed parts have advanced (eq. 3)."""
+        return self._clock
 
     def estimate(self) -> Estimate:
         c = self.context

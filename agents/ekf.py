@@ -84,14 +84,23 @@ CLAIRVOYANT_GRID = (4, 2, 2)
 TOLD_VARIANCE = 1e-16
 
 
-def predict_update(kf: ExtendedKalmanFilter, fx, f_jacobian, z, hx, h_jacobian) -> None:
-    """One EKF cycle on ``kf``: x = f(x), P = F P F^T + Q; then the measurement update with
-    filterpy's ``update`` (z, H(x), h(x)); P symmetrised."""
+def predict(kf: ExtendedKalmanFilter, fx, f_jacobian) -> None:
+    """The EKF's time update on ``kf``: x = f(x), P = F P F^T + Q, F = f_jacobian(x)."""
     F = f_jacobian(kf.x)
     kf.x = fx(kf.x)
     kf.P = F @ kf.P @ F.T + kf.Q
+
+
+def correct(kf: ExtendedKalmanFilter, z, hx, h_jacobian) -> None:
+    """The measurement update with filterpy's ``update`` (z, H(x), h(x)); P symmetrised."""
     kf.update(np.atleast_1d(z), h_jacobian, hx)
     kf.P = 0.5 * (kf.P + kf.P.T)
+
+
+def predict_update(kf: ExtendedKalmanFilter, fx, f_jacobian, z, hx, h_jacobian) -> None:
+    """One EKF cycle on ``kf``: ``predict``, then ``correct``."""
+    predict(kf, fx, f_jacobian)
+    correct(kf, z, hx, h_jacobian)
 
 
 def finite_difference_jacobian(func, x: np.ndarray, steps: np.ndarray) -> np.ndarray:
@@ -527,7 +536,10 @@ class WearEKF:
             q[0] += float(st.chip_hazard.probability(self.vb_of(x) / self.context.vb_limit)) * st.chip_mean_square
         R = self._measurement_noise(x)
         if st.part_strength_std > 0:
-            ds = finite_difference_jacobian(self._hx, _inside(x), FD_STEP)[:, 2]
+            y, h = _inside(x), FD_STEP[2]
+            step = np.zeros_like(y)
+            step[2] = h
+            ds = (self._hx(y + step) - self._hx(y - step)) / (2 * h)  # dh/ds alone, as the Jacobian's column
             R = R + np.outer(ds, ds) * st.part_strength_std**2
         return np.diag(q), R
 
@@ -558,26 +570,26 @@ class WearEKF:
         fx = lambda x: self._fx(x, dt)  # noqa: E731
         f_jacobian = lambda x: finite_difference_jacobian(lambda y: self._fx(y, dt), _inside(x), FD_STEP)  # noqa: E731
         z = measured(obs, self.settings.referenced)
-        self.chipped = self._chip_gate(fx, f_jacobian, z)
+        predict(self.kf, fx, f_jacobian)
+        self.chipped = self._chip_gate(z)
         if self.chipped:  # the measurement says a chip: the jump's variance in this pass's Q
             self.kf.Q = self.kf.Q.copy()
             self.kf.Q[0, 0] += self.settings.chip_mean_square
-        predict_update(self.kf, fx, f_jacobian, z, self._hx, self._H)
+            self.kf.P[0, 0] += self.settings.chip_mean_square
+        correct(self.kf, z, self._hx, self._H)
         self.kf.x[0] = max(self.kf.x[0], 0.0)  # VB never negative
         self.kf.x[1] = max(self.kf.x[1], K_FLOOR)  # a wear rate stays positive (the clock needs k > 0)
 
-    def _chip_gate(self, fx, f_jacobian, z) -> bool:
+    def _chip_gate(self, z) -> bool:
         """A chip is a jump, not the Gaussian trickle of its hazard in Q: when the chipping
         hazard is published and the predicted measurement's normalised innovation
         y^T S^-1 y exceeds ``CHIP_GATE`` (chi-square, 2 dof, p = 1e-4), the pass is taken to
-        have chipped (Willsky & Jones 1976: a jump detected on the innovation, handled by
+        have chipped (called between ``predict`` and ``correct``; Willsky & Jones 1976: a jump detected on the innovation, handled by
         widening the process noise of that step)."""
         st = self.settings
         if st.chip_hazard is None or st.chip_mean_square <= 0:
             return False
-        F = f_jacobian(self.kf.x)
-        x = fx(self.kf.x)
-        P = F @ self.kf.P @ F.T + self.kf.Q
+        x, P = self.kf.x, self.kf.P  # predicted
         H = self._H(x)
         S = H @ P @ H.T + self.kf.R
         y = z - self._hx(x)

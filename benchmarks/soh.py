@@ -284,7 +284,7 @@ def nominal_life_passes(context: EstimatorContext, tool: ToolLife) -> float:
     prior.reset(context)
     for obs in tool.observations[1:]:
         prior.update(obs)
-    per_pass = prior._clock / tool.passes
+    per_pass = prior.clock / tool.passes
     return float(context.wear_law.clock_to_limit / per_pass)
 
 
@@ -459,7 +459,7 @@ def run_track(spec: TrackSpec, config: BenchmarkConfig, progress: bool = True, s
     maintenance: dict = {}
     examples: dict = {}
     completed, skipped = [], []
-    fixed_tracks: dict = {}  # the untrained estimators' tracks of the training tools (the same every seed)
+    fixed_tracks: dict = {}  # each estimator's tracks of the training tools (untrained ones: computed once)
     robust_estimators = None
     for seed in tqdm(range(config.seeds), desc=f"{spec.name} seeds", disable=not progress):
         if config.time_budget is not None and time.perf_counter() - start > config.time_budget:
@@ -478,14 +478,11 @@ def run_track(spec: TrackSpec, config: BenchmarkConfig, progress: bool = True, s
         for name, est in estimators.items():
             if name == "clairvoyant":
                 continue  # a reference, not a policy's estimator
-            learned = name in ("supervised", "ppo")
+            learned = name in ("supervised", "ppo")  # retrained per seed; the others' tracks are kept
             if learned or name not in fixed_tracks:
-                tracks = {sc: {k: track(est, contexts[sc], t) for k, t in enumerate(ts)}
-                          for sc, ts in train_by_scenario.items()}
-                if not learned:
-                    fixed_tracks[name] = tracks
-            tracks = tracks if learned else fixed_tracks[name]
-            thresholds[name] = tune_threshold(tracks, train_by_scenario, config, seed)
+                fixed_tracks[name] = {sc: {k: track(est, contexts[sc], t) for k, t in enumerate(ts)}
+                                      for sc, ts in train_by_scenario.items()}
+            thresholds[name] = tune_threshold(fixed_tracks[name], train_by_scenario, config, seed)
         share = tune_interval(train_by_scenario, contexts, config, seed)
         for sc in spec.test_scenarios:
             tools = _tools(sc, config.test_tools, tool_seed(TEST_SEED, sc, seed), config.cache, progress, realism)
@@ -541,10 +538,8 @@ def robustness_profile(estimators: dict, config: BenchmarkConfig, knowledge: Rea
         tools = _tools(sc, config.robustness_tools, tool_seed(ROBUST_SEED, sc, i), config.cache, progress, realism)
         out[effect] = {}
         for name, est in estimators.items():
-            rows = [tool_metrics(track(est, context, t), t) for t in tools]
-            out[effect][name] = {"vb_rmse_um": float(np.mean([r["vb_rmse_um"] for r in rows])),
-                                 "coverage_90": (None if any(r["coverage_90"] is None for r in rows)
-                                                 else float(np.mean([r["coverage_90"] for r in rows])))}
+            mean = _mean_over_tools([tool_metrics(track(est, context, t), t) for t in tools])
+            out[effect][name] = {key: mean[key] for key in ("vb_rmse_um", "coverage_90")}
     return out
 
 
