@@ -16,9 +16,9 @@ T_c; T_load is the cutting torque. The drive is a cascade, as in industrial DC d
   the incremental form keeps T_ref as the shared state, so switching on the contact flag is
   bumpless by construction.
 
-Given the load, the closed loop is linear: one pass is computed mode segment by mode segment
-with first-order recursive filters on the modes of the closed-loop matrix (scipy.signal.lfilter),
-not sample by sample. Limits (current: |T_ref| <= k_t I_max; voltage |V| <= V_max) are checked
+Given the load, the closed loop is linear: one pass is the recursion x+ = A x + B u of the
+closed-loop matrices of the sample's mode (no contact / contact), run by a compiled kernel
+(:func:`_closed_loop`, numba) over every sample and, in parallel, over the machines. Limits (current: |T_ref| <= k_t I_max; voltage |V| <= V_max) are checked
 afterwards; only a pass that hits one is re-run step by step with the clamps, which also defines
 the stall: if the load exceeds what the current limit allows, the spindle decelerates, and at
 omega = 0 it is held (``stalled``) -- a cut cannot drive the spindle backwards.
@@ -30,18 +30,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.linalg import expm
-from scipy.signal import lfilter
 
+from cnc_gym._jit import kernel
 from cnc_gym._validation import finite_scalar, integer, lookup, real_array, text
 
-#: Condition number of the closed-loop eigenvector matrix above which the modal filters are
-#: not trusted and the step-by-step recursion is used instead.
-MODAL_COND_MAX = 1e8
 #: Speed below -tolerance x max(omega_ref, 1 rad/s) counts as a reversal (round-off is not one).
 REVERSAL_TOLERANCE = 1e-9
-#: Machines filtered together: small blocks keep the (modes x machines x samples) temporaries
-#: in cache; results do not depend on the blocking (element-wise sums, per-row filters).
-ROWS_PER_BLOCK = 2
 
 
 @dataclass(frozen=True)
@@ -243,7 +237,7 @@ class SpindleDrive:
     controllers: tuple[SpeedController, SpeedController]
     current: CurrentController
     current_substeps: int = CURRENT_SUBSTEPS
-    _modes: tuple = field(init=False, repr=False)
+    _matrices: tuple = field(init=False, repr=False)
     _plant: tuple = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -260,7 +254,8 @@ class SpindleDrive:
         object.__setattr__(self, "controllers", controllers)
         if not isinstance(self.current, CurrentController):
             raise ValueError(f"current must be a CurrentController, got {type(self.current).__name__}")
-        object.__setattr__(self, "_modes", tuple(self._closed_loop(c) for c in self.controllers))
+        loops = [self._closed_loop(c) for c in self.controllers]  # (A, B, C, D) without / with contact
+        object.__setattr__(self, "_matrices", tuple(np.ascontiguousarray(np.stack(m)) for m in zip(*loops)))
 
     @classmethod
     def design(cls, motor: SpindleMotor, sample_rate: float, contact_damping: float = 0.0) -> "SpindleDrive":
@@ -331,12 +326,10 @@ class SpindleDrive:
         out[4] = t_ref
         c_cl, d_cl = out[:, :5], out[:, 5:]
         object.__setattr__(self, "_plant", (a_d, b_d))
-        eig, vec = np.linalg.eig(a_cl)
-        if np.max(np.abs(eig)) >= 1.0:
-            raise ValueError(f"closed loop is unstable (|eig| max {np.max(np.abs(eig))}); check the controller gains")
-        cond = np.linalg.cond(vec)
-        inv = np.linalg.inv(vec) if cond < MODAL_COND_MAX else None
-        return a_cl, b_cl, c_cl, d_cl, eig, vec, inv
+        radius = np.max(np.abs(np.linalg.eigvals(a_cl)))
+        if radius >= 1.0:
+            raise ValueError(f"closed loop is unstable (|eig| max {radius}); check the controller gains")
+        return a_cl, b_cl, c_cl, d_cl
 
     def equilibrium(self, omega_ref, load_torque=0.0) -> np.ndarray:
         """Steady state x for constant speed ``omega_ref`` and load, (N, 5)."""
@@ -394,116 +387,113 @@ class SpindleDrive:
         return SpindleResponse(speed, current, voltage, torque, t_ref, saturated, stalled, final)
 
     def _linear(self, inputs: np.ndarray, mode: np.ndarray, x0: np.ndarray):
-        """Mode segments through modal first-order filters (or the recursion if ill-conditioned).
-
-        Machines whose contact flags switch at the same samples (the same program and tool
-        geometry) are filtered together, along the sample axis.
-        """
+        """The closed loop of every machine, sample by sample (compiled :func:`_closed_loop`):
+        x+ = A_m x + B_m u, y = C_m x + D_m u with m the sample's contact flag."""
+        a, b, c, d = self._matrices
         n_mach, n_samp, _ = inputs.shape
         outputs = np.empty((n_mach, n_samp, 5))
         final = np.empty((n_mach, 5))
-        groups: dict[bytes, list[int]] = {}
-        for k in range(n_mach):
-            groups.setdefault(np.packbits(mode[k]).tobytes(), []).append(k)
-        blocks = [members[i : i + ROWS_PER_BLOCK] for members in groups.values()
-                  for i in range(0, len(members), ROWS_PER_BLOCK)]
-        for members in blocks:  # loop over blocks of machines and mode segments, never samples
-            rows = np.array(members)
-            x = x0[rows].astype(float)
-            flags = mode[rows[0]]
-            edges = np.flatnonzero(np.diff(flags.astype(np.int8))) + 1
-            bounds = np.concatenate([[0], edges, [n_samp]])
-            for s0, s1 in zip(bounds[:-1], bounds[1:]):
-                a, b, c, d, eig, vec, inv = self._modes[int(flags[s0])]
-                u = inputs[rows, s0:s1]  # (G, L, 2)
-                if inv is None:
-                    for g, row in enumerate(rows):
-                        states = self._recursion(a, b, u[g], x[g])
-                        outputs[row, s0:s1] = states[:-1] @ c.T + u[g] @ d.T
-                        x[g] = states[-1]
-                    continue
-                n_rows, length = rows.size, s1 - s0
-                # Element-wise sums in a fixed order (no BLAS): a machine's result must not
-                # depend on how many machines share the call.
-                gain_in = inv @ b  # (n, 2)
-                gain_out = c @ vec  # (5, n)
-                z0 = _combine(inv, x)  # (G, n)
-                # modal inputs, mode-major so each filter runs on contiguous rows: (n, G, L+1)
-                w = np.zeros((eig.size, n_rows, length + 1), dtype=complex)
-                for j, lam in enumerate(eig):
-                    w[j, :, :length] = gain_in[j, 0] * u[..., 0] + gain_in[j, 1] * u[..., 1]
-                    # z_{t+1} = lam z_t + w_t from z_{s0} = z0: DF2T with zi = z0
-                    w[j] = lfilter([0.0, 1.0], [1.0, -lam], w[j], axis=-1, zi=z0[:, j : j + 1])[0]
-                # outputs Re(gain_out w) + d u, summed term by term in place (contiguous real
-                # and imaginary parts; the same order of sums whatever the batch)
-                w_re = np.ascontiguousarray(w[:, :, :length].real)
-                w_im = np.ascontiguousarray(w[:, :, :length].imag)
-                u0, u1 = np.ascontiguousarray(u[..., 0]), np.ascontiguousarray(u[..., 1])
-                acc = np.empty((n_rows, length))
-                tmp = np.empty((n_rows, length))
-                for o in (0, 1, 2, 4):  # output 3 (k_t i) follows from output 1 below
-                    np.multiply(u0, d[o, 0], out=acc)
-                    acc += np.multiply(u1, d[o, 1], out=tmp)
-                    for j in range(eig.size):
-                        acc += np.multiply(w_re[j], gain_out[o, j].real, out=tmp)
-                        acc -= np.multiply(w_im[j], gain_out[o, j].imag, out=tmp)
-                    outputs[rows, s0:s1, o] = acc
-                outputs[rows, s0:s1, 3] = self.motor.torque_constant * outputs[rows, s0:s1, 1]
-                x = _combine(vec, w[:, :, -1].T).real
-            final[rows] = x
+        _closed_loop(a, b, c, d, self.motor.torque_constant, np.ascontiguousarray(inputs, dtype=float),
+                     np.ascontiguousarray(mode, dtype=np.bool_), np.ascontiguousarray(x0, dtype=float), outputs, final)
         return outputs, final
 
-    @staticmethod
-    def _recursion(a, b, u, x):
-        states = np.empty((u.shape[0] + 1, x.size))
-        states[0] = x
-        bu = u @ b.T
-        for t in range(u.shape[0]):
-            states[t + 1] = a @ states[t] + bu[t]
-        return states
-
     def _stepwise(self, inputs: np.ndarray, mode: np.ndarray, x0: np.ndarray):
-        """Step-by-step closed loop with the current and voltage limits and the stall rule.
-
-        Vectorised over machines; used only for passes that hit a limit.
-        """
+        """Step-by-step closed loop with the current and voltage limits and the stall rule
+        (compiled :func:`_limited_loop`); used only for passes that hit a limit."""
         m = self.motor
-        h = self.sample_time / self.current_substeps
-        kt = m.torque_constant
         a_d, b_d = self._plant
+        gains = np.array([[c.kp, c.ki, c.setpoint_weight] for c in self.controllers])
+        limits = np.array([m.torque_constant, m.max_torque, m.max_voltage, m.viscous_friction, m.coulomb_friction,
+                           self.current.kp, self.current.ki, self.sample_time])
         n_mach, n_samp, _ = inputs.shape
-        i, omega, x_i, t_prev, p_prev = (x0[:, j].copy() for j in range(5))
         out = np.empty((n_mach, n_samp, 5))
-        stalled = np.zeros(n_mach, dtype=bool)
-        kp = np.array([c.kp for c in self.controllers])
-        ki = np.array([c.ki for c in self.controllers])
-        wgt = np.array([c.setpoint_weight for c in self.controllers])
+        final = np.empty((n_mach, 5))
+        stalled = np.zeros(n_mach, dtype=np.bool_)
+        _limited_loop(np.ascontiguousarray(a_d), np.ascontiguousarray(b_d), gains, limits, self.current_substeps,
+                      np.ascontiguousarray(inputs, dtype=float), np.ascontiguousarray(mode, dtype=np.bool_),
+                      np.ascontiguousarray(x0, dtype=float), out, final, stalled)
+        return out, final, stalled
+
+
+@kernel
+def _closed_loop(a, b, c, d, kt, inputs, mode, x0, outputs, final):  # pragma: no cover - compiled
+    """x_(t+1) = A_m x_t + B_m u_t, y_t = C_m x_t + D_m u_t (``SpindleDrive._closed_loop``),
+    m = mode[k, t] (0 no contact, 1 contact); output 3 is k_t times output 1 (k_t i).
+    a (2, 5, 5), b (2, 5, 2), c (2, 5, 5), d (2, 5, 2); inputs (N, S, 2); x0 (N, 5).
+    Each machine's numbers depend on its own row only (the GIL is released: a machine pool's
+    threads run their blocks on separate cores)."""
+    n_mach, n_samp = mode.shape
+    for k in range(n_mach):
+        x = x0[k].copy()
+        xn = np.empty(5)
         for t in range(n_samp):
-            r, load = inputs[:, t, 0], inputs[:, t, 1] - m.coulomb_friction
+            m = 1 if mode[k, t] else 0
+            u0 = inputs[k, t, 0]
+            u1 = inputs[k, t, 1]
+            for o in (0, 1, 2, 4):
+                y = d[m, o, 0] * u0 + d[m, o, 1] * u1
+                for j in range(5):
+                    y += c[m, o, j] * x[j]
+                outputs[k, t, o] = y
+            outputs[k, t, 3] = kt * outputs[k, t, 1]
+            for i in range(5):
+                v = b[m, i, 0] * u0 + b[m, i, 1] * u1
+                for j in range(5):
+                    v += a[m, i, j] * x[j]
+                xn[i] = v
+            for i in range(5):
+                x[i] = xn[i]
+        for i in range(5):
+            final[k, i] = x[i]
+
+
+@kernel
+def _limited_loop(a_d, b_d, gains, limits, substeps, inputs, mode, x0, out, final, stalled):  # pragma: no cover
+    """The closed loop with the clamps (speed loop |T_ref| <= k_t I_max; current loop
+    |V| <= V_max, integrator frozen at the limit) and static friction at rest: the spindle
+    is held at omega = 0 unless the drive torque exceeds load + T_c (``stalled`` when it
+    stops although commanded to turn). Plant step: the exact ZOH (a_d, b_d) over a sub-step.
+    gains (2, 3): kp, ki, setpoint weight of the two speed controllers; limits: k_t,
+    T_max, V_max, b, T_c, kp_i, ki_i, T_s."""
+    kt, t_max, v_max, visc, t_c, kp_i, ki_i, ts = (limits[0], limits[1], limits[2], limits[3], limits[4], limits[5],
+                                                  limits[6], limits[7])
+    h = ts / substeps
+    n_mach, n_samp = mode.shape
+    for k in range(n_mach):
+        i, omega, x_i, t_prev, p_prev = x0[k, 0], x0[k, 1], x0[k, 2], x0[k, 3], x0[k, 4]
+        for t in range(n_samp):
+            r = inputs[k, t, 0]
+            load = inputs[k, t, 1] - t_c
             omega_k, i_k = omega, i  # measured at the sample instant
-            sel = mode[:, t].astype(int)
-            p = wgt[sel] * r - omega
-            t_ref = np.clip(t_prev + kp[sel] * (p - p_prev) + ki[sel] * self.sample_time * (r - omega), -m.max_torque, m.max_torque)
-            v_first = None
-            for _ in range(self.current_substeps):
+            sel = 1 if mode[k, t] else 0
+            p = gains[sel, 2] * r - omega
+            t_ref = t_prev + gains[sel, 0] * (p - p_prev) + gains[sel, 1] * ts * (r - omega)
+            t_ref = min(max(t_ref, -t_max), t_max)
+            v_first = 0.0
+            for sub in range(substeps):
                 err = t_ref / kt - i
-                v = np.clip(kt * omega + self.current.kp * err + x_i, -m.max_voltage, m.max_voltage)
-                x_i = x_i + self.current.ki * h * err * (np.abs(v) < m.max_voltage)  # no wind-up at the limit
-                v_first = v if v_first is None else v_first
-                # the same exact (ZOH) plant step as the linear path; at rest, static friction
-                # holds the spindle unless the drive torque exceeds load + T_c
-                moving = omega > 0.0
-                drive = kt * i - m.viscous_friction * omega - load
-                coulomb = np.where(moving, m.coulomb_friction, np.clip(drive, 0.0, m.coulomb_friction))
+                v = min(max(kt * omega + kp_i * err + x_i, -v_max), v_max)
+                if abs(v) < v_max:  # no wind-up at the limit
+                    x_i = x_i + ki_i * h * err
+                if sub == 0:
+                    v_first = v
+                if omega > 0.0:
+                    coulomb = t_c
+                else:
+                    coulomb = min(max(kt * i - visc * omega - load, 0.0), t_c)
                 t_d = load + coulomb
                 i, omega = (a_d[0, 0] * i + a_d[0, 1] * omega + b_d[0, 0] * v + b_d[0, 1] * t_d,
                             a_d[1, 0] * i + a_d[1, 1] * omega + b_d[1, 0] * v + b_d[1, 1] * t_d)
-                omega = np.maximum(omega, 0.0)  # a cut cannot reverse the spindle
-            stalled |= (omega <= 0.0) & (r > 0.0)  # stopped although commanded to turn
-            out[:, t] = np.stack([omega_k, i_k, v_first, kt * i_k, t_ref], axis=-1)
+                omega = max(omega, 0.0)  # a cut cannot reverse the spindle
+            if omega <= 0.0 and r > 0.0:  # stopped although commanded to turn
+                stalled[k] = True
+            out[k, t, 0] = omega_k
+            out[k, t, 1] = i_k
+            out[k, t, 2] = v_first
+            out[k, t, 3] = kt * i_k
+            out[k, t, 4] = t_ref
             t_prev, p_prev = t_ref, p
-        final = np.stack([i, omega, x_i, t_prev, p_prev], axis=-1)
-        return out, final, stalled
+        final[k, 0], final[k, 1], final[k, 2], final[k, 3], final[k, 4] = i, omega, x_i, t_prev, p_prev
 
 
 def _broadcast(name: str, arr: np.ndarray, shape: tuple) -> np.ndarray:
@@ -524,17 +514,6 @@ def _flags(name: str, value) -> np.ndarray:
     if arr.dtype.kind != "b":
         raise ValueError(f"{name} must be a bool array, got dtype {arr.dtype}")
     return arr
-
-
-def _combine(matrix: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``v @ matrix.T`` for vectors v (..., n) by element-wise sums in a fixed order."""
-    out = np.zeros(v.shape[:-1] + (matrix.shape[0],), dtype=np.result_type(matrix, v))
-    for i in range(matrix.shape[0]):
-        acc = out[..., i]
-        for j in range(matrix.shape[1]):
-            acc = acc + matrix[i, j] * v[..., j]
-        out[..., i] = acc
-    return out
 
 
 def step_metrics(t, y, y0, y1) -> tuple[float, float, float]:

@@ -1,0 +1,1 @@
+"""The numpy implementations the compiled physics core replaced: test oracles only."""
