@@ -31,6 +31,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from cnc_gym._jit import kernel
 from cnc_gym.sensors import CHANNELS, DEFAULT_CHANNELS, check_channels
 
 #: The five statistics of each channel over the engaged samples.
@@ -134,13 +135,77 @@ class PartConditions:
     flutes: int
 
 
-def _amplitude2(centred: np.ndarray, cycles_per_sample: float) -> np.ndarray:
-    """Squared DFT amplitude (2/n |sum x e^{-i 2 pi f k}|)^2 of each row at one frequency."""
-    n = centred.shape[1]
-    phase = 2 * np.pi * cycles_per_sample * np.arange(n)
-    # row-wise reductions (not BLAS): a row's sum does not depend on the other rows
-    amp = 2.0 / max(n, 1) * np.hypot((centred * np.cos(phase)).sum(axis=1), (centred * np.sin(phase)).sum(axis=1))
-    return amp**2
+#: Phase tables (cos, sin of 2 pi f k) kept per (samples, cycles per sample): a scenario's
+#: passes share a few lengths and frequencies; each table is 2 x 8 bytes per sample.
+PHASE_TABLES_KEPT = 16
+_PHASES: dict = {}
+
+
+def _phase_table(samples: int, cycles_per_sample: float) -> np.ndarray:
+    """(2, samples) cos and sin of 2 pi f k, k = 0 ... samples - 1 (least recently used dropped)."""
+    key = (samples, cycles_per_sample)
+    table = _PHASES.pop(key, None)
+    if table is None:
+        phase = 2 * np.pi * cycles_per_sample * np.arange(samples)
+        table = np.stack([np.cos(phase), np.sin(phase)])
+    _PHASES[key] = table
+    while len(_PHASES) > PHASE_TABLES_KEPT:
+        _PHASES.pop(next(iter(_PHASES)))
+    return table
+
+
+@kernel
+def _channel_statistics(signal, rows, cut, tooth, rev, out):  # pragma: no cover - compiled
+    """Per row r of ``rows``: over the samples with ``cut[r]`` -- mean, std, rms, peak
+    (largest |x|), squared DFT amplitude (2/n |sum_k x_k e^(-i 2 pi f k)|)^2 of the centred
+    signal at the tooth frequency (``tooth``: its cos / sin table) and at the spindle
+    frequency (``rev``), k counting the cut samples -- and the mean over the other samples
+    (0 if none). out (R, 7): mean, std, rms, peak, tooth_energy, air_mean, rev_energy."""
+    n_samp = signal.shape[1]
+    for r in range(rows.size):
+        x = signal[rows[r]]
+        mask = cut[r]
+        n = 0
+        total = 0.0
+        squares = 0.0
+        peak = 0.0
+        air = 0.0
+        n_air = 0
+        for s in range(n_samp):
+            v = x[s]
+            if mask[s]:
+                n += 1
+                total += v
+                squares += v * v
+                if abs(v) > peak:
+                    peak = abs(v)
+            else:
+                n_air += 1
+                air += v
+        mean = total / n
+        var = 0.0
+        t_re = 0.0
+        t_im = 0.0
+        r_re = 0.0
+        r_im = 0.0
+        k = 0
+        for s in range(n_samp):
+            if mask[s]:
+                c = x[s] - mean
+                var += c * c
+                t_re += c * tooth[0, k]
+                t_im += c * tooth[1, k]
+                r_re += c * rev[0, k]
+                r_im += c * rev[1, k]
+                k += 1
+        scale = 2.0 / max(n, 1)
+        out[r, 0] = mean
+        out[r, 1] = np.sqrt(var / n)
+        out[r, 2] = np.sqrt(squares / n)
+        out[r, 3] = peak
+        out[r, 4] = (scale * np.hypot(t_re, t_im)) ** 2
+        out[r, 5] = air / n_air if n_air > 0 else 0.0
+        out[r, 6] = (scale * np.hypot(r_re, r_im)) ** 2
 
 
 def pass_features(res, rows, part: PartConditions, engaged_time, sample_rate: float,
@@ -148,33 +213,25 @@ def pass_features(res, rows, part: PartConditions, engaged_time, sample_rate: fl
     """The features of machines ``rows`` of a pass ``res`` (a ``simulator.PassResult``),
     (len(rows), layout.size), for ``part`` and the tools' ``engaged_time`` [s].
 
-    Machines with the same engagement pattern are computed together; each row's numbers
-    depend on that machine's signals only.
+    The engaged samples are the machine's contact samples (the programmed cutting moves if
+    it never touched the part); the statistics are one compiled pass over each machine's
+    signals (:func:`_channel_statistics`), each row's numbers from that machine's signals only.
     """
     lay = feature_layout
-    rows = np.atleast_1d(np.asarray(rows, dtype=int))
-    f_tp = part.flutes * part.spindle_speed / (2 * np.pi)
-    f_rev = part.spindle_speed / (2 * np.pi)
+    rows = np.atleast_1d(np.asarray(rows, dtype=np.int64))
+    n_samp = res.contact.shape[1]
+    tooth = _phase_table(n_samp, part.flutes * part.spindle_speed / (2 * np.pi) / sample_rate)
+    rev = _phase_table(n_samp, part.spindle_speed / (2 * np.pi) / sample_rate)
+    contact = res.contact[rows]
+    cut = np.where(contact.any(axis=1)[:, None], contact, np.asarray(res.programmed_cut, dtype=bool)[None, :])
     out = np.empty((rows.size, lay.size))
-    masks: dict[bytes, list[int]] = {}
-    for j, r in enumerate(rows):
-        cut = res.contact[r] if res.contact[r].any() else res.programmed_cut
-        masks.setdefault(np.packbits(cut).tobytes() + bytes([cut.size % 8]), []).append(j)
-    for members in masks.values():
-        sel = rows[members]
-        cut = res.contact[sel[0]] if res.contact[sel[0]].any() else res.programmed_cut
-        air = ~cut
-        for name in lay.channels:
-            signal = res.signal(name)
-            sig = signal[sel][:, cut]
-            mean = sig.mean(axis=1)
-            centred = sig - mean[:, None]
-            s = lay.channel(name)
-            out[members, s] = np.column_stack(
-                [mean, sig.std(axis=1), np.sqrt(np.mean(sig**2, axis=1)), np.abs(sig).max(axis=1),
-                 _amplitude2(centred, f_tp / sample_rate)])
-            out[members, lay.index(f"{name}.air_mean")] = signal[sel][:, air].mean(axis=1) if air.any() else 0.0
-            out[members, lay.index(f"{name}.rev_energy")] = _amplitude2(centred, f_rev / sample_rate)
+    stats = np.empty((rows.size, 7))
+    for name in lay.channels:
+        _channel_statistics(np.ascontiguousarray(res.signal(name), dtype=float), rows, np.ascontiguousarray(cut),
+                            tooth, rev, stats)
+        out[:, lay.channel(name)] = stats[:, :5]
+        out[:, lay.index(f"{name}.air_mean")] = stats[:, 5]
+        out[:, lay.index(f"{name}.rev_energy")] = stats[:, 6]
     known = conditions_vector(part, np.broadcast_to(np.asarray(engaged_time, dtype=float), rows.shape), lay)
     tail = [lay.index(n) for n in PART_CONDITIONS]
     out[:, lay.conditions] = known[:, lay.conditions]

@@ -24,6 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cnc_gym._jit import kernel
+
 from cnc_gym._validation import finite_scalar, lookup
 
 
@@ -159,46 +161,116 @@ class SensorModel:
         ``walk``: (N, C) random-walk offsets at the pass's start; with it, returns
         ``(sensed, walk_end)``. The walk is drawn once per pass and channel at the pass's end
         (std ``walk_std`` sqrt(duration)) and interpolated linearly over the pass.
+
+        The draws come from ``rng`` in a fixed order (noise of each channel, walk steps,
+        then per channel the outliers and the dropouts); the arithmetic is one compiled pass
+        (:func:`_sensor_chain`): y = g x + b + d t + sigma z + walk, outliers added (a
+        sample hit twice takes the last spike), dropped samples holding the last reading,
+        then quantised to the nearest step (ties to even).
         """
         true = np.asarray(true, dtype=float)
         if true.ndim != 3 or true.shape[0] != self.n_channels:
             raise ValueError(f"true must have shape ({self.n_channels}, N, S), got {true.shape}")
-        out = np.empty_like(true)
-        for c in range(self.n_channels):
-            sig = true[c] if self.gain[c] == 1.0 else self.gain[c] * true[c]
-            sig = sig + self.bias[c] + self.drift[c] * time
-            if self.noise_std[c] > 0:
-                sig = sig + self.noise_std[c] * rng.standard_normal(sig.shape, dtype=np.float64)
-            out[c] = sig
-        walk_end = None if walk is None else np.array(walk, dtype=float, copy=True)
-        if walk is not None and any(w > 0 for w in self.walk_std):
-            duration = np.maximum(time[:, -1] - time[:, :1].ravel(), 0.0) if time.shape[1] > 1 else np.zeros(time.shape[0])
-            share = (time - time[:, :1]) / np.where(duration > 0, duration, 1.0)[:, None]
-            for c in range(self.n_channels):
+        n_ch, n, n_samp = true.shape
+        time = np.ascontiguousarray(np.broadcast_to(np.asarray(time, dtype=float), (n, n_samp)))
+        noise = np.zeros((n_ch, n, n_samp))
+        for c in range(n_ch):
+            if self.noise_std[c] > 0:  # = rng.standard_normal((n, n_samp)), drawn by compiled code
+                _standard_normal(rng, noise[c].reshape(-1))
+        walk_start = np.zeros((n, n_ch)) if walk is None else np.array(walk, dtype=float, copy=True)
+        walk_end = walk_start.copy()
+        walking = walk is not None and any(w > 0 for w in self.walk_std)
+        if walking:
+            duration = np.maximum(time[:, -1] - time[:, 0], 0.0) if n_samp > 1 else np.zeros(n)
+            for c in range(n_ch):
                 if self.walk_std[c] > 0:
-                    start = walk_end[:, c].copy()
-                    walk_end[:, c] = start + self.walk_std[c] * np.sqrt(duration) * rng.standard_normal(start.shape)
-                    out[c] += start[:, None] + (walk_end[:, c] - start)[:, None] * share
-        elif walk is not None:
-            out += walk_end.T[:, :, None]
-        if self.outlier_rate > 0 or self.dropout_rate > 0:
-            size = out[0].size
-            for c in range(self.n_channels):
-                flat = out[c].reshape(-1)
-                if self.outlier_rate > 0:
-                    hits = rng.integers(0, size, rng.poisson(self.outlier_rate * size))
-                    flat[hits] += self.outlier_size[c] * rng.choice((-1.0, 1.0), hits.size)
-                if self.dropout_rate > 0:
-                    lost = rng.integers(1, size, rng.poisson(self.dropout_rate * size)) if size > 1 else []
-                    kept = np.ones(size, dtype=bool)
-                    kept[lost] = False
-                    # each dropped sample holds the last reading that arrived (a run of drops too)
-                    last_good = np.maximum.accumulate(np.where(kept, np.arange(size), 0))
-                    flat[:] = flat[last_good]
-        for c in range(self.n_channels):
-            if self.quantization[c] > 0:
-                out[c] = np.round(out[c] / self.quantization[c]) * self.quantization[c]
+                    walk_end[:, c] = walk_start[:, c] + self.walk_std[c] * np.sqrt(duration) * rng.standard_normal(n)
+        size = n * n_samp
+        hits, spikes, lost = [], [], []
+        for c in range(n_ch):
+            if self.outlier_rate > 0:
+                h = rng.integers(0, size, rng.poisson(self.outlier_rate * size))
+                hits.append(h)
+                spikes.append(self.outlier_size[c] * rng.choice((-1.0, 1.0), h.size))
+            else:
+                hits.append(np.zeros(0, np.int64))
+                spikes.append(np.zeros(0))
+            if self.dropout_rate > 0 and size > 1:
+                lost.append(rng.integers(1, size, rng.poisson(self.dropout_rate * size)))
+            else:
+                lost.append(np.zeros(0, np.int64))
+        out = np.empty_like(true)
+        params = np.array([self.gain, self.bias, self.drift, self.noise_std, self.quantization], dtype=float)
+        walk_mode = 2 if walking else (1 if walk is not None else 0)
+        _sensor_chain(np.ascontiguousarray(true), time, params, noise, walk_start, walk_end, walk_mode,
+                      *_ragged(hits, np.int64), *_ragged(spikes, float)[:1], *_ragged(lost, np.int64), out)
         return out if walk is None else (out, walk_end)
+
+
+def _ragged(parts, dtype):
+    """(values, offsets) of a list of 1-D arrays: part c is values[offsets[c]:offsets[c + 1]]."""
+    sizes = [len(p) for p in parts]
+    values = np.concatenate([np.asarray(p, dtype=dtype) for p in parts]) if sum(sizes) else np.zeros(0, dtype=dtype)
+    return values, np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+
+
+@kernel
+def _standard_normal(rng, out):  # pragma: no cover - compiled
+    """Fill ``out`` with ``rng.standard_normal()`` draws: numba's Generator runs numpy's own
+    algorithm on the same bit generator, so the numbers (and the state ``rng`` is left in)
+    are numpy's, drawn ~3x faster."""
+    for i in range(out.size):
+        out[i] = rng.standard_normal()
+
+
+@kernel
+def _sensor_chain(true, time, params, noise, walk_start, walk_end, walk_mode, hits, hit_at, spikes, lost, lost_at,
+                  out):  # pragma: no cover - compiled
+    """The sensor chain's arithmetic for C channels of N machines (``SensorModel.measure``).
+    params (5, C): gain, bias, drift, noise std, quantisation step. walk_mode 0: no walk
+    argument, 1: constant offsets ``walk_start``, 2: from ``walk_start`` to ``walk_end``
+    linearly over each machine's pass. Outliers ``hits``/``spikes`` and dropped samples
+    ``lost`` index a channel's (N S) samples flattened, channel c at [at[c], at[c + 1])."""
+    n_ch, n, n_samp = true.shape
+    for c in range(n_ch):
+        gain, bias, drift, sigma, step = params[0, c], params[1, c], params[2, c], params[3, c], params[4, c]
+        for k in range(n):
+            t0 = time[k, 0]
+            duration = max(time[k, n_samp - 1] - t0, 0.0) if n_samp > 1 else 0.0
+            span = duration if duration > 0 else 1.0
+            w0 = walk_start[k, c]
+            dw = walk_end[k, c] - w0
+            for s in range(n_samp):
+                v = true[c, k, s]
+                if gain != 1.0:
+                    v = gain * v
+                v = v + bias + drift * time[k, s]
+                if sigma > 0:
+                    v = v + sigma * noise[c, k, s]
+                if walk_mode == 2:
+                    v += w0 + dw * ((time[k, s] - t0) / span)
+                elif walk_mode == 1:
+                    v += w0
+                out[c, k, s] = v
+        flat = out[c].reshape(n * n_samp)
+        before = np.empty(hit_at[c + 1] - hit_at[c])
+        for i in range(before.size):  # spikes add to the values before any spike (numpy's a[i] += x)
+            before[i] = flat[hits[hit_at[c] + i]]
+        for i in range(before.size):
+            flat[hits[hit_at[c] + i]] = before[i] + spikes[hit_at[c] + i]
+        if lost_at[c + 1] > lost_at[c]:
+            kept = np.ones(n * n_samp, dtype=np.bool_)
+            for i in range(lost_at[c], lost_at[c + 1]):
+                kept[lost[i]] = False
+            last = 0
+            for s in range(n * n_samp):  # a dropped sample holds the last reading that arrived
+                if kept[s]:
+                    last = s
+                else:
+                    flat[s] = flat[last]
+        if step > 0:
+            for s in range(n * n_samp):
+                flat[s] = np.rint(flat[s] / step) * step
 
 
 NOISELESS = SensorModel((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))

@@ -51,3 +51,53 @@ def test_limited_loop_equals_the_numpy_stepwise_loop_bit_for_bit():
     np.testing.assert_array_equal(out, ref)
     np.testing.assert_array_equal(final, ref_final)
     assert stalled.tolist() == ref_stalled.tolist() == [False, True]
+
+
+def test_sensor_chain_equals_the_numpy_chain_bit_for_bit():
+    from cnc_gym.sensors import SensorModel
+    from oracle.sensors import measure
+
+    chain = SensorModel.for_channels(("torque", "speed", "current"), gain=(1.01, 1.0, 0.99), bias=(0.1, 0.0, 0.2),
+                                     drift=(1e-3, 0.0, 0.0), walk_std=(0.01, 0.0, 0.02), outlier_rate=2e-3,
+                                     outlier_size=(5.0, 1.0, 2.0), dropout_rate=1e-2)
+    true = 50 + 10 * np.random.default_rng(0).standard_normal((3, 2, SAMPLES))
+    time = 100 + np.arange(SAMPLES)[None] / 5000.0 + np.array([[0.0], [7.0]])
+    walk = np.array([[0.1, 0.0, 0.3], [-0.2, 0.0, 0.1]])
+    rng, ref_rng = np.random.default_rng(5), np.random.default_rng(5)
+    out, walk_end = chain.measure(true, time, rng, walk=walk)
+    ref, ref_walk = measure(chain, true, time, ref_rng, walk=walk)
+    np.testing.assert_array_equal(out, ref)
+    np.testing.assert_array_equal(walk_end, ref_walk)
+    assert rng.random() == ref_rng.random()  # the Generator is left in the same state
+    assert not np.array_equal(out[0], true[0])  # the chain did something
+    plain = SensorModel.for_channels(("torque", "speed", "current"))
+    np.testing.assert_array_equal(plain.measure(true, time, np.random.default_rng(2)),
+                                  measure(plain, true, time, np.random.default_rng(2)))
+
+
+def test_features_equal_the_numpy_features():
+    from cnc_gym.features import PartConditions, pass_features
+    from oracle.features import pass_features as reference
+
+    class Pass:  # what pass_features reads of a PassResult
+        def __init__(self, signals, contact, programmed_cut):
+            self.signals, self.contact, self.programmed_cut = signals, contact, programmed_cut
+
+        def signal(self, name):
+            return self.signals[name]
+
+    rng = np.random.default_rng(4)
+    contact = np.zeros((3, SAMPLES), bool)
+    contact[0, 500:5000] = True
+    contact[1, 800:5200] = True  # row 2 never touches: the programmed cut is used
+    programmed = np.zeros(SAMPLES, bool)
+    programmed[600:5500] = True
+    t = np.arange(SAMPLES) / 5000.0
+    signals = {name: scale * (1 + 0.1 * np.sin(2 * np.pi * 40 * t) + 0.01 * rng.standard_normal((3, SAMPLES)))
+               for name, scale in (("torque", 20.0), ("speed", 400.0), ("current", 30.0))}
+    part = PartConditions(400.0, 2e-3, 2e-3, 10e-3, 1, "slot", 4)
+    res = Pass(signals, contact, programmed)
+    got = pass_features(res, [0, 1, 2], part, [1.0, 2.0, 3.0], 5000.0)
+    ref = reference(res, [0, 1, 2], part, [1.0, 2.0, 3.0], 5000.0)
+    np.testing.assert_allclose(got, ref, rtol=1e-11, atol=0)
+    assert np.all(got[:, 4] > 0)

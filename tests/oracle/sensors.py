@@ -1,0 +1,46 @@
+"""The numpy sensor chain of cnc-gym 0.1: the test oracle of ``SensorModel.measure``."""
+
+import numpy as np
+
+
+def measure(self, true, time, rng, walk=None):
+    """``SensorModel.measure`` of cnc-gym 0.1 (``self`` a SensorModel)."""
+    true = np.asarray(true, dtype=float)
+    if true.ndim != 3 or true.shape[0] != self.n_channels:
+        raise ValueError(f"true must have shape ({self.n_channels}, N, S), got {true.shape}")
+    out = np.empty_like(true)
+    for c in range(self.n_channels):
+        sig = true[c] if self.gain[c] == 1.0 else self.gain[c] * true[c]
+        sig = sig + self.bias[c] + self.drift[c] * time
+        if self.noise_std[c] > 0:
+            sig = sig + self.noise_std[c] * rng.standard_normal(sig.shape, dtype=np.float64)
+        out[c] = sig
+    walk_end = None if walk is None else np.array(walk, dtype=float, copy=True)
+    if walk is not None and any(w > 0 for w in self.walk_std):
+        duration = np.maximum(time[:, -1] - time[:, :1].ravel(), 0.0) if time.shape[1] > 1 else np.zeros(time.shape[0])
+        share = (time - time[:, :1]) / np.where(duration > 0, duration, 1.0)[:, None]
+        for c in range(self.n_channels):
+            if self.walk_std[c] > 0:
+                start = walk_end[:, c].copy()
+                walk_end[:, c] = start + self.walk_std[c] * np.sqrt(duration) * rng.standard_normal(start.shape)
+                out[c] += start[:, None] + (walk_end[:, c] - start)[:, None] * share
+    elif walk is not None:
+        out += walk_end.T[:, :, None]
+    if self.outlier_rate > 0 or self.dropout_rate > 0:
+        size = out[0].size
+        for c in range(self.n_channels):
+            flat = out[c].reshape(-1)
+            if self.outlier_rate > 0:
+                hits = rng.integers(0, size, rng.poisson(self.outlier_rate * size))
+                flat[hits] += self.outlier_size[c] * rng.choice((-1.0, 1.0), hits.size)
+            if self.dropout_rate > 0:
+                lost = rng.integers(1, size, rng.poisson(self.dropout_rate * size)) if size > 1 else []
+                kept = np.ones(size, dtype=bool)
+                kept[lost] = False
+                # each dropped sample holds the last reading that arrived (a run of drops too)
+                last_good = np.maximum.accumulate(np.where(kept, np.arange(size), 0))
+                flat[:] = flat[last_good]
+    for c in range(self.n_channels):
+        if self.quantization[c] > 0:
+            out[c] = np.round(out[c] / self.quantization[c]) * self.quantization[c]
+    return out if walk is None else (out, walk_end)
