@@ -64,6 +64,12 @@ def kernel(function=None, *, parallel: bool = False):
     return call
 
 
+def inner(function):
+    """A kernel called only from other kernels (a numba dispatcher, compiled with its caller;
+    a failure surfaces as the caller's :class:`KernelBuildError`)."""
+    return numba.njit(cache=True, nogil=True)(function)
+
+
 def compile_times() -> dict[str, float]:
     """Seconds each kernel took to compile or load from the cache in this process
     (first call, including that call's own work)."""

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cnc_gym._jit import inner, kernel
 from cnc_gym._validation import finite_scalar, positive_int
 
 TWO_PI = 2.0 * np.pi
@@ -454,23 +455,113 @@ def _engage(profile, cloud, feed_per_tooth, spindle_angle, position=None, per_fl
 TABLE_COUNTS_PER_REV = 2**12
 
 
-@dataclass
 class MomentTables:
     """Moment tables kept between calls (e.g. the passes of a simulation).
 
-    ``tables`` maps a profile's depth row (bytes) to its (5, angles) table and may be shared
-    by machines; ``usage[k]`` counts, per machine k, the samples each profile has served, so
-    that whether machine k reads a table depends on machine k's history only. The per-flute
-    tables of the flute path (:func:`engagement_moments` with ``flute_chip``/``flute_wear``)
-    live in the same dict under the key ``("flutes", row bytes)``, as (5, F, angles) arrays.
+    A recurring profile's table holds, for each of the T counts of a tooth period, each
+    flute's five moments: ``store[slot]`` is (T, F, 5). ``tables`` maps a profile's key
+    (the edge cloud's slicing, T and the profile's depth row, bytes) to its slot and may be
+    shared by machines (``shared``: the MomentTables whose store to use); ``usage[k]``
+    counts, per machine k, the samples each profile has served, so that whether machine k
+    reads a table depends on machine k's history only.
     """
 
-    n_machines: int
-    tables: dict = field(default_factory=dict)
-    usage: list = field(default_factory=list)
+    def __init__(self, n_machines: int, shared: "MomentTables | None" = None, usage=None) -> None:
+        self.n_machines = positive_int("n_machines", n_machines)
+        self._shared = self if shared is None else shared._shared
+        self.usage = [dict() for _ in range(self.n_machines)] if usage is None else list(usage)
+        if len(self.usage) != self.n_machines:
+            raise ValueError(f"usage must hold one dict per machine ({self.n_machines}), got {len(self.usage)}")
+        if shared is None:
+            self.tables: dict = {}
+            self.store = np.zeros((0, 1, 1, 5))
 
-    def __post_init__(self) -> None:
-        self.usage = [dict() for _ in range(self.n_machines)]
+    def slots(self, keys, depth_rows, cloud: EdgeCloud, per_tooth: int, step: float) -> np.ndarray:
+        """Slots of the profiles ``keys`` (their depth rows ``depth_rows``), building the
+        tables of the profiles not seen before (compiled :func:`_build_tables`)."""
+        owner = self._shared
+        slots = np.array([owner.tables.get(key, -1) for key in keys], dtype=np.int64)
+        missing = np.flatnonzero(slots < 0)
+        if missing.size:
+            shape = (per_tooth, cloud.flutes, 5)
+            if owner.store.shape[1:] != shape:
+                if owner.tables:
+                    raise ValueError(f"a moment-table store holds {owner.store.shape[1:]} tables, this call needs {shape}")
+                owner.store = np.zeros((0,) + shape)
+            used = len(owner.tables)
+            if used + missing.size > owner.store.shape[0]:  # grow by doubling
+                grown = np.zeros((max(2 * owner.store.shape[0], used + missing.size, 8),) + shape)
+                grown[:used] = owner.store[:used]
+                owner.store = grown
+            new = np.arange(used, used + missing.size)
+            grid = np.arange(per_tooth) * (2 * np.pi / cloud.flutes / per_tooth)
+            _build_tables(np.ascontiguousarray(depth_rows[missing]), 1.0 / step, *_cloud_arrays(cloud), grid,
+                          new, owner.store)
+            for i, slot in zip(missing, new):
+                owner.tables[keys[i]] = int(slot)
+            slots[missing] = new
+        return slots
+
+    @property
+    def table_store(self) -> np.ndarray:
+        """(profiles, T, F, 5) the tables built so far (shared)."""
+        return self._shared.store[: len(self._shared.tables)]
+
+
+def _cloud_arrays(cloud: EdgeCloud):
+    """The edge points as the kernels read them: offsets mod 2 pi, their sin and cos, the
+    heights, each point's flute (points are flute-major)."""
+    offset = np.mod(cloud.angle_offset, TWO_PI)
+    flute = np.repeat(np.arange(cloud.flutes), cloud.slices).astype(np.int64)
+    return offset, np.sin(offset), np.cos(offset), np.ascontiguousarray(cloud.z, dtype=float), flute, cloud.flutes
+
+
+@inner
+def _point_sums(depth, inv_step, offset, sin_o, cos_o, z, flute, f_z, theta, acc):  # pragma: no cover - compiled
+    """Each flute's five moments (acc (F, 5): sum 1, sin, cos, sin^2, sin cos of phi) over
+    its engaged edge points at spindle angle theta (``engage_points``'s rule, in float64):
+    phi = (theta mod 2 pi) + offset (mod 2 pi), engaged when phi < pi, the point's height is
+    below the profile's depth at the nearest scan angle, and f_z > 0. sin/cos of phi by the
+    angle sum of theta's and the offset's."""
+    for f in range(acc.shape[0]):
+        for j in range(5):
+            acc[f, j] = 0.0
+    if not f_z > 0.0:
+        return
+    bins = depth.size
+    two_pi = 2 * np.pi
+    reduced = np.mod(theta, two_pi)
+    s_t = np.sin(reduced)
+    c_t = np.cos(reduced)
+    for p in range(offset.size):
+        phi = reduced + offset[p]
+        if phi >= two_pi:
+            phi -= two_pi
+        if not phi < np.pi:
+            continue
+        b = min(np.int64(phi * inv_step + 0.5), bins - 1)
+        if not z[p] < depth[b]:
+            continue
+        s = s_t * cos_o[p] + c_t * sin_o[p]  # sin(theta + offset)
+        c = c_t * cos_o[p] - s_t * sin_o[p]  # cos(theta + offset)
+        f = flute[p]
+        acc[f, 0] += 1.0
+        acc[f, 1] += s
+        acc[f, 2] += c
+        acc[f, 3] += s * s
+        acc[f, 4] += s * c
+
+
+@kernel
+def _build_tables(depth_rows, inv_step, offset, sin_o, cos_o, z, flute, n_flutes, grid, slots,
+                  store):  # pragma: no cover - compiled
+    """store[slots[u], c] = each flute's moments of profile u at spindle angle grid[c]
+    (f_z = 1: the moments do not depend on the feed)."""
+    acc = np.empty((n_flutes, 5))
+    for u in range(depth_rows.shape[0]):
+        for c in range(grid.size):
+            _point_sums(depth_rows[u], inv_step, offset, sin_o, cos_o, z, flute, 1.0, grid[c], acc)
+            store[slots[u], c] = acc
 
 
 def runout_chip_load(offset, phase, flutes: int) -> np.ndarray:
@@ -518,10 +609,6 @@ def _flute_weights(name: str, value, n: int, flutes: int, nonnegative: bool):
     return np.broadcast_to(arr, (n, flutes))
 
 
-#: Rows of the 5 moments (S0, S_s, S_c, S_ss, S_sc) the flute terms weigh: the chip load
-#: multiplies (S_s, S_sc, S_ss), the extra flank wear (S0, S_s, S_c).
-_CHIP_ROWS = [1, 4, 3]
-_WEAR_ROWS = [0, 1, 2]
 
 
 def engagement_moments(profile: EngagementProfile, cloud: EdgeCloud, feed_per_tooth, spindle_angle, position,
@@ -559,204 +646,131 @@ def engagement_moments(profile: EngagementProfile, cloud: EdgeCloud, feed_per_to
     f_z = _batched(n, "feed_per_tooth", feed_per_tooth, ())
     theta = _batched(n, "spindle_angle", spindle_angle, ())
     position = _batched(n, "position", position, (), dtype=np.int64)
+    if np.any(f_z < 0):
+        raise ValueError(f"feed_per_tooth must be non-negative, got min {f_z.min()}")
+    if np.any(position < 0) or np.any(position >= m):
+        raise ValueError(f"position indices must lie in [0, {m}), got [{position.min()}, {position.max()}]")
     n_flutes = cloud.flutes
     chip = _flute_weights("flute_chip", flute_chip, n, n_flutes, nonnegative=False)
     wear = _flute_weights("flute_wear", flute_wear, n, n_flutes, nonnegative=True)
-    flutes_differ = (chip is not None and np.any(chip != 0)) or (wear is not None and np.any(wear != 0))
-    if flutes_differ:
-        chip = np.zeros((n, n_flutes)) if chip is None else np.array(chip)
-        wear = np.zeros((n, n_flutes)) if wear is None else np.array(wear)
-    per_tooth = max(int(counts_per_rev) // cloud.flutes, 1)
-    rows = np.ascontiguousarray(profile.depth.reshape(n * m, bins))
+    flutes_differ = bool((chip is not None and np.any(chip != 0)) or (wear is not None and np.any(wear != 0)))
+    chip = np.zeros((n, n_flutes)) if chip is None else np.ascontiguousarray(chip, dtype=float)
+    wear = np.zeros((n, n_flutes)) if wear is None else np.ascontiguousarray(wear, dtype=float)
+    per_tooth = max(int(counts_per_rev) // n_flutes, 1)
+    step = float(profile.angles[1] - profile.angles[0])
+    rows = np.ascontiguousarray(profile.depth.reshape(n * m, bins), dtype=float)
     # identical depth rows = identical profiles, compared byte for byte (exact, batch-independent)
     as_bytes = rows.view(np.dtype((np.void, rows.dtype.itemsize * bins))).ravel()
-    unique_rows, profile_id = np.unique(as_bytes, return_inverse=True)
+    unique_rows, first_row, profile_id = np.unique(as_bytes, return_index=True, return_inverse=True)
     profile_id = profile_id.ravel()
-    sample_profile = profile_id.reshape(n, m)[np.arange(n)[:, None], position]  # (N, S)
-    # table or not is decided per machine, from that machine's own samples: a machine's
-    # result must not depend on the other machines of the batch
+    sample_row = np.arange(n)[:, None] * m + position  # (N, S) the machine's own profile row
+    sample_profile = profile_id[sample_row]
+    # table or not is decided per machine, from that machine's own samples (and history)
     n_unique = unique_rows.size
     usage = np.bincount((np.arange(n)[:, None] * n_unique + sample_profile).ravel(),
                         minlength=n * n_unique).reshape(n, n_unique)
-    first_row = np.zeros(n_unique, dtype=np.int64)
-    first_row[profile_id[::-1]] = np.arange(profile_id.size)[::-1]  # a representative row
-    keys = None
-    if cache is not None:
-        if cache.n_machines != n:
-            raise ValueError(f"cache holds {cache.n_machines} machines, the profile {n}")
-        keys = [rows[r].tobytes() for r in first_row]
-        for k in range(n):
-            seen = cache.usage[k]
-            for u in np.flatnonzero(usage[k]):
-                seen[keys[u]] = seen.get(keys[u], 0) + int(usage[k, u])
-            usage[k] = [seen.get(key, 0) for key in keys]
+    keys = [(cloud.dz, cloud.slices, n_flutes, per_tooth, rows[r].tobytes()) for r in first_row]
+    tables = MomentTables(n) if cache is None else cache
+    if tables.n_machines != n:
+        raise ValueError(f"cache holds {tables.n_machines} machines, the profile {n}")
+    for k in range(n):
+        seen = tables.usage[k]
+        for u in np.flatnonzero(usage[k]):
+            seen[keys[u]] = seen.get(keys[u], 0) + int(usage[k, u])
+        usage[k] = [seen.get(key, 0) for key in keys]
     tabled_for = usage >= per_tooth  # (N, U)
+    slot_of = np.full(n_unique, -1, dtype=np.int64)
+    chosen = np.flatnonzero(tabled_for.any(axis=0))
+    if chosen.size:
+        slot_of[chosen] = tables.slots([keys[u] for u in chosen], rows[first_row[chosen]], cloud, per_tooth, step)
+    sample_slot = np.where(tabled_for[np.arange(n)[:, None], sample_profile], slot_of[sample_profile], -1)
     moments = np.empty((5, n, theta.shape[1]))
-    terms = np.zeros((6, n, theta.shape[1])) if flutes_differ else None
-    if tabled_for.any():
-        chosen = np.flatnonzero(tabled_for.any(axis=0))
-        table = np.empty((5, chosen.size, per_tooth))
-        # flute_table[:, i, j, c]: flute j's moments at count c of the tooth period
-        flute_table = np.empty((5, chosen.size, n_flutes, per_tooth)) if flutes_differ else None
-        missing_plain = np.ones(chosen.size, bool)
-        missing_flute = np.full(chosen.size, flutes_differ)
-        if cache is not None:
-            for i, u in enumerate(chosen):
-                if keys[u] in cache.tables:
-                    table[:, i] = cache.tables[keys[u]]
-                    missing_plain[i] = False
-                if flutes_differ and ("flutes", keys[u]) in cache.tables:
-                    flute_table[:, i] = cache.tables[("flutes", keys[u])]
-                    missing_flute[i] = False
-        missing = np.flatnonzero(missing_plain | missing_flute)
-        reps = rows[first_row[chosen[missing]]]
-        grid = np.arange(per_tooth) * (2 * np.pi / cloud.flutes / per_tooth)
-        sub = EngagementProfile(profile.angles, reps[None], (np.zeros((1, missing.size, 2)),) * 2,
-                                *(np.zeros((1, missing.size)),) * 3, np.zeros((1, missing.size), bool))
-        step = max(chunk // per_tooth, 1)
-        for c0 in range(0, missing.size, step):
-            ids = np.arange(c0, min(c0 + step, missing.size))
-            pos = np.repeat(ids, per_tooth)[None]
-            out = _engage(sub, cloud, np.ones(pos.shape), np.tile(grid, ids.size)[None], pos, per_flute=flutes_differ)
-            eng, per = out if flutes_differ else (out, None)
-            for a, i in enumerate(missing[ids]):
-                if missing_plain[i]:
-                    table[:, i] = eng.moments[:, 0].reshape(5, ids.size, per_tooth)[:, a]
-                if flutes_differ and missing_flute[i]:
-                    flute_table[:, i] = per[:, 0].reshape(5, ids.size, per_tooth, n_flutes)[:, a].transpose(0, 2, 1)
-        if cache is not None:
-            for i in missing:
-                if missing_plain[i]:
-                    cache.tables[keys[chosen[i]]] = table[:, i].copy()
-                if flutes_differ and missing_flute[i]:
-                    cache.tables[("flutes", keys[chosen[i]])] = flute_table[:, i].copy()
-        slot = np.full(n_unique, -1)
-        slot[chosen] = np.arange(chosen.size)
-        which = slot[sample_profile]
-        use_table = tabled_for[np.arange(n)[:, None], sample_profile]
-        flat_tables = table.reshape(5, -1)
-        if flutes_differ:
-            weighted, pair_of, threshold = _weighted_flute_tables(flute_table, chip, wear, which, use_table,
-                                                                  None if cache is None else cache.tables,
-                                                                  None if cache is None else [keys[u] for u in chosen])
-            flat_weighted = weighted.reshape(6, -1)
-            counts = per_tooth * n_flutes
-        step = max(chunk // n, 256)  # (N, step) temporaries stay in cache
-        for c0 in range(0, theta.shape[1], step):
-            sl = slice(c0, c0 + step)
-            reduced = np.mod(theta[:, sl], 2 * np.pi / cloud.flutes)
-            count = np.rint(reduced * (per_tooth * cloud.flutes / (2 * np.pi)))
-            flat = np.where(use_table[:, sl], which[:, sl] * per_tooth + np.mod(count.astype(np.int64), per_tooth), 0)
-            for j in range(5):
-                moments[j, :, sl] = np.where(use_table[:, sl], np.take(flat_tables[j], flat), 0.0)
-            if flutes_differ and use_table[:, sl].any():
-                # tooth period m of the count (mod F): theta = (m per_tooth + c) counts, c in [0, per_tooth)
-                tooth = np.rint((np.mod(theta[:, sl], 2 * np.pi) - reduced) * (n_flutes / (2 * np.pi))).astype(np.int64)
-                tooth = np.mod(tooth + (count >= per_tooth), n_flutes)
-                within = np.mod(count.astype(np.int64), per_tooth)
-                on = use_table[:, sl]
-                everywhere = on.all()
-                pair = pair_of[np.arange(n)[:, None], which[:, sl] if everywhere else np.where(on, which[:, sl], 0)]
-                wflat = pair * counts + tooth * per_tooth + within
-                for j in range(6):
-                    got = np.take(flat_weighted[j], wflat)
-                    terms[j, :, sl] = got if everywhere else np.where(on, got, 0.0)
-                # a flute whose chip load would go negative takes none: add sum_j (dc'_j - dc_j) S_j
-                fz = f_z[:, sl]
-                clipped = on & (fz > 0.0) & (fz < threshold[:, None])
-                if clipped.any():
-                    k_idx, s_idx = np.nonzero(clipped)
-                    extra = np.maximum(-fz[clipped][:, None] - chip[k_idx], 0.0)  # (C, F)
-                    flute = np.mod(np.arange(n_flutes) + tooth[clipped][:, None], n_flutes)
-                    per_flute = flute_table[:, which[:, sl][clipped][:, None], flute, within[clipped][:, None]]
-                    terms[0:3, k_idx, c0 + s_idx] += np.einsum("rcf,cf->rc", per_flute[_CHIP_ROWS], extra)
-    else:
-        use_table = np.zeros(theta.shape, dtype=bool)
-    direct = ~use_table
-    if direct.any():
-        # machines with the same profiles, angles, feeds and table choices get the same
-        # moments: evaluate one of them (e.g. the identical parts of a vector env's machines)
-        signature = {}
-        for k in range(n):
-            arrays = (profile_id.reshape(n, m)[k], theta[k], f_z[k], position[k], direct[k])
-            if flutes_differ:
-                arrays += (chip[k], wear[k])
-            key = b"".join(np.ascontiguousarray(a).tobytes() for a in arrays)
-            signature.setdefault(key, []).append(k)
-        twins = {members[0]: members[1:] for members in signature.values()}
-        for k in twins:  # samples of rare profiles, point by point
-            cols = np.flatnonzero(direct[k])
-            for c0 in range(0, cols.size, chunk):
-                sel = cols[c0 : c0 + chunk]
-                one = EngagementProfile(profile.angles, profile.depth[k : k + 1],
-                                        (profile.feed_frame[0][k : k + 1], profile.feed_frame[1][k : k + 1]),
-                                        *(np.zeros((1, m)),) * 3, np.zeros((1, m), bool))
-                out = _engage(one, cloud, f_z[k : k + 1, sel], theta[k : k + 1, sel], position[k : k + 1, sel],
-                              per_flute=flutes_differ)
-                eng, per = out if flutes_differ else (out, None)
-                moments[:, k, sel] = eng.moments[:, 0]
-                if flutes_differ:
-                    load = np.maximum(chip[k], -f_z[k, sel][:, None])  # dc'_j = max(dc_j, -f_z), (S, F)
-                    terms[0:3, k, sel] = np.einsum("rsf,sf->rs", per[_CHIP_ROWS, 0], load)
-                    terms[3:6, k, sel] = np.einsum("rsf,f->rs", per[_WEAR_ROWS, 0], wear[k])
-            for twin in twins[k]:
-                moments[:, twin, cols] = moments[:, k, cols]
-                if flutes_differ:
-                    terms[:, twin, cols] = terms[:, k, cols]
-    moments *= (f_z > 0.0)[None]
-    if flutes_differ:
-        terms *= (f_z > 0.0)[None]
+    terms = np.empty((6, n, theta.shape[1])) if flutes_differ else np.zeros((6, 0, 0))
+    store = tables._shared.store if chosen.size else np.zeros((0, per_tooth, n_flutes, 5))
+    _sample_moments(store, np.ascontiguousarray(sample_slot), rows, np.ascontiguousarray(sample_row), 1.0 / step,
+                    *_cloud_arrays(cloud)[:5], np.ascontiguousarray(f_z, dtype=float),
+                    np.ascontiguousarray(theta, dtype=float), chip, wear, flutes_differ, moments, terms)
     e_f, e_n = profile.feed_frame
     gather = (np.arange(n)[:, None], position)
-    return EngagementMoments(np.array(f_z, dtype=float), cloud.dz, moments, (e_f[gather], e_n[gather]), terms)
+    return EngagementMoments(np.array(f_z, dtype=float), cloud.dz, moments, (e_f[gather], e_n[gather]),
+                             terms if flutes_differ else None)
 
 
-#: Weighted flute tables kept between calls, least recently used dropped first: 6 x 4096
-#: float64 (196 kB) each, so 256 are ~50 MB -- the recurring profiles of a few hundred tools.
-WEIGHTED_TABLES_KEPT = 256
+@kernel
+def _sample_moments(store, sample_slot, rows, sample_row, inv_step, offset, sin_o, cos_o, z, flute, f_z, theta,
+                    chip, wear, flutes_differ, moments, terms):  # pragma: no cover - compiled
+    """The moments (5, N, S) and, with ``flutes_differ``, the flute terms (6, N, S) of every
+    sample (``engagement_moments``).
 
-
-def _weighted_flute_tables(flute_table, chip, wear, which, use_table, store=None, profile_keys=None):
-    """Per-(machine, profile) tables of the weighted flute sums over a revolution.
-
-    ``weighted[:, p, m, c]`` = sum_j w_j T_(j+m) mod F [c] for the pair p = (machine k,
-    profile), rows 0-2 with w = dc of machine k on (S_s, S_sc, S_ss), rows 3-5 with w = delta
-    on (S0, S_s, S_c): flute j in tooth period m is flute j + m in period 0. Returns
-    (weighted (6, P, F, per_tooth), pair_of (N, profiles) -> p, clip threshold (N,) = -min dc).
-    With ``store`` (the cache's tables) and the profiles' keys, a pair's table is kept under
-    its profile and the machine's weights (a tool's runout and chips change rarely) and reused.
-    """
-    n, n_flutes = chip.shape
-    n_profiles = flute_table.shape[1]
-    used = np.zeros((n, n_profiles), bool)
-    used[np.nonzero(use_table)[0], which[use_table]] = True
-    k_pair, u_pair = np.nonzero(used)
-    pair_of = np.zeros((n, n_profiles), dtype=np.int64)
-    pair_of[k_pair, u_pair] = np.arange(k_pair.size)
-    weighted = np.empty((6, k_pair.size) + flute_table.shape[2:])
-    todo = np.arange(k_pair.size)
-    if store is not None:
-        kept = store.setdefault("weighted", {})  # least recently used first
-        pair_keys = [(profile_keys[u], chip[k].tobytes(), wear[k].tobytes()) for k, u in zip(k_pair, u_pair)]
-        hit = np.array([key in kept for key in pair_keys], dtype=bool)
-        for p in np.flatnonzero(hit):
-            weighted[:, p] = kept[pair_keys[p]] = kept.pop(pair_keys[p])
-        todo = np.flatnonzero(~hit)
-    if todo.size:
-        # R[m, i] = w[(i - m) mod F]: sum_j w_j T_(j+m) = sum_i w_(i-m) T_i
-        shift = np.mod(np.arange(n_flutes)[None, :] - np.arange(n_flutes)[:, None], n_flutes)
-        tables = flute_table[:, u_pair[todo]]  # (5, P, F, per_tooth)
-        kk = k_pair[todo]
-        weighted[:, todo] = np.concatenate([
-            np.einsum("pmi,rpic->rpmc", chip[kk][:, shift], tables[_CHIP_ROWS]),
-            np.einsum("pmi,rpic->rpmc", wear[kk][:, shift], tables[_WEAR_ROWS]),
-        ])
-        if store is not None:
-            for p in todo:
-                kept[pair_keys[p]] = weighted[:, p].copy()
-            while len(kept) > WEIGHTED_TABLES_KEPT:  # new tools keep coming: forget the oldest
-                kept.pop(next(iter(kept)))
-    return weighted, pair_of, -chip.min(axis=1)
+    A sample with a table (``sample_slot`` >= 0) at spindle angle theta reads count
+    c = rint((theta mod 2 pi / F) / (2 pi / (F T))) of the tooth-period table (count T
+    being count 0 of the next period); in tooth period m, flute j's points are the table's
+    flute (j + m) mod F. Any other sample evaluates the edge points of its profile
+    (``rows[sample_row]``) at theta (:func:`_point_sums`). Moments = the sums over the
+    flutes; flute terms: rows 0-2 = sum_j max(dc_j, -f_z) (S_s, S_sc, S_ss)_j (a flute never
+    takes a negative chip), rows 3-5 = sum_j delta_j (S0, S_s, S_c)_j. f_z <= 0: all zero."""
+    n, n_samp = theta.shape
+    n_flutes = chip.shape[1]
+    per_tooth = store.shape[1]
+    period = 2 * np.pi / n_flutes
+    to_count = per_tooth * n_flutes / (2 * np.pi)
+    to_tooth = n_flutes / (2 * np.pi)
+    acc = np.empty((n_flutes, 5))
+    for k in range(n):
+        for s in range(n_samp):
+            fz = f_z[k, s]
+            slot = sample_slot[k, s]
+            tooth = 0
+            if not fz > 0.0:
+                for f in range(n_flutes):
+                    for j in range(5):
+                        acc[f, j] = 0.0
+            elif slot >= 0:
+                th = theta[k, s]
+                reduced = np.mod(th, period)
+                count = np.rint(reduced * to_count)
+                within = np.int64(count)  # in [0, T]: count T is count 0 of the next tooth period
+                while within >= per_tooth:  # (no integer division in the loop: ~30 cycles each)
+                    within -= per_tooth
+                if flutes_differ:
+                    tooth = np.int64(np.rint((np.mod(th, 2 * np.pi) - reduced) * to_tooth))
+                    if count >= per_tooth:
+                        tooth += 1
+                    while tooth >= n_flutes:
+                        tooth -= n_flutes
+                for f in range(n_flutes):
+                    for j in range(5):
+                        acc[f, j] = store[slot, within, f, j]
+            else:
+                _point_sums(rows[sample_row[k, s]], inv_step, offset, sin_o, cos_o, z, flute, fz, theta[k, s], acc)
+            for j in range(5):
+                total = 0.0
+                for f in range(n_flutes):
+                    total += acc[f, j]
+                moments[j, k, s] = total
+            if flutes_differ:
+                c_s = 0.0
+                c_sc = 0.0
+                c_ss = 0.0
+                w_0 = 0.0
+                w_s = 0.0
+                w_c = 0.0
+                for j in range(n_flutes):
+                    f = j + tooth if j + tooth < n_flutes else j + tooth - n_flutes
+                    dc = max(chip[k, j], -fz)
+                    c_s += dc * acc[f, 1]
+                    c_sc += dc * acc[f, 4]
+                    c_ss += dc * acc[f, 3]
+                    w = wear[k, j]
+                    w_0 += w * acc[f, 0]
+                    w_s += w * acc[f, 1]
+                    w_c += w * acc[f, 2]
+                terms[0, k, s] = c_s
+                terms[1, k, s] = c_sc
+                terms[2, k, s] = c_ss
+                terms[3, k, s] = w_0
+                terms[4, k, s] = w_s
+                terms[5, k, s] = w_c
 
 
 # --------------------------------------------------------------------------- material removal

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cnc_gym._jit import kernel
+
 from cnc_gym._validation import finite_scalar
 from cnc_gym.contact import EngagementMoments
 from cnc_gym.materials import MM, MPA, Material
@@ -208,6 +210,15 @@ class EdgeCoefficients:
             object.__setattr__(stacked, name, np.asarray(value, dtype=float))
         return stacked
 
+    #: The fields in the order of :meth:`table` (the compiled force kernel's columns).
+    FIELDS = ("K_tc", "K_rc", "K_ac", "K_te", "K_re", "K_ae", "flank_stress", "flank_friction")
+
+    def table(self, n: int) -> np.ndarray:
+        """(n, 8) the coefficients of each of n machines, columns in ``FIELDS`` order (a
+        single set is repeated; a :meth:`per_machine` set gives its rows)."""
+        return np.ascontiguousarray(np.column_stack([np.broadcast_to(np.asarray(getattr(self, f), dtype=float).reshape(-1), (n,))
+                                                     for f in self.FIELDS]))
+
     @staticmethod
     def per_machine(coefficients: "list[EdgeCoefficients]") -> "EdgeCoefficients":
         """One coefficient set per machine, stacked as (N, 1) arrays in the same fields, so
@@ -258,41 +269,64 @@ def mechanistic_forces(engagement: EngagementMoments, coefficients: EdgeCoeffici
     these are the flute-weighted moments sum_j dc_j S_.,j and sum_j delta_j S_.,j.
     """
     eng = engagement
-    s0, s_s, s_c, s_ss, s_sc = eng.moments
-    k_te, k_re, k_ae = coefficients.edge_terms(np.broadcast_to(np.asarray(vb, dtype=float), s0.shape))
-    c = eng.feed_per_tooth
-    dz = eng.dz
-    tangential = dz * (coefficients.K_tc * c * s_s + k_te * s0)
-    radial = dz * (coefficients.K_rc * c * s_s + k_re * s0)
-    axial = dz * (coefficients.K_ac * c * s_s + k_ae * s0)
-    t_cos = dz * (coefficients.K_tc * c * s_sc + k_te * s_c)  # sum dF_t cos(phi)
-    t_sin = dz * (coefficients.K_tc * c * s_ss + k_te * s_s)  # sum dF_t sin(phi)
-    r_cos = dz * (coefficients.K_rc * c * s_sc + k_re * s_c)  # sum dF_r cos(phi)
-    r_sin = dz * (coefficients.K_rc * c * s_ss + k_re * s_s)  # sum dF_r sin(phi)
-    if eng.flute_terms is not None:
-        # flute_terms = (sum dc S_s, sum dc S_sc, sum dc S_ss, sum delta S0, sum delta S_s, sum delta S_c)
-        c_s, c_sc, c_ss, w_0, w_s, w_c = eng.flute_terms
-        mu_sigma = coefficients.flank_friction * coefficients.flank_stress  # K_te(VB + delta) - K_te(VB) = mu sigma delta
-        sigma = coefficients.flank_stress  # K_re(VB + delta) - K_re(VB) = sigma delta
-        tangential = tangential + dz * (coefficients.K_tc * c_s + mu_sigma * w_0)
-        radial = radial + dz * (coefficients.K_rc * c_s + sigma * w_0)
-        axial = axial + dz * coefficients.K_ac * c_s
-        t_cos = t_cos + dz * (coefficients.K_tc * c_sc + mu_sigma * w_c)
-        t_sin = t_sin + dz * (coefficients.K_tc * c_ss + mu_sigma * w_s)
-        r_cos = r_cos + dz * (coefficients.K_rc * c_sc + sigma * w_c)
-        r_sin = r_sin + dz * (coefficients.K_rc * c_ss + sigma * w_s)
-    f_feed = -(t_cos + r_sin)
-    f_norm = t_sin - r_cos
+    n, n_samp = eng.moments.shape[1:]
+    wear = np.broadcast_to(np.asarray(vb, dtype=float), (n, n_samp))
+    if np.any(~np.isfinite(wear)) or np.any(wear < 0):
+        raise ValueError(f"vb must be non-negative and finite, got {vb}")
+    out = np.empty((7, n, n_samp))
+    flute_terms = np.zeros((6, 0, 0)) if eng.flute_terms is None else np.ascontiguousarray(eng.flute_terms, dtype=float)
     e_f, e_n = eng.feed_frame
-    return CuttingForces(
-        fx=f_feed * e_f[..., 0] + f_norm * e_n[..., 0],
-        fy=f_feed * e_f[..., 1] + f_norm * e_n[..., 1],
-        fz=axial,
-        tangential=tangential,
-        radial=radial,
-        axial=axial,
-        torque=radius * tangential,
-    )
+    _edge_forces(np.ascontiguousarray(eng.moments, dtype=float), flute_terms,
+                 np.ascontiguousarray(np.broadcast_to(eng.feed_per_tooth, (n, n_samp)), dtype=float),
+                 float(eng.dz), coefficients.table(n), np.ascontiguousarray(wear),
+                 np.ascontiguousarray(np.broadcast_to(e_f, (n, n_samp, 2)), dtype=float),
+                 np.ascontiguousarray(np.broadcast_to(e_n, (n, n_samp, 2)), dtype=float), float(radius), out)
+    fx, fy, axial, tangential, radial, torque = out[0], out[1], out[2], out[3], out[4], out[5]
+    return CuttingForces(fx=fx, fy=fy, fz=axial, tangential=tangential, radial=radial, axial=axial, torque=torque)
+
+
+@kernel
+def _edge_forces(moments, flute_terms, f_z, dz, k, vb, e_f, e_n, radius, out):  # pragma: no cover - compiled
+    """``mechanistic_forces`` for N machines and S samples: out (7, N, S) = fx, fy, axial,
+    tangential, radial, torque (row 6 unused). k (N, 8): K_tc, K_rc, K_ac, K_te, K_re, K_ae,
+    sigma_VB, mu_VB of each machine; flute_terms (6, N, S) or empty (flutes alike)."""
+    n, n_samp = f_z.shape
+    flutes_differ = flute_terms.shape[1] > 0
+    for m in range(n):
+        k_tc, k_rc, k_ac, k_te0, k_re0, k_ae = k[m, 0], k[m, 1], k[m, 2], k[m, 3], k[m, 4], k[m, 5]
+        sigma, mu = k[m, 6], k[m, 7]
+        mu_sigma = mu * sigma  # K_te(VB + delta) - K_te(VB) = mu sigma delta
+        for s in range(n_samp):
+            s0, s_s, s_c, s_ss, s_sc = moments[0, m, s], moments[1, m, s], moments[2, m, s], moments[3, m, s], moments[4, m, s]
+            land = sigma * vb[m, s]
+            k_te = k_te0 + mu * land  # K_te(VB) = K_te + mu_VB sigma_VB VB
+            k_re = k_re0 + land  # K_re(VB) = K_re + sigma_VB VB
+            c = f_z[m, s]
+            tangential = dz * (k_tc * c * s_s + k_te * s0)
+            radial = dz * (k_rc * c * s_s + k_re * s0)
+            axial = dz * (k_ac * c * s_s + k_ae * s0)
+            t_cos = dz * (k_tc * c * s_sc + k_te * s_c)  # sum dF_t cos(phi)
+            t_sin = dz * (k_tc * c * s_ss + k_te * s_s)  # sum dF_t sin(phi)
+            r_cos = dz * (k_rc * c * s_sc + k_re * s_c)  # sum dF_r cos(phi)
+            r_sin = dz * (k_rc * c * s_ss + k_re * s_s)  # sum dF_r sin(phi)
+            if flutes_differ:
+                c_s, c_sc, c_ss = flute_terms[0, m, s], flute_terms[1, m, s], flute_terms[2, m, s]
+                w_0, w_s, w_c = flute_terms[3, m, s], flute_terms[4, m, s], flute_terms[5, m, s]
+                tangential = tangential + dz * (k_tc * c_s + mu_sigma * w_0)
+                radial = radial + dz * (k_rc * c_s + sigma * w_0)
+                axial = axial + dz * k_ac * c_s
+                t_cos = t_cos + dz * (k_tc * c_sc + mu_sigma * w_c)
+                t_sin = t_sin + dz * (k_tc * c_ss + mu_sigma * w_s)
+                r_cos = r_cos + dz * (k_rc * c_sc + sigma * w_c)
+                r_sin = r_sin + dz * (k_rc * c_ss + sigma * w_s)
+            f_feed = -(t_cos + r_sin)  # dF_f = -dF_t cos(phi) - dF_r sin(phi)
+            f_norm = t_sin - r_cos  # dF_n = dF_t sin(phi) - dF_r cos(phi)
+            out[0, m, s] = f_feed * e_f[m, s, 0] + f_norm * e_n[m, s, 0]
+            out[1, m, s] = f_feed * e_f[m, s, 1] + f_norm * e_n[m, s, 1]
+            out[2, m, s] = axial
+            out[3, m, s] = tangential
+            out[4, m, s] = radial
+            out[5, m, s] = radius * tangential
 
 
 def mean_slot_torque(coefficients: EdgeCoefficients, flutes: int, axial_depth, feed_per_tooth, radius, vb=0.0,

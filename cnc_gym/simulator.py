@@ -453,7 +453,7 @@ class MachiningSimulator:
             job=self._jobs_of("jobs", jobs, n),
         )
         self._set_draws(np.arange(n), tool_draws)
-        self._tables: dict = {}  # moment tables of recurring profiles, shared by all machines (contact)
+        self._tables = MomentTables(1)  # moment tables of recurring profiles, shared by all machines (contact)
         self._samples: dict = {}  # the sampled toolpath of each (job, pass) of the programs
         self._coefficients: dict = {}  # linear-edge coefficients of each material seen
         # one edge cloud per program, sliced over its own deepest cut: slices are counted
@@ -561,7 +561,7 @@ class MachiningSimulator:
                             ("chips", 0), ("sensor_walk", 0.0)):
             getattr(st, name)[:] = value
         self.pass_index = 0
-        self._tables = {}
+        self._tables = MomentTables(1)
 
     def _jobs_of(self, name: str, jobs, n: int) -> np.ndarray:
         """(n,) job indices, validated against the job mix."""
@@ -657,8 +657,8 @@ class MachiningSimulator:
         samples = self._samples[(job, k_pass)]
         n, s_total = st.n, samples.t.size
         zmap = ZMap(st.heights, self.stock.x0, self.stock.y0, self.stock.resolution, self.stock.floor, self.stock.pose)
-        tables = MomentTables(n, tables=self._tables)
-        tables.usage = list(st.usage)  # the machines' own counters (dicts, updated in place)
+        # the shared tables; the machines' own usage counters (dicts, updated in place)
+        tables = MomentTables(n, shared=self._tables, usage=list(st.usage))
         omega = program.spindle_speed
         fields = {name: np.zeros((n, s_total)) for name in ("load", "tangential", "normal", "fx", "fy", "depth", "vb", "clock")}
         contact = np.zeros((n, s_total), dtype=bool)
@@ -758,19 +758,12 @@ class MachiningSimulator:
             flutes = self._flute_terms(st)
             eng = engagement_moments(profile, self._clouds[job], np.broadcast_to(f_z, theta.shape), theta,
                                      np.broadcast_to(position, theta.shape), chunk=cfg.chunk, cache=tables, **flutes)
-            coefficients = self._coefficients_of(st)
-            step = max(cfg.chunk // st.n, MIN_FORCE_CHUNK)  # keep the (N, chunk) temporaries in cache
-            for c0 in range(0, idx.size, step):
-                sl = slice(c0, c0 + step)
-                part = EngagementMoments(eng.feed_per_tooth[:, sl], eng.dz, eng.moments[:, :, sl],
-                                         (eng.feed_frame[0][:, sl], eng.feed_frame[1][:, sl]),
-                                         None if eng.flute_terms is None else eng.flute_terms[:, :, sl])
-                forces = mechanistic_forces(part, coefficients, fields["vb"][:, idx[sl]], geo.radius)
-                fields["load"][:, idx[sl]] = forces.torque
-                fields["tangential"][:, idx[sl]] = forces.tangential
-                fields["normal"][:, idx[sl]] = forces.radial
-                fields["fx"][:, idx[sl]] = forces.fx
-                fields["fy"][:, idx[sl]] = forces.fy
+            forces = mechanistic_forces(eng, self._coefficients_of(st), fields["vb"][:, idx], geo.radius)
+            fields["load"][:, idx] = forces.torque
+            fields["tangential"][:, idx] = forces.tangential
+            fields["normal"][:, idx] = forces.radial
+            fields["fx"][:, idx] = forces.fx
+            fields["fy"][:, idx] = forces.fy
         else:
             self._thesis_load(st, idx, fields, contact, omega)
         return clock

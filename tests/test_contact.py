@@ -281,10 +281,12 @@ def test_flute_tables_are_cached_per_profile_and_batch_independent():
     prof, cloud, f_z, theta, position, chip, wear = _flute_case()
     cache = MomentTables(2)
     batch = engagement_moments(prof, cloud, f_z, theta, position, cache=cache, flute_chip=chip, flute_wear=wear)
-    plain_keys = {key for key in cache.tables if isinstance(key, bytes)}
-    flute_keys = {key[1] for key in cache.tables if isinstance(key, tuple) and key[0] == "flutes"}
-    assert flute_keys == plain_keys and len(plain_keys) >= 2  # one per recurring profile (slot, side cut)
-    assert all(cache.tables[("flutes", key)].shape == (5, 4, COUNTS // 4) for key in flute_keys)
+    assert len(cache.tables) >= 2  # one table per recurring profile (slot, side cut)
+    assert sorted(cache.tables.values()) == list(range(len(cache.tables)))
+    assert cache.table_store.shape == (len(cache.tables), COUNTS // 4, 4, 5)  # counts x flutes x moments
+    # each flute's table: engaged points (count 0) lie between 0 and the flute's slices
+    assert np.all(cache.table_store[..., 0] >= 0) and np.all(cache.table_store[..., 0] <= cloud.slices)
+    assert cache.table_store[..., 0].max() > 0
     again = engagement_moments(prof, cloud, f_z, theta, position, cache=cache, flute_chip=chip, flute_wear=wear)
     np.testing.assert_array_equal(again.flute_terms, batch.flute_terms)
     from cnc_gym.contact import EngagementProfile

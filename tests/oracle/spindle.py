@@ -20,7 +20,7 @@ class OracleDrive:
         self.controllers, self.current = drive.controllers, drive.current
         self._modes = tuple(self._closed_loop(c) for c in self.controllers)
 
-    def _closed_loop(self, ctrl: SpeedController):
+    def _closed_loop(self, ctrl):
         """Discrete closed loop over one sample: x+ = A x + B u, outputs y = C x + D u.
 
         Outputs: [omega, i, V (first sub-step), k_t i, T_ref].
