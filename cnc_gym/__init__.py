@@ -3,7 +3,8 @@
 Modules follow the thesis's chapters and import one way:
 kinematics / trajectory -> contact -> cutting -> spindle -> simulator -> env.
 Importing the package registers the Gymnasium environments ``CNCMill-v0`` (tool SOH
-estimation, with a native vector env) and ``CNCMillMaintenance-v0`` (tool replacement).
+estimation) and ``CNCMillMaintenance-v0`` (tool replacement), each with a native vector env
+(``gym.make_vec(..., vectorization_mode="vector_entry_point")``).
 """
 
 from gymnasium.envs.registration import register
@@ -32,6 +33,7 @@ register(
 register(
     id="CNCMillMaintenance-v0",
     entry_point="cnc_gym.env:CNCMillMaintenanceEnv",  # truncates itself at the end of the shift
+    vector_entry_point="cnc_gym.env:CNCMillMaintenanceVectorEnv",
 )
 
 __all__ = [

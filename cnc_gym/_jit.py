@@ -36,29 +36,33 @@ def kernel(function=None, *, parallel: bool = False):
     barrier waiting on a descheduled thread cost ~7 ms per call in the measurements).
 
     The first call compiles for its argument types (or loads the cached machine code) and
-    records the time; a failure is re-raised as :class:`KernelBuildError`.
+    records the time; a failure there is re-raised as :class:`KernelBuildError`. Later calls
+    go straight to numba's dispatcher (new argument types compile there, untimed).
     """
     if function is None:
         return functools.partial(kernel, parallel=parallel)
     compiled = numba.njit(cache=True, nogil=True, parallel=parallel)(function)
     name = f"{function.__module__}.{function.__name__}"
 
+    built = []  # argument types compiled (or loaded) through this wrapper
+
     @functools.wraps(function)
     def call(*args):
-        if not compiled.signatures:
-            start = time.perf_counter()
-            try:
-                out = compiled(*args)
-            except (numba.core.errors.TypingError, numba.core.errors.LoweringError,
-                    numba.core.errors.UnsupportedError) as exc:
-                import numpy as np
+        if built:
+            return compiled(*args)
+        start = time.perf_counter()
+        try:
+            out = compiled(*args)
+        except (numba.core.errors.TypingError, numba.core.errors.LoweringError,
+                numba.core.errors.UnsupportedError) as exc:
+            import numpy as np
 
-                raise KernelBuildError(
-                    f"compiled kernel {name} failed to build (numba {numba.__version__}, numpy {np.__version__}): "
-                    f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from exc
-            _COMPILE_TIMES[name] = _COMPILE_TIMES.get(name, 0.0) + time.perf_counter() - start
-            return out
-        return compiled(*args)
+            raise KernelBuildError(
+                f"compiled kernel {name} failed to build (numba {numba.__version__}, numpy {np.__version__}): "
+                f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from exc
+        _COMPILE_TIMES[name] = _COMPILE_TIMES.get(name, 0.0) + time.perf_counter() - start
+        built.append(True)
+        return out
 
     call.compiled = compiled
     return call

@@ -26,6 +26,7 @@ Units: metres and radians.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -458,29 +459,51 @@ TABLE_COUNTS_PER_REV = 2**12
 class MomentTables:
     """Moment tables kept between calls (e.g. the passes of a simulation).
 
-    A recurring profile's table holds, for each of the T counts of a tooth period, each
-    flute's five moments: ``store[slot]`` is (T, F, 5). ``tables`` maps a profile's key
-    (the edge cloud's slicing, T and the profile's depth row, bytes) to its slot and may be
-    shared by machines (``shared``: the MomentTables whose store to use); ``usage[k]``
-    counts, per machine k, the samples each profile has served, so that whether machine k
-    reads a table depends on machine k's history only.
+    Every profile seen gets an id (``ids``: its key -- the edge cloud's slicing, the counts
+    per tooth period T and the depth row, bytes -- to a number); a recurring profile's
+    table holds, for each of the T counts of a tooth period, each flute's five moments:
+    ``table_store[slot]`` is (T, F, 5), ``tables`` maps the key to the slot. Ids and tables
+    may be shared by machines (``shared``: the MomentTables whose store to use);
+    ``usage[k]`` (an int array over the ids) counts, per machine k, the samples each
+    profile has served, so that whether machine k reads a table depends on machine k's
+    history only.
     """
 
     def __init__(self, n_machines: int, shared: "MomentTables | None" = None, usage=None) -> None:
         self.n_machines = positive_int("n_machines", n_machines)
         self._shared = self if shared is None else shared._shared
-        self.usage = [dict() for _ in range(self.n_machines)] if usage is None else list(usage)
+        self.usage = [np.zeros(0, np.int64) for _ in range(self.n_machines)] if usage is None else list(usage)
         if len(self.usage) != self.n_machines:
-            raise ValueError(f"usage must hold one dict per machine ({self.n_machines}), got {len(self.usage)}")
+            raise ValueError(f"usage must hold one counter array per machine ({self.n_machines}), got {len(self.usage)}")
         if shared is None:
+            self.ids: dict = {}
             self.tables: dict = {}
+            self.slot_of = np.zeros(0, np.int64)  # id -> slot of its table, -1 if none yet
             self.store = np.zeros((0, 1, 1, 5))
 
-    def slots(self, keys, depth_rows, cloud: EdgeCloud, per_tooth: int, step: float) -> np.ndarray:
-        """Slots of the profiles ``keys`` (their depth rows ``depth_rows``), building the
-        tables of the profiles not seen before (compiled :func:`_build_tables`)."""
+    def profile_ids(self, keys) -> np.ndarray:
+        """The ids of the profiles ``keys`` (new ones numbered on)."""
+        ids = self._shared.ids
+        out = np.array([ids.setdefault(key, len(ids)) for key in keys], dtype=np.int64)
         owner = self._shared
-        slots = np.array([owner.tables.get(key, -1) for key in keys], dtype=np.int64)
+        if owner.slot_of.size < len(ids):
+            owner.slot_of = np.concatenate([owner.slot_of, np.full(len(ids) - owner.slot_of.size, -1, np.int64)])
+        return out
+
+    def add_usage(self, machine: int, ids: np.ndarray, samples: np.ndarray) -> np.ndarray:
+        """Add ``samples`` to machine ``machine``'s counts of profiles ``ids``; their totals."""
+        counts = self.usage[machine]
+        if counts.size < len(self._shared.ids):
+            counts = np.concatenate([counts, np.zeros(len(self._shared.ids) - counts.size, np.int64)])
+            self.usage[machine] = counts
+        counts[ids] += samples  # ids are distinct
+        return counts[ids]
+
+    def slots(self, ids, keys, depth_rows, cloud: EdgeCloud, per_tooth: int, step: float) -> np.ndarray:
+        """Slots of the tables of profiles ``ids`` (keys ``keys``, depth rows ``depth_rows``),
+        building the tables not built before (compiled :func:`_build_tables`)."""
+        owner = self._shared
+        slots = owner.slot_of[ids]
         missing = np.flatnonzero(slots < 0)
         if missing.size:
             shape = (per_tooth, cloud.flutes, 5)
@@ -499,13 +522,48 @@ class MomentTables:
                           new, owner.store)
             for i, slot in zip(missing, new):
                 owner.tables[keys[i]] = int(slot)
-            slots[missing] = new
+            owner.slot_of[ids[missing]] = new
+            slots = owner.slot_of[ids]
         return slots
 
     @property
     def table_store(self) -> np.ndarray:
         """(profiles, T, F, 5) the tables built so far (shared)."""
         return self._shared.store[: len(self._shared.tables)]
+
+
+#: Profile indices (distinct depth rows, their keys) kept per profile object: a simulator
+#: hands the same profile objects to every pass of a program.
+_INDICES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def _profile_index(profile: EngagementProfile, cloud: EdgeCloud, per_tooth: int):
+    """(rows (N M, bins), first row of each distinct profile (U,), profile of each row
+    (N M,), keys (U,)) of ``profile`` -- cached per profile object. Identical depth rows are
+    identical profiles, compared byte for byte (exact, batch-independent); a profile
+    broadcast over machines (stride 0) is indexed once."""
+    key = (cloud.dz, cloud.slices, cloud.flutes, per_tooth)
+    cached = _INDICES.get(profile)
+    if cached is not None and cached[0] == key:
+        return cached[1]
+    n, m, bins = profile.depth.shape
+    shared = n > 1 and profile.depth.strides[0] == 0
+    one = np.ascontiguousarray(profile.depth[0] if shared else profile.depth.reshape(n * m, bins), dtype=float)
+    as_bytes = one.view(np.dtype((np.void, one.dtype.itemsize * bins))).ravel()
+    _, first_row, profile_id = np.unique(as_bytes, return_index=True, return_inverse=True)
+    profile_id = profile_id.ravel()
+    keys = [key + (one[r].tobytes(),) for r in first_row]
+    if shared:
+        rows = np.ascontiguousarray(np.broadcast_to(one, (n, m, bins)).reshape(n * m, bins))
+        profile_id = np.tile(profile_id, n)
+    else:
+        rows = one
+    index = (rows, first_row, profile_id, keys)
+    try:
+        _INDICES[profile] = (key, index)
+    except TypeError:  # not weak-referenceable: no cache
+        pass
+    return index
 
 
 def _cloud_arrays(cloud: EdgeCloud):
@@ -658,31 +716,25 @@ def engagement_moments(profile: EngagementProfile, cloud: EdgeCloud, feed_per_to
     wear = np.zeros((n, n_flutes)) if wear is None else np.ascontiguousarray(wear, dtype=float)
     per_tooth = max(int(counts_per_rev) // n_flutes, 1)
     step = float(profile.angles[1] - profile.angles[0])
-    rows = np.ascontiguousarray(profile.depth.reshape(n * m, bins), dtype=float)
-    # identical depth rows = identical profiles, compared byte for byte (exact, batch-independent)
-    as_bytes = rows.view(np.dtype((np.void, rows.dtype.itemsize * bins))).ravel()
-    unique_rows, first_row, profile_id = np.unique(as_bytes, return_index=True, return_inverse=True)
-    profile_id = profile_id.ravel()
+    rows, first_row, profile_id, keys = _profile_index(profile, cloud, per_tooth)
     sample_row = np.arange(n)[:, None] * m + position  # (N, S) the machine's own profile row
     sample_profile = profile_id[sample_row]
-    # table or not is decided per machine, from that machine's own samples (and history)
-    n_unique = unique_rows.size
-    usage = np.bincount((np.arange(n)[:, None] * n_unique + sample_profile).ravel(),
-                        minlength=n * n_unique).reshape(n, n_unique)
-    keys = [(cloud.dz, cloud.slices, n_flutes, per_tooth, rows[r].tobytes()) for r in first_row]
     tables = MomentTables(n) if cache is None else cache
     if tables.n_machines != n:
         raise ValueError(f"cache holds {tables.n_machines} machines, the profile {n}")
+    ids = tables.profile_ids(keys)
+    # table or not is decided per machine, from that machine's own samples (and history)
+    n_unique = first_row.size
+    usage = np.bincount((np.arange(n)[:, None] * n_unique + sample_profile).ravel(),
+                        minlength=n * n_unique).reshape(n, n_unique)
     for k in range(n):
-        seen = tables.usage[k]
-        for u in np.flatnonzero(usage[k]):
-            seen[keys[u]] = seen.get(keys[u], 0) + int(usage[k, u])
-        usage[k] = [seen.get(key, 0) for key in keys]
+        usage[k] = tables.add_usage(k, ids, usage[k])
     tabled_for = usage >= per_tooth  # (N, U)
     slot_of = np.full(n_unique, -1, dtype=np.int64)
     chosen = np.flatnonzero(tabled_for.any(axis=0))
     if chosen.size:
-        slot_of[chosen] = tables.slots([keys[u] for u in chosen], rows[first_row[chosen]], cloud, per_tooth, step)
+        slot_of[chosen] = tables.slots(ids[chosen], [keys[u] for u in chosen], rows[first_row[chosen]], cloud,
+                                       per_tooth, step)
     sample_slot = np.where(tabled_for[np.arange(n)[:, None], sample_profile], slot_of[sample_profile], -1)
     moments = np.empty((5, n, theta.shape[1]))
     terms = np.empty((6, n, theta.shape[1])) if flutes_differ else np.zeros((6, 0, 0))
@@ -716,15 +768,14 @@ def _sample_moments(store, sample_slot, rows, sample_row, inv_step, offset, sin_
     to_count = per_tooth * n_flutes / (2 * np.pi)
     to_tooth = n_flutes / (2 * np.pi)
     acc = np.empty((n_flutes, 5))
+    zeros = np.zeros((n_flutes, 5))
     for k in range(n):
         for s in range(n_samp):
             fz = f_z[k, s]
             slot = sample_slot[k, s]
             tooth = 0
             if not fz > 0.0:
-                for f in range(n_flutes):
-                    for j in range(5):
-                        acc[f, j] = 0.0
+                src = zeros
             elif slot >= 0:
                 th = theta[k, s]
                 reduced = np.mod(th, period)
@@ -738,15 +789,14 @@ def _sample_moments(store, sample_slot, rows, sample_row, inv_step, offset, sin_
                         tooth += 1
                     while tooth >= n_flutes:
                         tooth -= n_flutes
-                for f in range(n_flutes):
-                    for j in range(5):
-                        acc[f, j] = store[slot, within, f, j]
+                src = store[slot, within]  # (F, 5)
             else:
                 _point_sums(rows[sample_row[k, s]], inv_step, offset, sin_o, cos_o, z, flute, fz, theta[k, s], acc)
+                src = acc
             for j in range(5):
                 total = 0.0
                 for f in range(n_flutes):
-                    total += acc[f, j]
+                    total += src[f, j]
                 moments[j, k, s] = total
             if flutes_differ:
                 c_s = 0.0
@@ -758,13 +808,13 @@ def _sample_moments(store, sample_slot, rows, sample_row, inv_step, offset, sin_
                 for j in range(n_flutes):
                     f = j + tooth if j + tooth < n_flutes else j + tooth - n_flutes
                     dc = max(chip[k, j], -fz)
-                    c_s += dc * acc[f, 1]
-                    c_sc += dc * acc[f, 4]
-                    c_ss += dc * acc[f, 3]
+                    c_s += dc * src[f, 1]
+                    c_sc += dc * src[f, 4]
+                    c_ss += dc * src[f, 3]
                     w = wear[k, j]
-                    w_0 += w * acc[f, 0]
-                    w_s += w * acc[f, 1]
-                    w_c += w * acc[f, 2]
+                    w_0 += w * src[f, 0]
+                    w_s += w * src[f, 1]
+                    w_c += w * src[f, 2]
                 terms[0, k, s] = c_s
                 terms[1, k, s] = c_sc
                 terms[2, k, s] = c_ss

@@ -57,7 +57,13 @@
     The same machine; Discrete(2): 0 = continue, 1 = replace the tool before the next pass.
     A shift of ``shift_passes`` passes across as many tools as needed; see the class.
 
-``CNCMillingVectorEnv``: the native vector env -- all sub-envs through one batched simulator.
+``CNCMillingVectorEnv`` and ``CNCMillMaintenanceVectorEnv`` (``gym.make_vec(...,
+vectorization_mode="vector_entry_point")``)
+    The native vector envs of the two tasks: all sub-envs through one batched simulator,
+    sub-env i seeded ``seed + i`` exactly the single env seeded ``seed + i`` (the single and
+    the vector env of a task run the same rule object). Gymnasium's ``autoreset_mode``
+    ``NEXT_STEP`` (default) or ``SAME_STEP``; ``render_mode="rgb_array"``: a tuple of the
+    sub-envs' frames.
 """
 
 from __future__ import annotations
@@ -335,6 +341,49 @@ class _Episodes:
         self.steps[rows] += 1
         return {int(m): (g.result, i, g.job) for g in self.groups for i, m in enumerate(g.rows)}
 
+    @property
+    def obs_shape(self) -> tuple[int, ...]:
+        """Shape of one machine's observation."""
+        return (self.layout.size,) if self.obs_mode == "features" else (len(self.channels), self.window)
+
+    def observations(self, cuts: dict, rows) -> np.ndarray:
+        """(len(rows), ...) float32 observations of machines ``rows`` after ``cuts`` (the
+        answer of :meth:`advance` for those rows): the features of the machines on one job in
+        one call."""
+        out = np.empty((len(rows),) + self.obs_shape, dtype=np.float32)
+        if self.obs_mode == "features":
+            at = {int(k): i for i, k in enumerate(rows)}
+            for g in self.groups:
+                out[[at[int(m)] for m in g.rows]] = self.features(g.result, np.arange(g.rows.size), g.rows, g.job)
+        else:
+            for i, k in enumerate(rows):
+                out[i] = self.observation(cuts[int(k)], int(k))
+        return out
+
+    def frame(self, row: int, cut) -> np.ndarray:
+        """RGB frame (H, W, 3) uint8 of machine ``row`` (``cnc_gym.figures.render_machine``):
+        its part and the torque of ``cut`` (see :meth:`observation`; None: no pass yet)."""
+        from cnc_gym.figures import render_machine
+
+        block = int(np.searchsorted(self.sim.offsets, row, side="right")) - 1
+        sim, local = self.sim.sims[block], int(row - self.sim.offsets[block])
+        zmap = _MachineRow(sim.zmap, heights=sim.zmap.heights[local:local + 1])
+        last = None if cut is None else _MachineRow(cut[0], torque=cut[0].torque[cut[1]:cut[1] + 1])
+        return render_machine(_MachineRow(sim, zmap=zmap), last)
+
+
+class _MachineRow:
+    """One machine of a multi-machine object (simulator, Z-map, pass) seen as its machine 0,
+    as ``render_machine`` draws it: the per-machine attributes given here, the rest the
+    object's own."""
+
+    def __init__(self, whole, **per_machine) -> None:
+        self._whole = whole
+        self.__dict__.update(per_machine)
+
+    def __getattr__(self, name: str):
+        return getattr(self.__dict__["_whole"], name)
+
 
 def estimation_reward(soh_estimate: float, soh_true: float) -> float:
     """CNCMill-v0's reward: -|SOH_est - clip(SOH_true, 0, 1)|, in [-1, 0]."""
@@ -342,10 +391,58 @@ def estimation_reward(soh_estimate: float, soh_true: float) -> float:
 
 
 def soh_from_action(action) -> float:
+    """CNCMill-v0's action as an SOH estimate, (clip(a, -1, 1) + 1) / 2; ``ValueError`` unless
+    ``action`` is one finite number."""
     a = np.asarray(action, dtype=float).reshape(-1)
     if a.size != 1 or not np.isfinite(a[0]):
         raise ValueError(f"action must be one finite number in [-1, 1], got {action!r}")
     return float((np.clip(a[0], -1.0, 1.0) + 1.0) / 2.0)
+
+
+@dataclass(frozen=True, eq=False)
+class _Outcome:
+    """One step of machines ``rows`` of a core, in the order of ``rows``: observations,
+    rewards, ends and infos, and the cuts ({machine: (PassResult, its row there, job)})."""
+
+    obs: np.ndarray
+    rewards: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    infos: list
+    cuts: dict
+
+
+class _EstimationRule:
+    """CNCMill-v0's rule on any machines of a core (the single env: machine 0; the vector
+    env: its sub-envs): the action is an SOH estimate (:func:`soh_from_action`), the reward
+    :func:`estimation_reward`; an episode terminates when the tool reaches its VB limit and
+    is truncated at the scenario's pass budget. The single and the vector env call the same
+    methods."""
+
+    action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+    action = staticmethod(soh_from_action)  # the checked action of one machine
+
+    def start(self, core: _Episodes, rows, rngs) -> None:
+        """A new episode (a new tool) on machines ``rows``."""
+        core.reset_rows(rows, rngs)
+
+    def reset_info(self, core: _Episodes, row: int) -> dict:
+        """The reset info of machine ``row``."""
+        return core.info(None, row, False)
+
+    def step(self, core: _Episodes, rows, actions, rngs, record_signals: bool) -> _Outcome:
+        """One pass of machines ``rows`` under checked ``actions`` (one per row)."""
+        cuts = core.advance(rngs, rows)
+        obs = core.observations(cuts, rows)
+        rewards, terminated, truncated = np.zeros(len(rows)), np.zeros(len(rows), bool), np.zeros(len(rows), bool)
+        infos = []
+        for i, k in enumerate(rows):
+            info = core.info(cuts[k], k, record_signals)
+            rewards[i] = estimation_reward(actions[i], info["soh"])
+            terminated[i] = core.ended(k)
+            truncated[i] = not terminated[i] and core.steps[k] >= core.scenario.pass_budget
+            infos.append(info)
+        return _Outcome(obs, rewards, terminated, truncated, infos, cuts)
 
 
 class CNCMillingEnv(gym.Env):
@@ -396,7 +493,8 @@ class CNCMillingEnv(gym.Env):
         for name in self._scenarios:
             get_scenario(name)  # KeyError listing the valid names
         self._set_spaces()
-        self._last: PassResult | None = None
+        self._set_rule(_EstimationRule())
+        self._last = None  # the last cut (PassResult, its row, job); None since a reset
 
     @property
     def feature_layout(self) -> FeatureLayout:
@@ -408,7 +506,11 @@ class CNCMillingEnv(gym.Env):
         cores = [self._core] + [_Episodes(1, name, **self._kwargs) for name in self._scenarios[1:]]
         lo, hi = union_bounds([observation_bounds(core) for core in cores])
         self.observation_space = spaces.Box(lo, hi, dtype=np.float32)
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+
+    def _set_rule(self, rule) -> None:
+        """The task's rule (actions, rewards, episode ends), the same object the vector env uses."""
+        self._rule = rule
+        self.action_space = rule.action_space
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -423,23 +525,19 @@ class CNCMillingEnv(gym.Env):
                 raise ValueError(f"options['scenario']={name!r} is not one of this env's scenarios {self._scenarios}; "
                                  f"make the env with scenarios=({name!r}, ...) so that its observation space covers it")
             self._core = _Episodes(1, name, **self._kwargs)
-        self._core.reset_rows([0], [self.np_random])
+        self._rule.start(self._core, [0], [self.np_random])
         self._last = None
-        return self._core.observation(None, 0), self._core.info(None, 0, self.record_signals)
+        return self._core.observation(None, 0), self._rule.reset_info(self._core, 0)
 
     def step(self, action):
         if self._core.sim is None:
             raise RuntimeError("call reset() before step()")
-        estimate = soh_from_action(action)
-        cut = self._core.advance([self.np_random])[0]
-        self._last = cut[0]
-        info = self._core.info(cut, 0, self.record_signals)
-        reward = estimation_reward(estimate, info["soh"])
-        terminated = self._core.ended(0)
-        truncated = bool(not terminated and self._core.steps[0] >= self._core.scenario.pass_budget)
+        action = self._rule.action(action)
+        out = self._rule.step(self._core, [0], [action], [self.np_random], self.record_signals)
+        self._last = out.cuts[0]
         if self.render_mode == "human":
             self.render()
-        return self._core.observation(cut, 0), float(reward), terminated, truncated, info
+        return out.obs[0], float(out.rewards[0]), bool(out.terminated[0]), bool(out.truncated[0]), out.infos[0]
 
     def render(self):
         if self.render_mode is None:
@@ -447,9 +545,7 @@ class CNCMillingEnv(gym.Env):
             return None
         if self._core.sim is None:
             raise RuntimeError("call reset() before render()")
-        from cnc_gym.figures import render_machine
-
-        image = render_machine(self._core.sim.sims[0], self._last)
+        image = self._core.frame(0, self._last)
         if self.render_mode == "human":
             import matplotlib.pyplot as plt
 
@@ -496,6 +592,71 @@ class MaintenanceCosts:
 DEFAULT_COSTS = MaintenanceCosts()
 
 
+class _ShiftRule:
+    """CNCMillMaintenance-v0's rule (see :class:`CNCMillMaintenanceEnv`) on any machines of a
+    core: per machine the tools used in the shift (``tools``) and the shift's passes so far
+    (``passes``); rewards from :meth:`MaintenanceCosts.pass_outcome`. The single and the
+    vector env call the same methods."""
+
+    action_space = spaces.Discrete(2)
+
+    def __init__(self, n: int, costs: MaintenanceCosts, shift_passes: int) -> None:
+        self.costs, self.shift_passes = costs, shift_passes
+        self.tools = np.zeros(n, dtype=int)
+        self.passes = np.zeros(n, dtype=int)
+
+    @staticmethod
+    def action(action) -> int:
+        """The checked action of one machine: 0 (continue) or 1 (replace)."""
+        flat = np.asarray(action).reshape(-1)
+        if flat.size != 1 or flat[0] not in (0, 1):
+            raise ValueError(f"action must be 0 (continue) or 1 (replace), got {action!r}")
+        return int(flat[0])
+
+    def start(self, core: _Episodes, rows, rngs) -> None:
+        """A new shift (and a new tool) on machines ``rows``."""
+        core.reset_rows(rows, rngs)
+        self.tools[rows] = 1
+        self.passes[rows] = 0
+
+    def reset_info(self, core: _Episodes, row: int) -> dict:
+        """The reset info of machine ``row``: the estimation env's, and ``tools_used``."""
+        return {**core.info(None, row, False), "tools_used": int(self.tools[row])}
+
+    def _new_tools(self, core: _Episodes, rows, rngs) -> None:
+        core.reset_rows(rows, rngs)
+        self.tools[rows] += 1
+
+    def step(self, core: _Episodes, rows, actions, rngs, record_signals: bool) -> _Outcome:
+        """Replacements, one pass of machines ``rows`` under checked ``actions`` (one per row),
+        each pass's outcome and the replacement of the tools that broke."""
+        rows = list(rows)
+        replaced = [k for k, a in zip(rows, actions) if a == 1]
+        if replaced:
+            self._new_tools(core, replaced, rngs)
+        cuts = core.advance(rngs, rows)
+        obs = core.observations(cuts, rows)  # the passes that were cut, before a broken tool is replaced
+        vb, limit = core.sim.vb_max, core.sim.vb_limit
+        rewards, infos, broken = np.zeros(len(rows)), [], []
+        for i, k in enumerate(rows):
+            ratio = float(vb[k]) / float(limit[k])
+            pass_reward, broke = self.costs.pass_outcome(ratio, rngs[k])
+            reward = -self.costs.tool_cost if actions[i] == 1 else 0.0
+            rewards[i] = reward + pass_reward
+            info = core.info(cuts[k], k, record_signals)
+            info.update(broke=broke, scrap=bool(ratio >= 1.0 or broke), tools_used=int(self.tools[k]))
+            infos.append(info)
+            if broke:
+                broken.append(i)
+        if broken:
+            self._new_tools(core, [rows[i] for i in broken], rngs)
+            for i in broken:
+                infos[i]["tools_used"] = int(self.tools[rows[i]])
+        self.passes[rows] += 1
+        truncated = self.passes[rows] >= self.shift_passes
+        return _Outcome(obs, rewards, np.zeros(len(rows), bool), truncated, infos, cuts)
+
+
 class CNCMillMaintenanceEnv(CNCMillingEnv):
     """When to replace the tool: Discrete(2), 0 = continue, 1 = replace before the next pass.
 
@@ -508,6 +669,11 @@ class CNCMillMaintenanceEnv(CNCMillingEnv):
     10 % of the limit past it), after which the tool is replaced and the part scrapped. The
     episode ends (truncated) at the end of the shift; it never terminates. Scores of an oracle,
     a fixed interval and never replacing: benchmarks/results/maintenance.json.
+
+    The observation is the estimation env's, of the pass just cut (before a broken tool is
+    replaced); ``info`` adds ``broke``, ``scrap`` and ``tools_used`` (tools of the shift so
+    far, the new one included; 1 after ``reset``). ``CNCMillMaintenanceVectorEnv`` runs the
+    same rule for N sub-envs.
     """
 
     def __init__(self, scenario: str = DEFAULT_SCENARIO, shift_passes: int = 600, *,
@@ -520,148 +686,246 @@ class CNCMillMaintenanceEnv(CNCMillingEnv):
         self.shift_passes = positive_int("shift_passes", shift_passes)
         self.costs = MaintenanceCosts(part_value, tool_cost, scrap_penalty, breakage_penalty,
                                       EdgeHazard(hazard_base, hazard_growth))
-        self.action_space = spaces.Discrete(2)
-        self._shift_step = 0
-        self._tools = 0
+        self._set_rule(_ShiftRule(1, self.costs, self.shift_passes))
 
     part_value = property(lambda self: self.costs.part_value)
     tool_cost = property(lambda self: self.costs.tool_cost)
     scrap_penalty = property(lambda self: self.costs.scrap_penalty)
     breakage_penalty = property(lambda self: self.costs.breakage_penalty)
 
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        obs, info = super().reset(seed=seed, options=options)
-        self._shift_step = 0
-        info["tools_used"] = 1
-        self._tools = 1
-        return obs, info
 
-    def step(self, action):
-        if self._core.sim is None:
-            raise RuntimeError("call reset() before step()")
-        flat = np.asarray(action).reshape(-1)
-        if flat.size != 1 or flat[0] not in (0, 1):
-            raise ValueError(f"action must be 0 (continue) or 1 (replace), got {action!r}")
-        action = int(flat[0])
-        reward = 0.0
-        if int(action) == 1:
-            reward -= self.costs.tool_cost
-            self._new_tool()
-        cut = self._core.advance([self.np_random])[0]
-        self._last = cut[0]
-        core = self._core
-        ratio = core.vb(0) / float(core.sim.vb_limit[0])
-        pass_reward, broke = self.costs.pass_outcome(ratio, self.np_random)
-        reward += pass_reward
-        info = core.info(cut, 0, self.record_signals)
-        info.update(broke=broke, scrap=bool(ratio >= 1.0 or broke), tools_used=self._tools)
-        obs = core.observation(cut, 0)  # the pass that was cut, before a broken tool is replaced
-        if broke:
-            self._new_tool()
-            info["tools_used"] = self._tools
-        self._shift_step += 1
-        truncated = self._shift_step >= self.shift_passes
-        return obs, float(reward), False, bool(truncated), info
-
-    def _new_tool(self) -> None:
-        self._core.reset_rows([0], [self.np_random])
-        self._tools += 1
+#: The autoreset modes of the native vector envs (gymnasium's ``AutoresetMode``).
+AUTORESET_MODES = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)
 
 
-class CNCMillingVectorEnv(VectorEnv):
-    """``num_envs`` CNCMillingEnv's through one batched simulator.
+def _autoreset_mode(value) -> AutoresetMode:
+    """``value`` (an ``AutoresetMode`` or its string value) as one of :data:`AUTORESET_MODES`."""
+    try:
+        mode = AutoresetMode(value)
+    except (ValueError, TypeError):
+        mode = None
+    if mode not in AUTORESET_MODES:
+        raise ValueError(f"autoreset_mode must be one of {[m.value for m in AUTORESET_MODES]} "
+                         f"(or the AutoresetMode members), got {value!r}")
+    return mode
 
-    Sub-env i seeded ``seed + i`` behaves exactly like ``CNCMillingEnv`` seeded ``seed + i``:
-    each sub-env has its own ``np_random``, draws its episodes and its sensor noise from it,
-    and the batched physics gives a machine the same numbers as a single run. Autoreset:
-    next-step (an episode's last step is followed by a step that resets that sub-env and
-    returns its reset observation with reward 0). Truncation at the scenario's pass budget
-    is handled here. ``workers`` blocks of machines run their passes in parallel threads.
-    """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+class _NativeVectorEnv(VectorEnv):
+    """The machinery of both native vector envs: ``num_envs`` machines in one batched
+    simulator (:class:`_Episodes`), each sub-env with its own ``np_random``; seeding,
+    ``reset_mask``, the autoreset modes, rendering and gymnasium's batched infos. A subclass
+    gives the task's rule (the object its single env uses: actions, rewards, episode ends)."""
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 2}
 
     def __init__(self, num_envs: int = 8, scenario: str = DEFAULT_SCENARIO, obs_mode: str = "features",
                  noise: float = 1.0, randomize: bool = True, record_signals: bool = False,
                  window: int = DEFAULT_WINDOW, pass_budget: int | None = None, wear_scale: float = 1.0,
                  workers: int = 2, sample_rate: float | None = None, max_episode_steps: int | None = None,
-                 realism=DEFAULT_REALISM, channels=DEFAULT_CHANNELS, **kwargs) -> None:
-        if int(num_envs) != num_envs or num_envs < 1:
+                 realism=DEFAULT_REALISM, channels=DEFAULT_CHANNELS,
+                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, render_mode: str | None = None,
+                 **kwargs) -> None:
+        if isinstance(num_envs, bool) or int(num_envs) != num_envs or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         self.num_envs = int(num_envs)
         if kwargs:
             raise ValueError(f"unknown arguments {sorted(kwargs)}")
+        self.autoreset_mode = _autoreset_mode(autoreset_mode)
+        self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
+        if render_mode is not None:
+            _check_choice("render_mode", render_mode, self.metadata["render_modes"])
+        self.render_mode = render_mode
+        self.record_signals = flag("record_signals", record_signals)
         self._core = _Episodes(self.num_envs, scenario, noise, randomize, obs_mode, window, pass_budget, wear_scale,
                                workers, sample_rate, realism, channels)
-        if max_episode_steps is not None:  # the registry's limit, as TimeLimit applies it to the single env
-            budget = min(self._core.scenario.pass_budget, int(max_episode_steps))
-            self._core.scenario = replace(self._core.scenario, pass_budget=budget)
-        self.record_signals = flag("record_signals", record_signals)
+        limit = None if max_episode_steps is None else positive_int("max_episode_steps", max_episode_steps)
+        self._rule = self._make_rule(limit)
         lo, hi = observation_bounds(self._core)
         self.single_observation_space = spaces.Box(lo, hi, dtype=np.float32)
-        self.single_action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        self.single_action_space = self._rule.action_space
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._rngs: list[np.random.Generator] | None = None
+        self._obs = np.zeros((self.num_envs,) + self._core.obs_shape, dtype=np.float32)
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._last: list = [None] * self.num_envs  # each sub-env's last cut, None since its reset
+        self.last_infos: list[dict] = [{} for _ in range(self.num_envs)]
 
-    def reset(self, *, seed=None, options=None):
+    def _make_rule(self, max_episode_steps: int | None):
+        """The task's rule; ``max_episode_steps``: the registry's limit, as ``TimeLimit``
+        applies it to the single env."""
+        raise NotImplementedError
+
+    @property
+    def feature_layout(self) -> FeatureLayout:
+        """Names, units and slices of the features observation (``cnc_gym.features``)."""
+        return self._core.layout
+
+    def reset(self, *, seed: int | list | None = None, options: dict | None = None):
+        """Reset every sub-env, or those of ``options["reset_mask"]`` (a bool array of shape
+        (num_envs,)): sub-env i gets seed ``seed + i`` (or ``seed[i]``); ``seed=None`` goes on
+        with each sub-env's generator. The observations of the others are their last ones;
+        the infos are those of the sub-envs reset."""
         from gymnasium.utils import seeding
 
         options = dict(options or {})
-        mask = np.asarray(options.pop("reset_mask", np.ones(self.num_envs, bool)), dtype=bool)
+        mask = options.pop("reset_mask", None)
         if options:
             raise ValueError(f"options may only contain 'reset_mask', got {sorted(options)}")
-        if mask.shape != (self.num_envs,):
-            raise ValueError(f"reset_mask must have shape ({self.num_envs},), got {mask.shape}")
+        mask = np.ones(self.num_envs, dtype=bool) if mask is None else np.asarray(mask)
+        if mask.shape != (self.num_envs,) or mask.dtype != bool or not mask.any():
+            raise ValueError(f"reset_mask must be a bool array of shape ({self.num_envs},) with at least one True, "
+                             f"got {mask!r}")
+        if self._rngs is None and not mask.all():
+            raise ValueError(f"the first reset() resets every sub-env, got reset_mask={mask!r}")
+        if seed is None or (isinstance(seed, (int, np.integer)) and not isinstance(seed, bool)):
+            seeds = [None if seed is None else int(seed) + i for i in range(self.num_envs)]
+        elif isinstance(seed, (list, tuple)) and len(seed) == self.num_envs:
+            seeds = list(seed)
+        else:
+            raise ValueError(f"seed must be None, an int or a list of num_envs={self.num_envs} seeds, got {seed!r}")
         if seed is not None or self._rngs is None:
-            seeds = [None] * self.num_envs if seed is None else (
-                [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed))
             rngs = [seeding.np_random(s)[0] for s in seeds]
-            self._rngs = rngs if self._rngs is None else [rngs[i] if mask[i] else self._rngs[i] for i in range(self.num_envs)]
+            self._rngs = rngs if self._rngs is None else [rngs[i] if mask[i] else self._rngs[i]
+                                                          for i in range(self.num_envs)]
         rows = np.flatnonzero(mask).tolist()
-        self._core.reset_rows(rows, self._rngs)
-        self._autoreset[mask] = False
-        obs = np.stack([self._core.observation(None, k) for k in range(self.num_envs)])
-        per_env = [self._core.info(None, k, False) for k in range(self.num_envs)]
-        self.last_infos = per_env
-        return obs, self._infos(per_env)
+        self._start(rows)
+        return self._obs.copy(), self._infos([self.last_infos[k] if mask[k] else None for k in range(self.num_envs)])
+
+    def _start(self, rows: list[int]) -> None:
+        """New episodes on sub-envs ``rows``: their reset observations and infos."""
+        self._rule.start(self._core, rows, self._rngs)
+        for k in rows:
+            self._obs[k] = self._core.observation(None, k)
+            self.last_infos[k] = self._rule.reset_info(self._core, k)
+            self._last[k] = None
+        self._autoreset[rows] = False
 
     def step(self, actions):
-        actions = np.asarray(actions, dtype=float).reshape(self.num_envs, -1)
-        estimates = [soh_from_action(a) for a in actions]
+        """One step of every sub-env (see the autoreset mode in the class docstring)."""
+        if self._rngs is None:
+            raise RuntimeError("call reset() before step()")
+        per_env = np.asarray(actions)
+        if per_env.ndim == 0 or per_env.shape[0] != self.num_envs:
+            raise ValueError(f"actions must hold one action per sub-env (num_envs={self.num_envs}), "
+                             f"got shape {per_env.shape}")
         resetting = np.flatnonzero(self._autoreset).tolist()
-        if resetting:
-            self._core.reset_rows(resetting, self._rngs)
-        stepping = [k for k in range(self.num_envs) if k not in resetting]
-        cuts = self._core.advance(self._rngs, stepping) if stepping else {}  # one batched pass per job
-        obs = np.empty((self.num_envs,) + self.single_observation_space.shape, dtype=np.float32)
+        stepping = np.flatnonzero(~self._autoreset).tolist()
+        checked = []
+        for k in stepping:  # every action checked before any sub-env moves
+            try:
+                checked.append(self._rule.action(per_env[k]))
+            except ValueError as error:
+                raise ValueError(f"actions[{k}]: {error}") from None
         rewards = np.zeros(self.num_envs)
         terminated = np.zeros(self.num_envs, dtype=bool)
         truncated = np.zeros(self.num_envs, dtype=bool)
-        infos = []
-        if stepping and self._core.obs_mode == "features":
-            for g in self._core.groups:  # the machines on one job: their features in one call
-                obs[g.rows] = self._core.features(g.result, np.arange(g.rows.size), g.rows, g.job)
-        for k in range(self.num_envs):
-            if k in cuts:
-                if self._core.obs_mode != "features":
-                    obs[k] = self._core.observation(cuts[k], k)
-                info = self._core.info(cuts[k], k, self.record_signals)
-                rewards[k] = estimation_reward(estimates[k], info["soh"])
-                terminated[k] = self._core.ended(k)
-                truncated[k] = not terminated[k] and self._core.steps[k] >= self._core.scenario.pass_budget
-            else:
-                obs[k] = self._core.observation(None, k)
-                info = self._core.info(None, k, False)
-            infos.append(info)
-        self._autoreset = terminated | truncated
-        self.last_infos = infos  # per-env dicts (for adapters that want them unbatched)
-        return obs, rewards, terminated, truncated, self._infos(infos)
+        if resetting:  # next-step autoreset: the reset observation, reward 0
+            self._start(resetting)
+        if stepping:
+            out = self._rule.step(self._core, stepping, checked, self._rngs, self.record_signals)
+            self._obs[stepping] = out.obs
+            rewards[stepping], terminated[stepping], truncated[stepping] = out.rewards, out.terminated, out.truncated
+            for i, k in enumerate(stepping):
+                self.last_infos[k] = out.infos[i]
+                self._last[k] = out.cuts[k]
+        ended = np.flatnonzero(terminated | truncated).tolist()
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            if ended:  # same-step autoreset: the final step in infos["final_obs"] / ["final_info"]
+                final = {k: {"final_obs": self._obs[k].copy(), "final_info": self.last_infos[k]} for k in ended}
+                self._start(ended)
+                for k in ended:
+                    self.last_infos[k] = {**final[k], **self.last_infos[k]}
+        else:
+            self._autoreset[ended] = True
+        return self._obs.copy(), rewards, terminated, truncated, self._infos(self.last_infos)
 
-    def _infos(self, per_env: list[dict]) -> dict:
-        """Gymnasium's batched info dict from per-env dicts."""
+    def _infos(self, per_env: list[dict | None]) -> dict:
+        """Gymnasium's batched info dict from per-env dicts (None: no info from that sub-env)."""
         out: dict = {}
         for k, info in enumerate(per_env):
-            out = self._add_info(out, info, k)
+            if info is not None:
+                out = self._add_info(out, info, k)
         return out
+
+    def render(self):
+        """The sub-envs' frames: a tuple of (H, W, 3) uint8 arrays (``render_mode="rgb_array"``),
+        each the single env's frame of that sub-env."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode")
+            return None
+        if self._rngs is None:
+            raise RuntimeError("call reset() before render()")
+        return tuple(self._core.frame(k, self._last[k]) for k in range(self.num_envs))
+
+
+class CNCMillingVectorEnv(_NativeVectorEnv):
+    """``num_envs`` CNCMillingEnv's (``CNCMill-v0``) through one batched simulator.
+
+    Sub-env i seeded ``seed + i`` behaves exactly like ``CNCMillingEnv`` seeded ``seed + i``
+    (as ``gymnasium.vector.SyncVectorEnv`` would run it): each sub-env has its own
+    ``np_random``, draws its episodes and its sensor noise from it, and the batched physics
+    gives a machine the same numbers as a single run. ``workers`` blocks of machines run
+    their passes in parallel threads.
+
+    ## Arguments
+
+    Those of :class:`CNCMillingEnv` (but ``scenarios``), and
+
+    - ``num_envs``: the number of sub-envs.
+    - ``workers``: blocks of machines run in parallel threads (default 2).
+    - ``max_episode_steps``: the registry's episode limit (``gym.make_vec`` passes it): a cap
+      on the pass budget.
+    - ``autoreset_mode``: gymnasium's ``AutoresetMode`` (or its string value).
+      ``NEXT_STEP`` (default): an episode's last step is followed by a step that resets that
+      sub-env and returns its reset observation and info, reward 0, not terminated or
+      truncated. ``SAME_STEP``: the step that ends an episode resets the sub-env at once
+      and returns its reset observation and info, the final observation in
+      ``infos["final_obs"]`` (an object array, None for the other sub-envs) and the final
+      info in ``infos["final_info"]`` (batched, with its ``_`` masks). ``metadata
+      ["autoreset_mode"]`` is the mode chosen.
+    - ``render_mode``: None or ``"rgb_array"``: ``render()`` returns a tuple of the
+      sub-envs' frames, (H, W, 3) uint8 each (``cnc_gym.figures.render_machine``).
+
+    ``last_infos``: the per-env info dicts of the last ``reset`` or ``step`` (unbatched).
+    """
+
+    def _make_rule(self, max_episode_steps: int | None) -> _EstimationRule:
+        if max_episode_steps is not None:
+            budget = min(self._core.scenario.pass_budget, max_episode_steps)
+            self._core.scenario = replace(self._core.scenario, pass_budget=budget)
+        return _EstimationRule()
+
+
+class CNCMillMaintenanceVectorEnv(_NativeVectorEnv):
+    """``num_envs`` CNCMillMaintenanceEnv's (``CNCMillMaintenance-v0``) through one batched
+    simulator: the rule of the single env (the same :class:`_ShiftRule` and
+    :class:`MaintenanceCosts`), sub-env i seeded ``seed + i`` exactly the single env seeded
+    ``seed + i`` (its replacements, breakages and new tools drawn from its ``np_random``).
+
+    ## Action Space
+
+    ``MultiDiscrete([2] * num_envs)``: per sub-env 0 = continue, 1 = replace the tool before
+    the next pass.
+
+    ## Arguments
+
+    Those of :class:`CNCMillMaintenanceEnv` (``shift_passes`` and the cost weights) and of
+    :class:`CNCMillingVectorEnv` (``num_envs``, ``workers``, ``autoreset_mode``,
+    ``render_mode``); ``max_episode_steps`` caps the shift.
+    """
+
+    def __init__(self, num_envs: int = 8, scenario: str = DEFAULT_SCENARIO, shift_passes: int = 600, *,
+                 part_value: float = DEFAULT_COSTS.part_value, tool_cost: float = DEFAULT_COSTS.tool_cost,
+                 scrap_penalty: float = DEFAULT_COSTS.scrap_penalty,
+                 breakage_penalty: float = DEFAULT_COSTS.breakage_penalty,
+                 hazard_base: float = DEFAULT_COSTS.breakage.base, hazard_growth: float = DEFAULT_COSTS.breakage.growth,
+                 **kwargs) -> None:
+        self.shift_passes = positive_int("shift_passes", shift_passes)
+        self.costs = MaintenanceCosts(part_value, tool_cost, scrap_penalty, breakage_penalty,
+                                      EdgeHazard(hazard_base, hazard_growth))
+        super().__init__(num_envs, scenario, **kwargs)
+
+    def _make_rule(self, max_episode_steps: int | None) -> _ShiftRule:
+        passes = self.shift_passes if max_episode_steps is None else min(self.shift_passes, max_episode_steps)
+        return _ShiftRule(self.num_envs, self.costs, passes)

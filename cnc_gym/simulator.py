@@ -28,7 +28,7 @@ from typing import Sequence
 import numpy as np
 
 from cnc_gym._validation import finite_scalar, lookup, positive_int
-from cnc_gym.contact import (EngagementMoments, MomentTables, ZMap, cut_arc, cut_line, edge_cloud, engagement_moments,
+from cnc_gym.contact import (EngagementProfile, MomentTables, ZMap, cut_arc, cut_line, edge_cloud, engagement_moments,
                              engagement_profile, runout_chip_load)
 from cnc_gym.cutting import EdgeCoefficients, mechanistic_forces, physical_beta, thesis_beta
 from cnc_gym.materials import MM, Material, Tool
@@ -318,7 +318,7 @@ class MachineState:
     materials: np.ndarray  # (N,) Material
     wear_laws: np.ndarray  # (N,) WearLaw
     sensors: np.ndarray  # (N,) SensorModel
-    usage: np.ndarray  # (N,) dict: samples each recurring profile served (contact.MomentTables)
+    usage: np.ndarray  # (N,) int arrays: samples each profile served, by profile id (contact.MomentTables)
     # shop-floor nuisances (cnc_gym.realism); neutral values when an effect is off
     runout: np.ndarray  # (N, 2) radial runout offset e [m] and phase lambda [rad]
     edge_factors: np.ndarray  # (N, 4) tool's factors on K_tc, K_rc, K_te, K_re
@@ -352,6 +352,47 @@ class MachineState:
             raise ValueError(f"part holds {part.n} machines, rows {rows.size}")
         for f in dataclass_fields(self):
             getattr(self, f.name)[rows] = getattr(part, f.name)
+
+
+@dataclass(frozen=True, eq=False)
+class _SegmentPlan:
+    """What a toolpath segment of a pass needs of the program (the same every part)."""
+
+    index: int
+    segment: object  # the toolpath Segment
+    cut: bool
+    cols: slice  # its samples in the pass
+    position: np.ndarray  # (S_seg,) engagement position (grid cell of travel) of each sample
+    counts: np.ndarray  # (M,) samples per position
+    mid: np.ndarray  # (M,) each position's representative sample (within the segment)
+    feed_per_tooth: np.ndarray  # (S_seg,) f_z [m]
+    centre: np.ndarray  # (M, 3) tool tip at each position [m]
+    direction: np.ndarray  # (M, 2) feed velocity at each position [m/s]
+
+
+@dataclass(frozen=True, eq=False)
+class _PartState:
+    """A segment on a part: the part before it (``before``), its engagement profile on one
+    machine, the part after it and the volume it removes [m^3]."""
+
+    before: np.ndarray
+    profile: object
+    after: np.ndarray
+    removed: float
+    batches: dict = field(default_factory=dict)  # N -> the profile broadcast over N machines
+
+    def profile_for(self, n: int):
+        """The profile broadcast over ``n`` machines (not copied; the same object every pass,
+        so that ``contact.engagement_moments`` indexes it once)."""
+        if n == 1:
+            return self.profile
+        if n not in self.batches:
+            p = self.profile
+            self.batches[n] = EngagementProfile(
+                p.angles, np.broadcast_to(p.depth, (n,) + p.depth.shape[1:]),
+                tuple(np.broadcast_to(f, (n,) + f.shape[1:]) for f in p.feed_frame),
+                *(np.broadcast_to(a, (n,) + a.shape[1:]) for a in (p.entry, p.exit, p.axial_depth, p.contact)))
+        return self.batches[n]
 
 
 class MachiningSimulator:
@@ -446,7 +487,7 @@ class MachiningSimulator:
             vb=vb0, vb_initial=vb0.copy(), vb_limit=np.array([t.vb_limit for t in tools]), rate_multiplier=mult,
             time=zeros.copy(), cut_time=zeros.copy(), theta=zeros.copy(), spindle_state=np.zeros((n, 5)),
             heights=np.repeat(self.stock.heights, n, axis=0), tools=_objects(tools), materials=_objects(materials),
-            wear_laws=_objects(wear_laws), sensors=_objects(sensors), usage=_objects([{} for _ in range(n)]),
+            wear_laws=_objects(wear_laws), sensors=_objects(sensors), usage=_objects([np.zeros(0, np.int64) for _ in range(n)]),
             runout=np.zeros((n, 2)), edge_factors=np.ones((n, 4)), strength=np.ones(n), batch_strength=np.ones(n),
             batch_left=np.zeros(n, dtype=np.int64), thermal=np.tile([0.0, 1.0, 0.0], (n, 1)),
             flute_wear=np.zeros((n, flutes)), chips=np.zeros(n, dtype=np.int64), sensor_walk=np.zeros((n, n_channels)),
@@ -455,6 +496,8 @@ class MachiningSimulator:
         self._set_draws(np.arange(n), tool_draws)
         self._tables = MomentTables(1)  # moment tables of recurring profiles, shared by all machines (contact)
         self._samples: dict = {}  # the sampled toolpath of each (job, pass) of the programs
+        self._segment_plans: dict = {}  # what each segment of each (job, pass) needs of the program
+        self._parts: dict = {}  # (job, pass, segment) -> _PartState: profiles and cuts of the parts
         self._coefficients: dict = {}  # linear-edge coefficients of each material seen
         # one edge cloud per program, sliced over its own deepest cut: slices are counted
         # whole (contact.engage_points), so a cloud sized for another job's depth would engage
@@ -520,7 +563,7 @@ class MachiningSimulator:
                                    ("sensors", sensors, SensorModel)):
             if values is not None:
                 getattr(st, name)[rows] = _objects(_as_list(name, list(values), rows.size, kind))
-        st.usage[rows] = _objects([{} for _ in rows])
+        st.usage[rows] = _objects([np.zeros(0, np.int64) for _ in rows])
         self._set_draws(rows, tool_draws)
         st.time[rows] = 0.0
         st.cut_time[rows] = 0.0
@@ -554,7 +597,7 @@ class MachiningSimulator:
         st.cut_time[:] = 0.0
         st.theta[:] = 0.0
         st.heights[:] = self.stock.heights
-        st.usage[:] = _objects([{} for _ in range(self.n)])
+        st.usage[:] = _objects([np.zeros(0, np.int64) for _ in range(self.n)])
         st.spindle_state[:] = self._equilibrium(st.job)
         st.thermal[:, 2] = 0.0
         for name, value in (("strength", 1.0), ("batch_strength", 1.0), ("batch_left", 0), ("flute_wear", 0.0),
@@ -665,12 +708,21 @@ class MachiningSimulator:
         removed = np.zeros(n)
         clock = np.array([law.clock(v) for law, v in zip(st.wear_laws, st.vb)])
         theta0 = st.theta.copy()
-        for seg_index in np.unique(samples.segment):
-            idx = np.flatnonzero(samples.segment == seg_index)
-            seg = toolpath.segments[seg_index]
-            clock = self._segment(st, zmap, tables, samples, idx, seg, omega, theta0, clock, fields, contact, job)
-            if seg.kind == CUT:
-                removed += self._remove(zmap, seg)
+        for plan in self._plans(job, k_pass, samples, toolpath, zmap.resolution):
+            cached = self._parts.get((job, k_pass, plan.index)) if plan.cut else None
+            if cached is not None and not np.array_equal(st.heights, cached.before[None]):
+                cached = None  # the parts on the machines are not the part this was cached for
+            if plan.cut and cached is None and np.array_equal(st.heights, st.heights[:1]):
+                cached = self._part_state(job, k_pass, plan, st.heights[0])  # one part for every machine
+            clock = self._segment(st, zmap, tables, samples, plan, omega, theta0, clock, fields, contact, job,
+                                  None if cached is None else cached.profile_for(st.n))
+            if plan.cut:
+                if cached is None:
+                    removed += self._remove(zmap, plan.segment)
+                else:
+                    st.heights[:] = cached.after
+                    removed += cached.removed
+        st.usage[:] = _objects(tables.usage)  # counters that grew were replaced
         st.vb[:] = fields["vb"][:, -1]
         dt = 1.0 / fs
         off_speed = np.abs(st.spindle_state[:, 1] - omega) > SPEED_CHANGE_TOLERANCE * omega
@@ -703,7 +755,7 @@ class MachiningSimulator:
             beta = self.motor.viscous_friction + fields["load"] / omega  # eq. 5.46, SI torque
         result = PassResult(
             pass_index=self.pass_index, t=samples.t, time=time, position=samples.position,
-            position_base=samples.position @ self.stock.pose[:3, :3].T + self.stock.pose[:3, 3],
+            position_base=self._base_positions(job, k_pass, samples),
             programmed_cut=samples.cutting, feed=samples.feed,
             signals=dict(zip(channels, sensed)), true_signals=dict(zip(channels, true)),
             true_torque=response.motor_torque, true_speed=response.speed, true_current=response.current,
@@ -714,32 +766,75 @@ class MachiningSimulator:
         )
         return result
 
-    def _segment(self, st, zmap, tables, samples, idx, seg, omega, theta0, clock, fields, contact, job):
-        """Contact, forces and wear of one toolpath segment (samples ``idx``) of job ``job``."""
+    def _plans(self, job: int, k_pass: int, samples, toolpath, resolution: float) -> list["_SegmentPlan"]:
+        """The segments of pass ``k_pass`` of job ``job`` with what depends on the program
+        only (computed once): their samples, one engagement position per grid cell of
+        travel (the design notes' spatial step) and the feed per tooth."""
+        key = (job, k_pass)
+        if key not in self._segment_plans:
+            geo, omega = self.geometry, self.programs[job].spindle_speed
+            plans = []
+            for seg_index in np.unique(samples.segment):
+                idx = np.flatnonzero(samples.segment == seg_index)
+                cols = slice(int(idx[0]), int(idx[-1]) + 1)  # a segment's samples are contiguous
+                pos = samples.position[cols]
+                vel = samples.velocity[cols, :2]
+                travel = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pos[:, :2], axis=0), axis=1))])
+                cell = np.floor(travel / resolution).astype(np.int64)
+                _, first, position = np.unique(cell, return_index=True, return_inverse=True)
+                counts = np.bincount(position, minlength=first.size)
+                mid = first + counts // 2  # each cell's representative sample (not its first: a move
+                # starting from rest has zero feed at its first sample)
+                f_z = np.linalg.norm(vel, axis=1) * 2 * np.pi / (geo.flutes * omega)  # feed per tooth
+                seg = toolpath.segments[seg_index]
+                plans.append(_SegmentPlan(int(seg_index), seg, seg.kind == CUT, cols, position.astype(np.int64),
+                                          counts, mid, f_z, pos[mid], vel[mid]))
+            self._segment_plans[key] = plans
+        return self._segment_plans[key]
+
+    def _base_positions(self, job: int, k_pass: int, samples) -> np.ndarray:
+        """(S, 3) the tool tip of pass ``k_pass`` of job ``job`` in the machine base frame
+        (the workpiece pose, eq. 3.12), computed once."""
+        key = ("base", job, k_pass)
+        if key not in self._segment_plans:
+            base = samples.position @ self.stock.pose[:3, :3].T + self.stock.pose[:3, 3]
+            base.flags.writeable = False  # shared by every pass's result
+            self._segment_plans[key] = base
+        return self._segment_plans[key]
+
+    def _part_state(self, job: int, k_pass: int, plan: "_SegmentPlan", heights: np.ndarray) -> "_PartState":
+        """The engagement profile of segment ``plan`` on the part ``heights`` (one machine)
+        and the part after the segment's cut, kept for the next parts (every part of a
+        program is cut the same way; the cache is used only for machines whose part equals
+        ``heights`` exactly)."""
+        s = self.stock
+        one = ZMap(heights[None].copy(), s.x0, s.y0, s.resolution, s.floor, s.pose)
+        profile = engagement_profile(one, self.geometry, plan.centre[:, :2], plan.centre[:, 2], plan.direction)
+        removed = self._remove(one, plan.segment)
+        state = _PartState(heights.copy(), profile, one.heights[0].copy(), float(removed[0]))
+        self._parts[(job, k_pass, plan.index)] = state
+        return state
+
+    def _segment(self, st, zmap, tables, samples, plan, omega, theta0, clock, fields, contact, job, profile=None):
+        """Contact, forces and wear of one toolpath segment (``plan``) of job ``job``;
+        ``profile``: the segment's engagement profile on one machine's part, the same for
+        every machine (default: scanned from each machine's part)."""
         cfg, geo = self.config, self.geometry
-        pos = samples.position[idx]
-        vel = samples.velocity[idx, :2]
-        speed_xy = np.linalg.norm(vel, axis=1)
-        # one engagement profile per grid cell of travel (design notes' spatial step)
-        travel = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pos[:, :2], axis=0), axis=1))])
-        cell = np.floor(travel / zmap.resolution).astype(np.int64)
-        _, first, position = np.unique(cell, return_index=True, return_inverse=True)
-        counts = np.bincount(position, minlength=first.size)
-        mid = first + counts // 2  # each cell's representative sample (not its first: a move
-        # starting from rest has zero feed at its first sample)
-        if seg.kind == CUT:
-            profile = engagement_profile(zmap, geo, pos[mid, :2], pos[mid, 2], vel[mid])
+        cols, position, counts, mid, f_z = plan.cols, plan.position, plan.counts, plan.mid, plan.feed_per_tooth
+        n = st.n
+        if plan.cut:
+            if profile is None:
+                profile = engagement_profile(zmap, geo, plan.centre[:, :2], plan.centre[:, 2], plan.direction)
             in_contact = profile.contact  # (N, M)
             depth = profile.axial_depth
         else:  # rapid moves are traverses in air by construction of the program
-            in_contact = np.zeros((st.n, first.size), dtype=bool)
-            depth = np.zeros((st.n, first.size))
-        f_z = speed_xy * 2 * np.pi / (geo.flutes * omega)  # feed per tooth
+            in_contact = np.zeros((n, mid.size), dtype=bool)
+            depth = np.zeros((n, mid.size))
         dt = 1.0 / cfg.sample_rate
         # wear along the segment: the clock advances by R(v, f_z, a_p) dt at every position in contact
         v_c = omega * geo.radius
-        vb_pos = np.empty((st.n, first.size))
-        clock_pos = np.empty((st.n, first.size))
+        vb_pos = np.empty((n, mid.size))
+        clock_pos = np.empty((n, mid.size))
         for k, law in enumerate(st.wear_laws):
             a_p = np.maximum(depth[k], 1e-6)
             rate = law.clock_rate(v_c, np.maximum(f_z[mid], 1e-9), a_p, st.rate_multiplier[k])
@@ -747,25 +842,25 @@ class MachiningSimulator:
             clock_pos[k] = clock[k] + np.concatenate([[0.0], np.cumsum(step)[:-1]])
             vb_pos[k] = law.vb_at_clock(clock_pos[k])
             clock[k] = clock[k] + np.cumsum(step)[-1]  # the same rounding as clock_pos
-        fields["vb"][:, idx] = vb_pos[:, position]
-        fields["clock"][:, idx] = clock_pos[:, position]
-        fields["depth"][:, idx] = depth[:, position]
-        contact[:, idx] = in_contact[:, position]
-        if seg.kind != CUT or not in_contact.any():
+        fields["vb"][:, cols] = vb_pos[:, position]
+        fields["clock"][:, cols] = clock_pos[:, position]
+        fields["depth"][:, cols] = depth[:, position]
+        contact[:, cols] = in_contact[:, position]
+        if not plan.cut or not in_contact.any():
             return clock
-        theta = theta0[:, None] + omega * samples.t[idx][None, :]
+        theta = theta0[:, None] + omega * samples.t[cols][None, :]
         if cfg.load_model == "physical":
             flutes = self._flute_terms(st)
             eng = engagement_moments(profile, self._clouds[job], np.broadcast_to(f_z, theta.shape), theta,
                                      np.broadcast_to(position, theta.shape), chunk=cfg.chunk, cache=tables, **flutes)
-            forces = mechanistic_forces(eng, self._coefficients_of(st), fields["vb"][:, idx], geo.radius)
-            fields["load"][:, idx] = forces.torque
-            fields["tangential"][:, idx] = forces.tangential
-            fields["normal"][:, idx] = forces.radial
-            fields["fx"][:, idx] = forces.fx
-            fields["fy"][:, idx] = forces.fy
+            forces = mechanistic_forces(eng, self._coefficients_of(st), fields["vb"][:, cols], geo.radius)
+            fields["load"][:, cols] = forces.torque
+            fields["tangential"][:, cols] = forces.tangential
+            fields["normal"][:, cols] = forces.radial
+            fields["fx"][:, cols] = forces.fx
+            fields["fy"][:, cols] = forces.fy
         else:
-            self._thesis_load(st, idx, fields, contact, omega)
+            self._thesis_load(st, np.arange(cols.start, cols.stop), fields, contact, omega)
         return clock
 
     def _thesis_load(self, st, cols, fields, contact, omega) -> None:

@@ -101,3 +101,60 @@ def test_features_equal_the_numpy_features():
     ref = reference(res, [0, 1, 2], part, [1.0, 2.0, 3.0], 5000.0)
     np.testing.assert_allclose(got, ref, rtol=1e-11, atol=0)
     assert np.all(got[:, 4] > 0)
+
+
+#: Wear-rate factors that end a life within ~40 passes (nasa-steel's passes are long).
+WEAR_SCALE = {"nasa-steel": 2.0}
+
+
+def _life(scenario, realism, seed, steps):
+    """The float64 features of every pass (``pass_features`` as the env calls it) and the VB
+    after each step of one tool life under random actions."""
+    import gymnasium as gym
+
+    import cnc_gym.env as env_module
+
+    features = []
+    inner = env_module.pass_features
+
+    def record(*args, **kwargs):
+        out = inner(*args, **kwargs)
+        features.append(out.copy())
+        return out
+
+    env_module.pass_features = record
+    try:
+        env = gym.make("CNCMill-v0", scenario=scenario, realism=realism, wear_scale=WEAR_SCALE.get(scenario, 25.0),
+                       pass_budget=steps)
+        _, info = env.reset(seed=seed)
+        vb = [info["vb"]]
+        rng = np.random.default_rng(seed)
+        for _ in range(steps):
+            _, _, terminated, truncated, info = env.step(rng.uniform(-1, 1, 1).astype(np.float32))
+            vb.append(info["vb"])
+            if terminated or truncated:
+                break
+        env.close()
+    finally:
+        env_module.pass_features = inner
+    steps_run = len(vb) - 1  # the last calls are the steps' (the env's bounds may call it first, once per process)
+    return np.concatenate(features)[-steps_run:], np.array(vb)
+
+
+@pytest.mark.parametrize("realism", ["clean", "shop"])
+@pytest.mark.parametrize("scenario", ["steel-slot", "aluminium-side", "nasa-cast-iron", "nasa-steel", "job-shop", "thesis"])
+def test_whole_life_equals_the_numpy_oracle(scenario, realism):
+    """A tool life (to the VB limit or 40 passes; wear x25, x2 for nasa-steel) on the compiled core and on the
+    numpy oracle of every stage: observations (the features) and VB within 1e-9."""
+    from oracle.pipeline import numpy_oracle
+
+    feats, vb = _life(scenario, realism, 3, 40)
+    with numpy_oracle():
+        ref_feats, ref_vb = _life(scenario, realism, 3, 40)
+    assert feats.shape == ref_feats.shape and len(vb) > 5
+    # each feature relative to its largest value over the life (a feature near zero on one
+    # pass, e.g. an energy, is compared at the scale it has)
+    error = np.abs(feats - ref_feats).max(axis=0) / np.maximum(np.abs(ref_feats).max(axis=0), 1e-300)
+    assert np.all(error <= 1e-9), (error.max(), int(error.argmax()))
+    np.testing.assert_allclose(vb, ref_vb, rtol=1e-9, atol=0)
+    assert vb[-1] > vb[0]  # the tool wore

@@ -303,7 +303,11 @@ def _law(ref, key):
 
 def test_clean_realism_reproduces_the_0_1_episodes(monkeypatch):
     """``realism="clean"`` gives cnc-gym 0.1's episodes: observations recorded with 0.1
-    (tests/data, seed 7, five steps) on the same wear law, to 1e-9 relative."""
+    (tests/data, seed 7, five steps) on the same wear law, VB to 1e-9 relative. The
+    observations agree to 1e-5, the tooth-frequency energies to 1e-3: 0.1 evaluated the edge
+    points in float32, the compiled core in float64 (docs/model.md sec. 7.2). The energies
+    are the small residue of four flutes' cancelling harmonics (0.03 against a 20 N m mean
+    torque), so that rounding shows there at 3e-4 relative."""
     from pathlib import Path
 
     ref = np.load(Path(__file__).parent / "data" / "clean_reference_0.1.npz")
@@ -318,7 +322,11 @@ def test_clean_realism_reproduces_the_0_1_episodes(monkeypatch):
             obs, *_, info = env.step(np.array([0.0], np.float32))
             rows.append(obs[:N_FEATURES])
             vbs.append(info["vb"])
-        np.testing.assert_allclose(np.array(rows, dtype=float), ref[f"{key}_obs"], rtol=1e-6, atol=0)
+        got, want = np.array(rows, dtype=float), ref[f"{key}_obs"]
+        energy = [DEFAULT_LAYOUT.index(f"{c}.tooth_energy") for c in DEFAULT_LAYOUT.channels]
+        rest = np.setdiff1d(np.arange(N_FEATURES), energy)
+        np.testing.assert_allclose(got[:, rest], want[:, rest], rtol=1e-5, atol=0)
+        np.testing.assert_allclose(got[:, energy], want[:, energy], rtol=1e-3, atol=0)
         np.testing.assert_allclose(vbs, ref[f"{key}_vb"], rtol=1e-9, atol=0)
 
 

@@ -1,0 +1,86 @@
+"""Run the simulator on the numpy oracle of every compiled stage (a context manager).
+
+Inside ``numpy_oracle()`` the engagement moments, edge forces, spindle loop, sensor chain and
+pass features are cnc-gym 0.1's numpy implementations (this folder); the bookkeeping around
+them (segment plans, the parts' cache, the env) is the package's own, so a comparison
+isolates the compiled kernels.
+"""
+
+from __future__ import annotations
+
+import contextlib
+
+from oracle import contact as oracle_contact
+from oracle import cutting as oracle_cutting
+from oracle import features as oracle_features
+from oracle import sensors as oracle_sensors
+from oracle.spindle import OracleDrive
+
+import cnc_gym.env as env_module
+import cnc_gym.simulator as simulator_module
+from cnc_gym.sensors import SensorModel
+from cnc_gym.spindle import SpindleDrive
+
+
+class _OracleTables:
+    """The 0.1 dict of tables and per-machine usage dicts behind a simulator's tables: one
+    per shared store; a machine whose counters were reset (a new tool) starts afresh."""
+
+    def __init__(self):
+        self.states = {}
+
+    def cache_for(self, cache):
+        shared = cache._shared
+        state = self.states.setdefault(id(shared), {"usage": {}, "alive": [shared]})
+        old = oracle_contact.MomentTables(cache.n_machines)
+        for k, counts in enumerate(cache.usage):
+            # a machine's counter array (never grown here: the compiled add_usage is not
+            # called) stands for its tool; a new tool brings a new array
+            if id(counts) not in state["usage"]:
+                state["usage"][id(counts)] = {}
+                state["alive"].append(counts)  # keeps the id from being reused
+            old.usage[k] = state["usage"][id(counts)]
+        return old, state
+
+    def engagement_moments(self, profile, cloud, feed_per_tooth, spindle_angle, position, chunk=8192, cache=None,
+                           **flutes):
+        if cache is None:
+            return oracle_contact.engagement_moments(profile, cloud, feed_per_tooth, spindle_angle, position,
+                                                     chunk=chunk, **flutes)
+        old, state = self.cache_for(cache)
+        # the compiled path keys its tables by the cloud's slicing too (0.1 keyed them by the
+        # depth row only, so jobs with different clouds could share one): key the oracle alike
+        prefix = repr((cloud.dz, cloud.slices)).encode()
+        tables = state.setdefault(prefix, {})
+        old.tables = tables
+        return oracle_contact.engagement_moments(profile, cloud, feed_per_tooth, spindle_angle, position, chunk=chunk,
+                                                 cache=old, **flutes)
+
+
+@contextlib.contextmanager
+def numpy_oracle():
+    """Every compiled stage replaced by its numpy oracle while the block runs."""
+    tables = _OracleTables()
+    drives = {}
+
+    def linear(self, inputs, mode, x0):
+        return drives.setdefault(id(self), (self, OracleDrive(self)))[1]._linear(inputs, mode, x0)
+
+    def stepwise(self, inputs, mode, x0):
+        return drives.setdefault(id(self), (self, OracleDrive(self)))[1]._stepwise(inputs, mode, x0)
+
+    saved = [(simulator_module, "engagement_moments"), (simulator_module, "mechanistic_forces"),
+             (SpindleDrive, "_linear"), (SpindleDrive, "_stepwise"), (SensorModel, "measure"),
+             (env_module, "pass_features")]
+    originals = [getattr(owner, name) for owner, name in saved]
+    simulator_module.engagement_moments = tables.engagement_moments
+    simulator_module.mechanistic_forces = oracle_cutting.mechanistic_forces
+    SpindleDrive._linear = linear
+    SpindleDrive._stepwise = stepwise
+    SensorModel.measure = oracle_sensors.measure
+    env_module.pass_features = oracle_features.pass_features
+    try:
+        yield
+    finally:
+        for (owner, name), value in zip(saved, originals):
+            setattr(owner, name, value)
