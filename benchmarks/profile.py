@@ -1,20 +1,24 @@
-"""Where a ``CNCMill-v0`` step spends its time, stage by stage (the compiled core's baseline).
+"""Where a ``CNCMill-v0`` step spends its time, stage by stage: compiled core and numpy oracle.
 
-    python -m benchmarks.profile [--steps 20]
+    python -m benchmarks.profile [--steps 20] [--no-oracle]
 
 One single env (features mode) per scenario and realism, ``--steps`` steps after a warm-up;
 the step's wall time (best of the per-step times and their median), then the share of each
 physics stage from a cProfile of the same steps (cumulative time of the function that owns the
 stage, so nested calls are counted once, in their own stage):
 
-| stage | owner |
+| stage | owner (compiled; the oracle's in tests/oracle/) |
 |---|---|
 | engagement | ``contact.engagement_moments`` (profiles, moment tables, per-flute terms) |
 | forces | ``cutting.mechanistic_forces`` and the wear-land rubbing |
-| spindle | ``spindle.SpindleDrive.simulate`` (the modal recursions, limits, stall) |
+| spindle | ``spindle.SpindleDrive.simulate`` (the closed loop, limits, stall) |
 | sensors | ``sensors.SensorModel.measure`` |
 | features | ``features.pass_features`` |
 | other | the step less the stages: segment bookkeeping, wear integration, env, info |
+
+Each case runs twice in the same process: on the compiled core (``compiled``) and on the
+numpy oracle of every stage (``numpy_oracle``, cnc-gym 0.1's code from tests/oracle/), so the
+before/after of the compiled core is one run on one machine.
 
 cProfile's own overhead inflates the many-small-call stages; the shares are for ranking the
 stages, the step time is measured without the profiler. Results ->
@@ -34,13 +38,13 @@ import numpy as np
 import cnc_gym  # noqa: F401  (registers the envs)
 from benchmarks._io import machine_info, write_json
 
-#: (stage, module file suffix, function name) whose cumulative time is the stage's.
+#: (stage, module file suffixes, function name) whose cumulative time is the stage's.
 STAGES = (
-    ("engagement", "cnc_gym/contact.py", "engagement_moments"),
-    ("forces", "cnc_gym/cutting.py", "mechanistic_forces"),
-    ("spindle", "cnc_gym/spindle.py", "simulate"),
-    ("sensors", "cnc_gym/sensors.py", "measure"),
-    ("features", "cnc_gym/features.py", "pass_features"),
+    ("engagement", ("cnc_gym/contact.py", "oracle/pipeline.py"), "engagement_moments"),
+    ("forces", ("cnc_gym/cutting.py", "oracle/cutting.py"), "mechanistic_forces"),
+    ("spindle", ("cnc_gym/spindle.py",), "simulate"),
+    ("sensors", ("cnc_gym/sensors.py", "oracle/sensors.py"), "measure"),
+    ("features", ("cnc_gym/features.py", "oracle/features.py"), "pass_features"),
 )
 CASES = (("steel-slot", "clean"), ("steel-slot", "shop"), ("nasa-cast-iron", "shop"), ("job-shop", "shop"))
 
@@ -50,8 +54,10 @@ def profile_case(scenario: str, realism: str, steps: int) -> dict:
     env = gym.make("CNCMill-v0", scenario=scenario, realism=realism)
     env.reset(seed=0)
     action = np.zeros(1, np.float32)
-    for _ in range(3):  # warm-up: tables, sampled paths, first-touch allocations
-        env.step(action)
+    for _ in range(30):  # warm-up: kernels, the recurring profiles' tables, sampled paths, allocations
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset()
     times = []
     for _ in range(steps):
         start = time.perf_counter()
@@ -69,9 +75,9 @@ def profile_case(scenario: str, realism: str, steps: int) -> dict:
     stats = pstats.Stats(profiler).stats
     total = sum(tt for (_, _, _), (_, _, tt, _, _) in stats.items())
     shares = {}
-    for stage, path, name in STAGES:
+    for stage, paths, name in STAGES:
         shares[stage] = sum(ct for (file, _, func), (_, _, _, ct, _) in stats.items()
-                            if file.replace("\\", "/").endswith(path) and func == name) / total
+                            if file.replace("\\", "/").endswith(paths) and func == name) / total
     shares["other"] = max(1.0 - sum(shares.values()), 0.0)
     env.close()
     return {"step_ms_best": 1e3 * min(times), "step_ms_median": 1e3 * float(np.median(times)),
@@ -81,14 +87,23 @@ def profile_case(scenario: str, realism: str, steps: int) -> dict:
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20)
+    parser.add_argument("--no-oracle", action="store_true", help="skip the numpy oracle's runs")
     args = parser.parse_args(argv)
     if args.steps < 1:
         parser.error(f"--steps must be a positive integer, got {args.steps}")
     results = {"machine": machine_info(), "cases": {}}
     for scenario, realism in CASES:
-        results["cases"][f"{scenario}/{realism}"] = case = profile_case(scenario, realism, args.steps)
-        shares = ", ".join(f"{k} {100 * v:.0f} %" for k, v in case["stage_share"].items())
-        print(f"{scenario} ({realism}): step {case['step_ms_best']:.1f} ms best, {case['step_ms_median']:.1f} median; {shares}")
+        runs = {"compiled": profile_case(scenario, realism, args.steps)}
+        if not args.no_oracle:
+            from benchmarks._oracle import numpy_oracle
+
+            with numpy_oracle():
+                runs["numpy_oracle"] = profile_case(scenario, realism, args.steps)
+        results["cases"][f"{scenario}/{realism}"] = runs
+        for name, case in runs.items():
+            shares = ", ".join(f"{k} {100 * v:.0f} %" for k, v in case["stage_share"].items())
+            print(f"{scenario} ({realism}, {name}): step {case['step_ms_best']:.1f} ms best, "
+                  f"{case['step_ms_median']:.1f} median; {shares}")
     write_json("profile.json", results)
     return results
 

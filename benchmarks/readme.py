@@ -49,22 +49,36 @@ def _wear(d):
 
 def _simulator(d):
     met = "" if d["target_met"] else " (not reached; docs/model.md §7)"
+    oracle = d.get("numpy_oracle")
+    before = (f"; numpy oracle (0.1's code) {oracle['real_time_factor']:.0f}, compiled **{oracle['speedup']:.1f}×**"
+              if oracle else "")
+    compile_s = d.get("kernel_compile_s", {}).get("total")
+    first = f"; kernels' first call {compile_s:.1f} s" if compile_s is not None else ""
     return (f"`python -m benchmarks.simulator`: a full tool life ({d['tool_life_cutting_min']:.1f} min of cutting, "
             f"{d['passes']} passes) at 5 kHz, one machine",
-            f"real_time_factor {d['real_time_factor']:.0f} ({d['batch_machines']} machines: {d['batch_real_time_factor']:.0f})",
+            f"real_time_factor {d['real_time_factor']:.0f} ({d['batch_machines']} machines: {d['batch_real_time_factor']:.0f})"
+            f"{before}{first}",
             f"≥ {d['target']:.0f}{met}")
 
 
 def _throughput(d):
-    s, v, j, p, c = d["single_env"], d["vector"], d.get("vector_job_shop"), d["ppo"], d["ppo_cartpole"]
-    job = (f"; job-shop (sub-envs on different parts) **{j['speedup']:.2f}×**"
+    single, vec, j, p, c = d["single_env"], d["vector"], d.get("vector_job_shop"), d["ppo"], d["ppo_cartpole"]
+    s, o = single["compiled"], single.get("numpy_oracle")
+    po = d.get("ppo_numpy_oracle")
+    job = (f"; job-shop at {j['num_envs']}: native/sync **{j['speedup']:.2f}×**"
            f"{', identical' if j['identical_results'] else ', NOT identical'}") if j else ""
+    sizes = "; ".join(f"{n} envs native {v['native_env_steps_per_s']:.0f}, sync {v['sync_env_steps_per_s']:.0f}, async "
+                      f"{v['async_env_steps_per_s']:.0f} env-steps/s (**{v['speedup']:.2f}×** sync, "
+                      f"**{v['speedup_vs_async']:.2f}×** async{', identical to sync' if v['identical_results'] else ', NOT identical'})"
+                      for n, v in vec.items())
+    met = d["targets_met"]
     return ("`python -m benchmarks.throughput`: CNCMill-v0, default settings",
-            f"single env {s['steps_per_s']:.1f} steps/s (RTF {s['real_time_factor']:.0f}); {v['num_envs']} envs native "
-            f"{v['native_env_steps_per_s']:.1f} vs SyncVectorEnv {v['sync_env_steps_per_s']:.1f} env-steps/s "
-            f"(**{v['speedup']:.2f}×**{', identical' if v['identical_results'] else ', NOT identical'}){job}; PPO time in "
-            f"`env.step` {100 * p['env_step_share']:.1f} % (CartPole-v1 {100 * c['env_step_share']:.1f} %)",
-            "≥ 1.5×; ≤ 50 % " + ("(met)" if p["env_step_share"] <= 0.5 else "(not reached, docs/model.md §8)"))
+            f"single step {s['step_ms_best']:.1f} ms (RTF {s['real_time_factor']:.0f})"
+            + (f", numpy oracle {o['step_ms_best']:.1f} ms" if o else "") + f"; {sizes}{job}; PPO time in `env.step` "
+            f"{100 * p['env_step_share']:.1f} %" + (f" (oracle {100 * po['env_step_share']:.1f} %)" if po else "")
+            + f", CartPole-v1 {100 * c['env_step_share']:.1f} %",
+            "≤ 1.5 ms a step; native ≥ 2× sync at 64, ≥ 1000 env-steps/s, ≥ 1.5× async; PPO ≤ 50 %: "
+            + ", ".join(f"{k} {'met' if v else 'missed'}" for k, v in met.items()) + " (docs/model.md §7)")
 
 
 def _realism(d):
@@ -104,18 +118,23 @@ def _rl(d):
 
 
 def _soak(d):
-    return (f"`python -m benchmarks.soak`: {d['steps']:.0e} random steps, {d['episodes']} episodes",
+    scen = d.get("scenarios")
+    where = f", realism `{d['realism']}`, {len(scen)} scenarios" if scen else ""
+    return (f"`python -m benchmarks.soak`: {d['steps']:.2g} random steps{where}, {d['episodes']} episodes",
             f"{d['bad_steps']} NaN/inf or out-of-space observations; memory growth {d['memory_growth_bytes'] / 1e6:.2f} MB; "
-            f"{d['wall_s']:.0f} s", "no NaN, no memory growth")
+            f"{d['wall_s']:.0f} s", f"{d.get('target_steps', d['steps']):.0e} steps, no NaN, no memory growth")
 
 
 def _profile(d):
-    cases = d["cases"]
     parts = []
-    for name, c in cases.items():
-        top = sorted(c["stage_share"].items(), key=lambda kv: -kv[1])[:3]
-        parts.append(f"{name} {c['step_ms_best']:.0f} ms (" + ", ".join(f"{k} {100 * v:.0f} %" for k, v in top) + ")")
-    return ("`python -m benchmarks.profile`: a CNCMill-v0 step by stage", "; ".join(parts),
+    for name, runs in d["cases"].items():
+        cells = []
+        for label, c in (runs.items() if "compiled" in runs else (("", runs),)):
+            top = sorted(c["stage_share"].items(), key=lambda kv: -kv[1])[:3]
+            tag = {"compiled": "", "numpy_oracle": "oracle "}.get(label, "")
+            cells.append(f"{tag}{c['step_ms_best']:.1f} ms (" + ", ".join(f"{k} {100 * v:.0f} %" for k, v in top) + ")")
+        parts.append(f"{name} " + " vs ".join(cells))
+    return ("`python -m benchmarks.profile`: a CNCMill-v0 step by stage, compiled vs numpy oracle", "; ".join(parts),
             "≤ 1.5 ms a step (issue 12)")
 
 

@@ -1,14 +1,19 @@
-"""Environment throughput (issue: the Gymnasium environments).
+"""Environment throughput, compiled core and numpy oracle side by side (issue 12).
 
-    python -m benchmarks.throughput [--envs 64] [--steps 6] [--ppo-steps 2048]
+    python -m benchmarks.throughput [--envs 8,64] [--steps 6] [--ppo-steps 2048] [--no-oracle]
 
 Records in benchmarks/results/throughput.json:
-* single-env steps/s and real-time factor of CNCMill-v0 (default scenario, 5 kHz);
-* native vector env vs SyncVectorEnv at ``--envs`` envs: env-steps/s, speed-up (target >= 1.5),
-  and that both give identical observations and rewards -- the default scenario, and
+* ``single_env``: CNCMill-v0 (default scenario and realism, features, 5 kHz) step time (best
+  and median, target <= 1.5 ms), steps/s and real-time factor, on the compiled core and on
+  the numpy oracle (tests/oracle/);
+* ``vector``: at each ``--envs`` count, env-steps/s of the native vector env (2 worker
+  threads), gymnasium's SyncVectorEnv and AsyncVectorEnv (one process per sub-env, as
+  ``make_vec(vectorization_mode="async")`` builds it, on this machine's cores); targets:
+  native >= 2x sync at 64 envs, >= 1000 env-steps/s, >= 1.5x async at 8 and 64; and that
+  native and sync give identical observations and rewards -- the default scenario and
   ``job-shop`` (sub-envs on different parts);
-* the share of stable-baselines3 PPO training wall time spent inside ``env.step`` at default
-  PPO settings (target <= 50 %), with CartPole-v1 measured in the same run for reference.
+* ``ppo``: the share of stable-baselines3 PPO training wall time spent inside ``env.step`` at
+  default PPO settings (target <= 50 %), compiled and oracle, with CartPole-v1 in the same run.
 """
 
 from __future__ import annotations
@@ -40,26 +45,30 @@ class StepTimer(gym.Wrapper):
 def single_env(steps: int) -> dict:
     env = gym.make("CNCMill-v0")
     env.reset(seed=0)
-    env.step(env.action_space.sample())  # warm-up
-    start = time.perf_counter()
-    simulated = 0.0
+    for _ in range(30):  # warm-up: kernels, the moment tables of the recurring profiles
+        env.step(env.action_space.sample())
+    simulated, times = 0.0, []
     for _ in range(steps):
+        start = time.perf_counter()
         _, _, term, trunc, info = env.step(env.action_space.sample())
+        times.append(time.perf_counter() - start)
         simulated += env.unwrapped._core.sim.program.passes[0].duration
         if term or trunc:
             env.reset()
-    wall = time.perf_counter() - start
-    return {"steps_per_s": steps / wall, "real_time_factor": simulated / wall}
+    wall = float(np.sum(times))
+    return {"step_ms_best": 1e3 * min(times), "step_ms_median": 1e3 * float(np.median(times)),
+            "steps_per_s": steps / wall, "real_time_factor": simulated / wall}
 
 
-def vector_envs(n: int, steps: int, **env_kwargs) -> dict:
+def vector_envs(n: int, steps: int, modes=("sync", "vector_entry_point", "async"), **env_kwargs) -> dict:
     out = {}
     results = {}
-    for mode in ("sync", "vector_entry_point"):
+    for mode in modes:
         venv = gym.make_vec("CNCMill-v0", num_envs=n, vectorization_mode=mode, **env_kwargs)
         venv.reset(seed=100)
         rng = np.random.default_rng(0)
-        venv.step(rng.uniform(-1, 1, (n, 1)).astype(np.float32))  # warm-up (tables, allocations)
+        for _ in range(2):  # warm-up (kernels, tables, allocations)
+            venv.step(rng.uniform(-1, 1, (n, 1)).astype(np.float32))
         obs_log, rew_log = [], []
         start = time.perf_counter()
         for _ in range(steps):
@@ -71,9 +80,13 @@ def vector_envs(n: int, steps: int, **env_kwargs) -> dict:
         results[mode] = (np.stack(obs_log), np.stack(rew_log))
         venv.close()
     identical = all(np.array_equal(a, b) for a, b in zip(results["sync"], results["vector_entry_point"]))
-    return {"num_envs": n, "steps": steps, **env_kwargs, "sync_env_steps_per_s": out["sync"],
-            "native_env_steps_per_s": out["vector_entry_point"],
-            "speedup": out["vector_entry_point"] / out["sync"], "identical_results": bool(identical)}
+    row = {"num_envs": n, "steps": steps, **env_kwargs, "sync_env_steps_per_s": out["sync"],
+           "native_env_steps_per_s": out["vector_entry_point"],
+           "speedup": out["vector_entry_point"] / out["sync"], "identical_results": bool(identical)}
+    if "async" in out:
+        row["async_env_steps_per_s"] = out["async"]
+        row["speedup_vs_async"] = out["vector_entry_point"] / out["async"]
+    return row
 
 
 def ppo_share(env_id: str, total_steps: int, **kwargs) -> dict:
@@ -92,30 +105,58 @@ def ppo_share(env_id: str, total_steps: int, **kwargs) -> dict:
 
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--envs", type=int, default=64)
+    parser.add_argument("--envs", default="8,64", help="comma-separated vector sizes")
     parser.add_argument("--steps", type=int, default=6)
-    parser.add_argument("--single-steps", type=int, default=60)
+    parser.add_argument("--single-steps", type=int, default=100)
     parser.add_argument("--ppo-steps", type=int, default=2048)
+    parser.add_argument("--no-oracle", action="store_true", help="skip the numpy oracle's runs")
     args = parser.parse_args(argv)
-    single = single_env(args.single_steps)
-    print(f"single env: {single['steps_per_s']:.1f} steps/s, real-time factor {single['real_time_factor']:.0f}")
-    vec = vector_envs(args.envs, args.steps)
-    print(f"{args.envs} envs: sync {vec['sync_env_steps_per_s']:.1f}, native {vec['native_env_steps_per_s']:.1f} "
-          f"env-steps/s: x{vec['speedup']:.2f}, identical {vec['identical_results']}")
-    job_shop = vector_envs(args.envs, args.steps, scenario="job-shop")
-    print(f"{args.envs} envs, job-shop (sub-envs on different parts): sync {job_shop['sync_env_steps_per_s']:.1f}, "
+    sizes = [int(v) for v in args.envs.split(",")]
+    if not sizes or min(sizes) < 1:
+        parser.error(f"--envs must be positive integers, got {args.envs!r}")
+    oracle = None
+    if not args.no_oracle:
+        from benchmarks._oracle import numpy_oracle
+
+        oracle = numpy_oracle
+    single = {"compiled": single_env(args.single_steps)}
+    if oracle:
+        with oracle():
+            single["numpy_oracle"] = single_env(max(args.single_steps // 5, 10))
+    for name, row in single.items():
+        print(f"single env ({name}): step {row['step_ms_best']:.2f} ms best, {row['step_ms_median']:.2f} median, "
+              f"real-time factor {row['real_time_factor']:.0f}")
+    vec = {}
+    for n in sizes:
+        vec[str(n)] = row = vector_envs(n, args.steps)
+        print(f"{n} envs: sync {row['sync_env_steps_per_s']:.1f}, async {row['async_env_steps_per_s']:.1f}, "
+              f"native {row['native_env_steps_per_s']:.1f} env-steps/s: x{row['speedup']:.2f} sync, "
+              f"x{row['speedup_vs_async']:.2f} async, identical {row['identical_results']}")
+    big = str(max(sizes))
+    job_shop = vector_envs(max(sizes), args.steps, modes=("sync", "vector_entry_point"), scenario="job-shop")
+    print(f"{big} envs, job-shop (sub-envs on different parts): sync {job_shop['sync_env_steps_per_s']:.1f}, "
           f"native {job_shop['native_env_steps_per_s']:.1f} env-steps/s: x{job_shop['speedup']:.2f}, "
           f"identical {job_shop['identical_results']}")
     ppo = ppo_share("CNCMill-v0", args.ppo_steps)
+    ppo_oracle = None
+    if oracle:
+        with oracle():
+            ppo_oracle = ppo_share("CNCMill-v0", args.ppo_steps)
     cartpole = ppo_share("CartPole-v1", args.ppo_steps)
     print(f"PPO ({args.ppo_steps} steps): env.step share {100 * ppo['env_step_share']:.1f} % "
-          f"(CartPole-v1: {100 * cartpole['env_step_share']:.1f} %)")
+          + (f"(numpy oracle {100 * ppo_oracle['env_step_share']:.1f} %, " if ppo_oracle else "(")
+          + f"CartPole-v1: {100 * cartpole['env_step_share']:.1f} %)")
     payload = {
-        "single_env": single, "vector": vec, "vector_job_shop": job_shop, "ppo": ppo, "ppo_cartpole": cartpole,
-        "targets": {"vector_speedup": 1.5, "ppo_env_step_share_max": 0.5},
-        "targets_met": {"vector_speedup": bool(vec["speedup"] >= 1.5),
-                        "vector_speedup_job_shop": bool(job_shop["speedup"] >= 1.5),
-                        "ppo_env_step_share": bool(ppo["env_step_share"] <= 0.5)},
+        "single_env": single, "vector": vec, "vector_job_shop": job_shop, "ppo": ppo, "ppo_numpy_oracle": ppo_oracle,
+        "ppo_cartpole": cartpole,
+        "targets": {"single_step_ms_max": 1.5, "vector_speedup_vs_sync_at_64": 2.0, "vector_env_steps_per_s_min": 1000.0,
+                    "vector_speedup_vs_async": 1.5, "ppo_env_step_share_max": 0.5},
+        "targets_met": {
+            "single_step_ms": bool(single["compiled"]["step_ms_best"] <= 1.5),
+            "vector_speedup_vs_sync": bool(vec[big]["speedup"] >= 2.0),
+            "vector_env_steps_per_s": bool(vec[big]["native_env_steps_per_s"] >= 1000.0),
+            "vector_speedup_vs_async": bool(all(r["speedup_vs_async"] >= 1.5 for r in vec.values())),
+            "ppo_env_step_share": bool(ppo["env_step_share"] <= 0.5)},
         "machine": machine_info(),
     }
     write_json("throughput.json", payload)
