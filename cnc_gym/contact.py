@@ -339,7 +339,8 @@ class EngagementMoments:
     moments : (5, N, S) sums over the engaged points of 1, sin(phi), cos(phi), sin^2(phi),
         sin(phi) cos(phi) -- with h = f_z sin(phi) every linear-edge force sum is a
         combination of these (see cutting.mechanistic_forces)
-    feed_frame : (e_f, e_n), each (N, S, 2)
+    feed_frame : (e_f, e_n), each (N, S, 2); or, with ``frame_index``, each (N, M, 2) per
+        profile position, sample s of machine k at position frame_index[k, s]
     flute_terms : (6, N, S) per-flute corrections, or None (flutes alike, the default):
         rows 0-2 = sum_j dc_j (S_s,j, S_sc,j, S_ss,j) [m] -- the chip-load change dc_j of
         flute j (radial runout, Kline & DeVor 1983), with S_.,j the moments of flute j's
@@ -353,6 +354,14 @@ class EngagementMoments:
     moments: np.ndarray
     feed_frame: tuple[np.ndarray, np.ndarray]
     flute_terms: np.ndarray | None = None
+    frame_index: np.ndarray | None = None  # (N, S) position of each sample in feed_frame, or None
+
+    def sample_frames(self) -> tuple[np.ndarray, np.ndarray]:
+        """(e_f, e_n) of every sample, each (N, S, 2)."""
+        if self.frame_index is None:
+            return self.feed_frame
+        gather = (np.arange(self.frame_index.shape[0])[:, None], self.frame_index)
+        return self.feed_frame[0][gather], self.feed_frame[1][gather]
 
     @property
     def chip_area(self) -> np.ndarray:
@@ -480,6 +489,7 @@ class MomentTables:
             self.tables: dict = {}
             self.slot_of = np.zeros(0, np.int64)  # id -> slot of its table, -1 if none yet
             self.store = np.zeros((0, 1, 1, 5))
+            self.plain = np.zeros((0, 1, 5))  # the flutes' sums of each table (what flutes alike read)
 
     def profile_ids(self, keys) -> np.ndarray:
         """The ids of the profiles ``keys`` (new ones numbered on)."""
@@ -511,15 +521,22 @@ class MomentTables:
                 if owner.tables:
                     raise ValueError(f"a moment-table store holds {owner.store.shape[1:]} tables, this call needs {shape}")
                 owner.store = np.zeros((0,) + shape)
+                owner.plain = np.zeros((0, per_tooth, 5))
             used = len(owner.tables)
             if used + missing.size > owner.store.shape[0]:  # grow by doubling
-                grown = np.zeros((max(2 * owner.store.shape[0], used + missing.size, 8),) + shape)
-                grown[:used] = owner.store[:used]
-                owner.store = grown
+                size = max(2 * owner.store.shape[0], used + missing.size, 8)
+                grown, grown_plain = np.zeros((size,) + shape), np.zeros((size, per_tooth, 5))
+                grown[:used], grown_plain[:used] = owner.store[:used], owner.plain[:used]
+                owner.store, owner.plain = grown, grown_plain
             new = np.arange(used, used + missing.size)
             grid = np.arange(per_tooth) * (2 * np.pi / cloud.flutes / per_tooth)
             _build_tables(np.ascontiguousarray(depth_rows[missing]), 1.0 / step, *_cloud_arrays(cloud), grid,
                           new, owner.store)
+            block = owner.store[new]
+            plain = block[:, :, 0].copy()
+            for f in range(1, cloud.flutes):  # flute 0 + flute 1 + ..., the kernel's order
+                plain += block[:, :, f]
+            owner.plain[new] = plain
             for i, slot in zip(missing, new):
                 owner.tables[keys[i]] = int(slot)
             owner.slot_of[ids[missing]] = new
@@ -717,16 +734,19 @@ def engagement_moments(profile: EngagementProfile, cloud: EdgeCloud, feed_per_to
     per_tooth = max(int(counts_per_rev) // n_flutes, 1)
     step = float(profile.angles[1] - profile.angles[0])
     rows, first_row, profile_id, keys = _profile_index(profile, cloud, per_tooth)
-    sample_row = np.arange(n)[:, None] * m + position  # (N, S) the machine's own profile row
-    sample_profile = profile_id[sample_row]
     tables = MomentTables(n) if cache is None else cache
     if tables.n_machines != n:
         raise ValueError(f"cache holds {tables.n_machines} machines, the profile {n}")
     ids = tables.profile_ids(keys)
     # table or not is decided per machine, from that machine's own samples (and history)
     n_unique = first_row.size
-    usage = np.bincount((np.arange(n)[:, None] * n_unique + sample_profile).ravel(),
-                        minlength=n * n_unique).reshape(n, n_unique)
+    shared = n > 1 and position.strides[0] == 0 and profile.depth.strides[0] == 0  # one part, broadcast
+    if shared:
+        usage = np.broadcast_to(np.bincount(profile_id[position[0]], minlength=n_unique), (n, n_unique)).copy()
+    else:
+        sample_profile = profile_id[np.arange(n)[:, None] * m + position]
+        usage = np.bincount((np.arange(n)[:, None] * n_unique + sample_profile).ravel(),
+                            minlength=n * n_unique).reshape(n, n_unique)
     for k in range(n):
         usage[k] = tables.add_usage(k, ids, usage[k])
     tabled_for = usage >= per_tooth  # (N, U)
@@ -735,35 +755,40 @@ def engagement_moments(profile: EngagementProfile, cloud: EdgeCloud, feed_per_to
     if chosen.size:
         slot_of[chosen] = tables.slots(ids[chosen], [keys[u] for u in chosen], rows[first_row[chosen]], cloud,
                                        per_tooth, step)
-    sample_slot = np.where(tabled_for[np.arange(n)[:, None], sample_profile], slot_of[sample_profile], -1)
+    machine_slot = np.where(tabled_for, slot_of[None, :], -1)  # (N, U): the slot machine k reads, -1: points
     moments = np.empty((5, n, theta.shape[1]))
     terms = np.empty((6, n, theta.shape[1])) if flutes_differ else np.zeros((6, 0, 0))
-    store = tables._shared.store if chosen.size else np.zeros((0, per_tooth, n_flutes, 5))
-    _sample_moments(store, np.ascontiguousarray(sample_slot), rows, np.ascontiguousarray(sample_row), 1.0 / step,
+    owner = tables._shared
+    if chosen.size:
+        store, plain = owner.store, owner.plain
+    else:
+        store, plain = np.zeros((0, per_tooth, n_flutes, 5)), np.zeros((0, per_tooth, 5))
+    _sample_moments(store, plain, machine_slot, profile_id, np.ascontiguousarray(position), m, rows, 1.0 / step,
                     *_cloud_arrays(cloud)[:5], np.ascontiguousarray(f_z, dtype=float),
                     np.ascontiguousarray(theta, dtype=float), chip, wear, flutes_differ, moments, terms)
-    e_f, e_n = profile.feed_frame
-    gather = (np.arange(n)[:, None], position)
-    return EngagementMoments(np.array(f_z, dtype=float), cloud.dz, moments, (e_f[gather], e_n[gather]),
-                             terms if flutes_differ else None)
+    return EngagementMoments(np.array(f_z, dtype=float), cloud.dz, moments, profile.feed_frame,
+                             terms if flutes_differ else None, frame_index=position)
 
 
 @kernel
-def _sample_moments(store, sample_slot, rows, sample_row, inv_step, offset, sin_o, cos_o, z, flute, f_z, theta,
-                    chip, wear, flutes_differ, moments, terms):  # pragma: no cover - compiled
+def _sample_moments(store, plain, machine_slot, profile_id, position, m, rows, inv_step, offset, sin_o, cos_o, z,
+                    flute, f_z, theta, chip, wear, flutes_differ, moments, terms):  # pragma: no cover - compiled
     """The moments (5, N, S) and, with ``flutes_differ``, the flute terms (6, N, S) of every
     sample (``engagement_moments``).
 
-    A sample with a table (``sample_slot`` >= 0) at spindle angle theta reads count
-    c = rint((theta mod 2 pi / F) / (2 pi / (F T))) of the tooth-period table (count T
-    being count 0 of the next period); in tooth period m, flute j's points are the table's
-    flute (j + m) mod F. Any other sample evaluates the edge points of its profile
-    (``rows[sample_row]``) at theta (:func:`_point_sums`). Moments = the sums over the
-    flutes; flute terms: rows 0-2 = sum_j max(dc_j, -f_z) (S_s, S_sc, S_ss)_j (a flute never
-    takes a negative chip), rows 3-5 = sum_j delta_j (S0, S_s, S_c)_j. f_z <= 0: all zero."""
+    Sample (k, s) is at position p = position[k, s]; its profile u = profile_id[k m + p]
+    (the distinct depth rows ``rows``). With a table (``machine_slot[k, u]`` >= 0) it reads,
+    at spindle angle theta, count c = rint((theta mod 2 pi / F) / (2 pi / (F T))) of the
+    tooth-period table (count T being count 0 of the next period): the flutes' sums
+    ``plain`` when the flutes are alike, else each flute's moments ``store`` -- in tooth
+    period m, flute j's points are the table's flute (j + m) mod F. Without a table it
+    evaluates the edge points of its profile at theta (:func:`_point_sums`). Moments = the
+    sums over the flutes; flute terms: rows 0-2 = sum_j max(dc_j, -f_z) (S_s, S_sc, S_ss)_j
+    (a flute never takes a negative chip), rows 3-5 = sum_j delta_j (S0, S_s, S_c)_j.
+    f_z <= 0: all zero."""
     n, n_samp = theta.shape
     n_flutes = chip.shape[1]
-    per_tooth = store.shape[1]
+    per_tooth = plain.shape[1]
     period = 2 * np.pi / n_flutes
     to_count = per_tooth * n_flutes / (2 * np.pi)
     to_tooth = n_flutes / (2 * np.pi)
@@ -772,7 +797,8 @@ def _sample_moments(store, sample_slot, rows, sample_row, inv_step, offset, sin_
     for k in range(n):
         for s in range(n_samp):
             fz = f_z[k, s]
-            slot = sample_slot[k, s]
+            row = k * m + position[k, s]
+            slot = machine_slot[k, profile_id[row]]
             tooth = 0
             if not fz > 0.0:
                 src = zeros
@@ -783,15 +809,18 @@ def _sample_moments(store, sample_slot, rows, sample_row, inv_step, offset, sin_
                 within = np.int64(count)  # in [0, T]: count T is count 0 of the next tooth period
                 while within >= per_tooth:  # (no integer division in the loop: ~30 cycles each)
                     within -= per_tooth
-                if flutes_differ:
-                    tooth = np.int64(np.rint((np.mod(th, 2 * np.pi) - reduced) * to_tooth))
-                    if count >= per_tooth:
-                        tooth += 1
-                    while tooth >= n_flutes:
-                        tooth -= n_flutes
+                if not flutes_differ:  # one cache line: the flutes' sums
+                    for j in range(5):
+                        moments[j, k, s] = plain[slot, within, j]
+                    continue
+                tooth = np.int64(np.rint((np.mod(th, 2 * np.pi) - reduced) * to_tooth))
+                if count >= per_tooth:
+                    tooth += 1
+                while tooth >= n_flutes:
+                    tooth -= n_flutes
                 src = store[slot, within]  # (F, 5)
             else:
-                _point_sums(rows[sample_row[k, s]], inv_step, offset, sin_o, cos_o, z, flute, fz, theta[k, s], acc)
+                _point_sums(rows[row], inv_step, offset, sin_o, cos_o, z, flute, fz, theta[k, s], acc)
                 src = acc
             for j in range(5):
                 total = 0.0

@@ -276,20 +276,26 @@ def mechanistic_forces(engagement: EngagementMoments, coefficients: EdgeCoeffici
     out = np.empty((7, n, n_samp))
     flute_terms = np.zeros((6, 0, 0)) if eng.flute_terms is None else np.ascontiguousarray(eng.flute_terms, dtype=float)
     e_f, e_n = eng.feed_frame
+    if eng.frame_index is None:  # a frame per sample
+        e_f, e_n = (np.broadcast_to(f, (n, n_samp, 2)) for f in (e_f, e_n))
+        index = np.broadcast_to(np.arange(n_samp), (n, n_samp))
+    else:
+        index = np.broadcast_to(eng.frame_index, (n, n_samp))
     _edge_forces(np.ascontiguousarray(eng.moments, dtype=float), flute_terms,
                  np.ascontiguousarray(np.broadcast_to(eng.feed_per_tooth, (n, n_samp)), dtype=float),
                  float(eng.dz), coefficients.table(n), np.ascontiguousarray(wear),
-                 np.ascontiguousarray(np.broadcast_to(e_f, (n, n_samp, 2)), dtype=float),
-                 np.ascontiguousarray(np.broadcast_to(e_n, (n, n_samp, 2)), dtype=float), float(radius), out)
+                 np.ascontiguousarray(e_f, dtype=float), np.ascontiguousarray(e_n, dtype=float),
+                 np.ascontiguousarray(index, dtype=np.int64), float(radius), out)
     fx, fy, axial, tangential, radial, torque = out[0], out[1], out[2], out[3], out[4], out[5]
     return CuttingForces(fx=fx, fy=fy, fz=axial, tangential=tangential, radial=radial, axial=axial, torque=torque)
 
 
 @kernel
-def _edge_forces(moments, flute_terms, f_z, dz, k, vb, e_f, e_n, radius, out):  # pragma: no cover - compiled
+def _edge_forces(moments, flute_terms, f_z, dz, k, vb, e_f, e_n, frame, radius, out):  # pragma: no cover - compiled
     """``mechanistic_forces`` for N machines and S samples: out (7, N, S) = fx, fy, axial,
     tangential, radial, torque (row 6 unused). k (N, 8): K_tc, K_rc, K_ac, K_te, K_re, K_ae,
-    sigma_VB, mu_VB of each machine; flute_terms (6, N, S) or empty (flutes alike)."""
+    sigma_VB, mu_VB of each machine; flute_terms (6, N, S) or empty (flutes alike); the feed
+    frame of sample (m, s) is e_f[m, frame[m, s]], e_n[m, frame[m, s]]."""
     n, n_samp = f_z.shape
     flutes_differ = flute_terms.shape[1] > 0
     for m in range(n):
@@ -321,8 +327,9 @@ def _edge_forces(moments, flute_terms, f_z, dz, k, vb, e_f, e_n, radius, out):  
                 r_sin = r_sin + dz * (k_rc * c_ss + sigma * w_s)
             f_feed = -(t_cos + r_sin)  # dF_f = -dF_t cos(phi) - dF_r sin(phi)
             f_norm = t_sin - r_cos  # dF_n = dF_t sin(phi) - dF_r cos(phi)
-            out[0, m, s] = f_feed * e_f[m, s, 0] + f_norm * e_n[m, s, 0]
-            out[1, m, s] = f_feed * e_f[m, s, 1] + f_norm * e_n[m, s, 1]
+            p = frame[m, s]
+            out[0, m, s] = f_feed * e_f[m, p, 0] + f_norm * e_n[m, p, 0]
+            out[1, m, s] = f_feed * e_f[m, p, 1] + f_norm * e_n[m, p, 1]
             out[2, m, s] = axial
             out[3, m, s] = tangential
             out[4, m, s] = radial

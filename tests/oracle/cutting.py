@@ -52,7 +52,7 @@ def mechanistic_forces(engagement: EngagementMoments, coefficients: EdgeCoeffici
         r_sin = r_sin + dz * (coefficients.K_rc * c_ss + sigma * w_s)
     f_feed = -(t_cos + r_sin)
     f_norm = t_sin - r_cos
-    e_f, e_n = eng.feed_frame
+    e_f, e_n = eng.sample_frames()
     return CuttingForces(
         fx=f_feed * e_f[..., 0] + f_norm * e_n[..., 0],
         fy=f_feed * e_f[..., 1] + f_norm * e_n[..., 1],
