@@ -213,6 +213,17 @@ class EdgeCoefficients:
     #: The fields in the order of :meth:`table` (the compiled force kernel's columns).
     FIELDS = ("K_tc", "K_rc", "K_ac", "K_te", "K_re", "K_ae", "flank_stress", "flank_friction")
 
+    @classmethod
+    def from_table(cls, table) -> "EdgeCoefficients":
+        """A :meth:`per_machine` set from an (n, 8) :meth:`table`."""
+        table = np.asarray(table, dtype=float)
+        if table.ndim != 2 or table.shape[1] != len(cls.FIELDS):
+            raise ValueError(f"table must be (n, {len(cls.FIELDS)}) coefficients, got shape {table.shape}")
+        stacked = object.__new__(cls)
+        for j, name in enumerate(cls.FIELDS):
+            object.__setattr__(stacked, name, table[:, j : j + 1].copy())
+        return stacked
+
     def table(self, n: int) -> np.ndarray:
         """(n, 8) the coefficients of each of n machines, columns in ``FIELDS`` order (a
         single set is repeated; a :meth:`per_machine` set gives its rows)."""

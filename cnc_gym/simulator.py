@@ -40,8 +40,8 @@ from cnc_gym.trajectory import CUT, CircularPath, LinearPath, Toolpath
 from cnc_gym.wear import WearLaw
 
 LOAD_MODELS = ("physical", "thesis")
-#: Fewest samples per force evaluation chunk (batches of many machines use shorter chunks).
-MIN_FORCE_CHUNK = 256
+#: Machines whose engagement and forces are computed in one call (see _segment).
+MACHINES_PER_CHUNK = 4
 #: Largest commanded speed as a share of the motor's no-load speed V_max / k_e.
 SPEED_HEADROOM = 0.9
 #: Most physics samples per machine and pass (a bound checked before anything is allocated:
@@ -710,12 +710,11 @@ class MachiningSimulator:
         theta0 = st.theta.copy()
         for plan in self._plans(job, k_pass, samples, toolpath, zmap.resolution):
             cached = self._parts.get((job, k_pass, plan.index)) if plan.cut else None
-            if cached is not None and not np.array_equal(st.heights, cached.before[None]):
+            if cached is not None and not (st.heights == cached.before).all():
                 cached = None  # the parts on the machines are not the part this was cached for
-            if plan.cut and cached is None and np.array_equal(st.heights, st.heights[:1]):
+            if plan.cut and cached is None and (st.heights == st.heights[:1]).all():
                 cached = self._part_state(job, k_pass, plan, st.heights[0])  # one part for every machine
-            clock = self._segment(st, zmap, tables, samples, plan, omega, theta0, clock, fields, contact, job,
-                                  None if cached is None else cached.profile_for(st.n))
+            clock = self._segment(st, zmap, tables, samples, plan, omega, theta0, clock, fields, contact, job, cached)
             if plan.cut:
                 if cached is None:
                     removed += self._remove(zmap, plan.segment)
@@ -815,11 +814,12 @@ class MachiningSimulator:
         self._parts[(job, k_pass, plan.index)] = state
         return state
 
-    def _segment(self, st, zmap, tables, samples, plan, omega, theta0, clock, fields, contact, job, profile=None):
+    def _segment(self, st, zmap, tables, samples, plan, omega, theta0, clock, fields, contact, job, shared_part=None):
         """Contact, forces and wear of one toolpath segment (``plan``) of job ``job``;
-        ``profile``: the segment's engagement profile on one machine's part, the same for
-        every machine (default: scanned from each machine's part)."""
+        ``shared_part``: the segment on one part that every machine has (its ``_PartState``;
+        default: the profile is scanned from each machine's part)."""
         cfg, geo = self.config, self.geometry
+        profile = None if shared_part is None else shared_part.profile_for(st.n)
         cols, position, counts, mid, f_z = plan.cols, plan.position, plan.counts, plan.mid, plan.feed_per_tooth
         n = st.n
         if plan.cut:
@@ -851,14 +851,33 @@ class MachiningSimulator:
         theta = theta0[:, None] + omega * samples.t[cols][None, :]
         if cfg.load_model == "physical":
             flutes = self._flute_terms(st)
-            eng = engagement_moments(profile, self._clouds[job], np.broadcast_to(f_z, theta.shape), theta,
-                                     np.broadcast_to(position, theta.shape), chunk=cfg.chunk, cache=tables, **flutes)
-            forces = mechanistic_forces(eng, self._coefficients_of(st), fields["vb"][:, cols], geo.radius)
-            fields["load"][:, cols] = forces.torque
-            fields["tangential"][:, cols] = forces.tangential
-            fields["normal"][:, cols] = forces.radial
-            fields["fx"][:, cols] = forces.fx
-            fields["fy"][:, cols] = forces.fy
+            coefficients = self._coefficients_of(st).table(n)
+            # machines in chunks: the (moments, terms, forces) temporaries of a chunk stay small
+            # enough for the allocator to reuse them (fresh pages of a whole batch's arrays cost
+            # ~10x the kernels' work in page faults)
+            for r0 in range(0, n, MACHINES_PER_CHUNK):
+                rows = slice(r0, min(r0 + MACHINES_PER_CHUNK, n))
+                size = rows.stop - rows.start
+                if size == n:
+                    part = profile
+                elif shared_part is not None:
+                    part = shared_part.profile_for(size)
+                else:
+                    part = EngagementProfile(profile.angles, profile.depth[rows], tuple(f[rows] for f in profile.feed_frame),
+                                             profile.entry[rows], profile.exit[rows], profile.axial_depth[rows],
+                                             profile.contact[rows])
+                chunk_tables = MomentTables(size, shared=tables, usage=tables.usage[rows])
+                eng = engagement_moments(part, self._clouds[job], np.broadcast_to(f_z, (size, f_z.size)), theta[rows],
+                                         np.broadcast_to(position, (size, position.size)), chunk=cfg.chunk,
+                                         cache=chunk_tables, **{key: value[rows] for key, value in flutes.items()})
+                tables.usage[rows] = chunk_tables.usage
+                forces = mechanistic_forces(eng, EdgeCoefficients.from_table(coefficients[rows]), fields["vb"][rows, cols],
+                                            geo.radius)
+                fields["load"][rows, cols] = forces.torque
+                fields["tangential"][rows, cols] = forces.tangential
+                fields["normal"][rows, cols] = forces.radial
+                fields["fx"][rows, cols] = forces.fx
+                fields["fy"][rows, cols] = forces.fy
         else:
             self._thesis_load(st, np.arange(cols.start, cols.stop), fields, contact, omega)
         return clock
@@ -1084,16 +1103,14 @@ class MachinePool:
 
     def run_parts(self, rngs, rows=None) -> list[PartGroup]:
         """``MachiningSimulator.run_parts`` on global rows, in parallel: one PartGroup per job
-        (the blocks' groups of a job merged, rows in increasing order)."""
+        and block (rows global, in increasing order within a group). A job's machines of
+        different blocks are not merged into one PassResult: that copy of every (N, S) field
+        cost more than the physics of the pass."""
         blocks = self._parallel(rngs, rows, lambda sim, local, g: sim.run_parts(
             g, np.arange(sim.n) if local is None else local))
         offsets = {id(sim): self.offsets[j] for j, sim in enumerate(self.sims)}
-        by_job: dict[int, list] = {}
-        for sim, groups in blocks:
-            for g in groups:
-                by_job.setdefault(g.job, []).append((g.rows + offsets[id(sim)], g.result))
-        return [PartGroup(job, np.concatenate([r for r, _ in parts]), _merge([res for _, res in parts]))
-                for job, parts in sorted(by_job.items())]
+        groups = [PartGroup(g.job, g.rows + offsets[id(sim)], g.result) for sim, part in blocks for g in part]
+        return sorted(groups, key=lambda g: (g.job, int(g.rows[0])))
 
     def _parallel(self, rngs, rows, call):
         """[(sim, ``call(sim, local rows or None, rngs)``)] for each simulator touched, in threads."""

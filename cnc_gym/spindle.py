@@ -368,9 +368,7 @@ class SpindleDrive:
             if x0.shape != (r.shape[0], 5):
                 raise ValueError(f"x0 must have shape ({r.shape[0]}, 5), got {x0.shape}")
         disturbance = load + self.motor.coulomb_friction
-        inputs = np.stack([r, disturbance], axis=-1)  # (N, S, 2)
-        outputs, final = self._linear(inputs, mode, x0)
-        speed, current, voltage, torque, t_ref = np.moveaxis(outputs, -1, 0)
+        (speed, current, voltage, torque, t_ref), final = self._loop(r, disturbance, mode, x0)
         limit_t, limit_v = self.motor.max_torque, self.motor.max_voltage
         beyond = (np.abs(t_ref) > limit_t).any(axis=1) | (np.abs(voltage) > limit_v).any(axis=1)
         # the linear model holds while omega > 0 (Coulomb friction of constant sign)
@@ -379,23 +377,31 @@ class SpindleDrive:
         redo = beyond | reversed_
         if redo.any():
             rows = np.flatnonzero(redo)
-            out_sat, final_sat, stall = self._stepwise(inputs[rows], mode[rows], x0[rows])
+            inputs = np.stack([r[rows], disturbance[rows]], axis=-1)  # (rows, S, 2)
+            out_sat, final_sat, stall = self._stepwise(inputs, mode[rows], x0[rows])
             speed[rows], current[rows], voltage[rows], torque[rows], t_ref[rows] = np.moveaxis(out_sat, -1, 0)
             final[rows], stalled[rows] = final_sat, stall
         at_limit = 1.0 - 1e-9
         saturated = ((np.abs(t_ref) >= at_limit * limit_t).any(axis=1) | (np.abs(voltage) >= at_limit * limit_v).any(axis=1))
         return SpindleResponse(speed, current, voltage, torque, t_ref, saturated, stalled, final)
 
-    def _linear(self, inputs: np.ndarray, mode: np.ndarray, x0: np.ndarray):
+    def _loop(self, reference, disturbance, mode, x0):
         """The closed loop of every machine, sample by sample (compiled :func:`_closed_loop`):
-        x+ = A_m x + B_m u, y = C_m x + D_m u with m the sample's contact flag."""
+        x+ = A_m x + B_m u, y = C_m x + D_m u with m the sample's contact flag, u = [r, T_d].
+        Returns ((speed, current, voltage, k_t i, T_ref), each (N, S); final state (N, 5))."""
         a, b, c, d = self._matrices
-        n_mach, n_samp, _ = inputs.shape
-        outputs = np.empty((n_mach, n_samp, 5))
+        n_mach, n_samp = mode.shape
+        outputs = tuple(np.empty((n_mach, n_samp)) for _ in range(5))  # separate: each small enough to reuse
         final = np.empty((n_mach, 5))
-        _closed_loop(a, b, c, d, self.motor.torque_constant, np.ascontiguousarray(inputs, dtype=float),
-                     np.ascontiguousarray(mode, dtype=np.bool_), np.ascontiguousarray(x0, dtype=float), outputs, final)
+        _closed_loop(a, b, c, d, self.motor.torque_constant, np.ascontiguousarray(reference, dtype=float),
+                     np.ascontiguousarray(disturbance, dtype=float), np.ascontiguousarray(mode, dtype=np.bool_),
+                     np.ascontiguousarray(x0, dtype=float), *outputs, final)
         return outputs, final
+
+    def _linear(self, inputs: np.ndarray, mode: np.ndarray, x0: np.ndarray):
+        """:meth:`_loop` for inputs (N, S, 2) = [r, T_d]: outputs (N, S, 5), final state (N, 5)."""
+        outputs, final = self._loop(inputs[..., 0], inputs[..., 1], mode, x0)
+        return np.stack(outputs, axis=-1), final
 
     def _stepwise(self, inputs: np.ndarray, mode: np.ndarray, x0: np.ndarray):
         """Step-by-step closed loop with the current and voltage limits and the stall rule
@@ -416,26 +422,33 @@ class SpindleDrive:
 
 
 @kernel
-def _closed_loop(a, b, c, d, kt, inputs, mode, x0, outputs, final):  # pragma: no cover - compiled
+def _closed_loop(a, b, c, d, kt, reference, disturbance, mode, x0, speed, current, voltage, torque, t_ref,
+                 final):  # pragma: no cover - compiled
     """x_(t+1) = A_m x_t + B_m u_t, y_t = C_m x_t + D_m u_t (``SpindleDrive._closed_loop``),
-    m = mode[k, t] (0 no contact, 1 contact); output 3 is k_t times output 1 (k_t i).
-    a (2, 5, 5), b (2, 5, 2), c (2, 5, 5), d (2, 5, 2); inputs (N, S, 2); x0 (N, 5).
-    Each machine's numbers depend on its own row only (the GIL is released: a machine pool's
-    threads run their blocks on separate cores)."""
+    u = [r, T_d], m = mode[k, t] (0 no contact, 1 contact); outputs y = speed, current,
+    voltage, k_t i (k_t times the current), T_ref, each (N, S).
+    a (2, 5, 5), b (2, 5, 2), c (2, 5, 5), d (2, 5, 2); x0 (N, 5). Each machine's numbers
+    depend on its own row only (the GIL is released: a machine pool's threads run their
+    blocks on separate cores)."""
     n_mach, n_samp = mode.shape
     for k in range(n_mach):
         x = x0[k].copy()
         xn = np.empty(5)
+        y = np.empty(5)
         for t in range(n_samp):
             m = 1 if mode[k, t] else 0
-            u0 = inputs[k, t, 0]
-            u1 = inputs[k, t, 1]
+            u0 = reference[k, t]
+            u1 = disturbance[k, t]
             for o in (0, 1, 2, 4):
-                y = d[m, o, 0] * u0 + d[m, o, 1] * u1
+                v = d[m, o, 0] * u0 + d[m, o, 1] * u1
                 for j in range(5):
-                    y += c[m, o, j] * x[j]
-                outputs[k, t, o] = y
-            outputs[k, t, 3] = kt * outputs[k, t, 1]
+                    v += c[m, o, j] * x[j]
+                y[o] = v
+            speed[k, t] = y[0]
+            current[k, t] = y[1]
+            voltage[k, t] = y[2]
+            torque[k, t] = kt * y[1]
+            t_ref[k, t] = y[4]
             for i in range(5):
                 v = b[m, i, 0] * u0 + b[m, i, 1] * u1
                 for j in range(5):

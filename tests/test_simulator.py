@@ -247,3 +247,22 @@ def test_a_job_of_the_mix_cuts_as_its_own_program():
         a, b = (sim.run_pass([np.random.default_rng(0)]) for sim in (alone, inside))
         np.testing.assert_allclose(b.tangential, a.tangential, rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(b.true_torque, a.true_torque, rtol=1e-9, atol=1e-12)
+
+
+def test_a_batch_uses_the_part_cache_and_equals_its_machines_alone():
+    """Machines on one part share its engagement profile and cut (computed once, ``_parts``);
+    each machine of a batch of 5 (two engagement chunks) gives what it gives alone."""
+    from cnc_gym.realism import get_realism
+    from cnc_gym.scenarios import build_simulator, draw_episode, get_scenario
+
+    sc = get_scenario("steel-slot")
+    episodes = [draw_episode(sc, np.random.default_rng(s), True, 1.0, get_realism("shop")) for s in range(5)]
+    batch = build_simulator(sc, episodes, realism="shop")
+    alone = [build_simulator(sc, [p], realism="shop") for p in episodes]
+    for _ in range(2):
+        res = batch.run_pass([np.random.default_rng(10 + k) for k in range(5)])
+        singles = [sim.run_pass([np.random.default_rng(10 + k)]) for k, sim in enumerate(alone)]
+        assert batch._parts, "the part cache was not used"
+        for k, one in enumerate(singles):
+            np.testing.assert_array_equal(res.torque[k], one.torque[0])
+            np.testing.assert_array_equal(res.vb[k], one.vb[0])

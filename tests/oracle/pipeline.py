@@ -63,19 +63,23 @@ def numpy_oracle():
     tables = _OracleTables()
     drives = {}
 
-    def linear(self, inputs, mode, x0):
-        return drives.setdefault(id(self), (self, OracleDrive(self)))[1]._linear(inputs, mode, x0)
+    def loop(self, reference, disturbance, mode, x0):
+        import numpy as np
+
+        outputs, final = drives.setdefault(id(self), (self, OracleDrive(self)))[1]._linear(
+            np.stack([reference, disturbance], axis=-1), mode, x0)
+        return tuple(np.moveaxis(outputs, -1, 0)), final
 
     def stepwise(self, inputs, mode, x0):
         return drives.setdefault(id(self), (self, OracleDrive(self)))[1]._stepwise(inputs, mode, x0)
 
     saved = [(simulator_module, "engagement_moments"), (simulator_module, "mechanistic_forces"),
-             (SpindleDrive, "_linear"), (SpindleDrive, "_stepwise"), (SensorModel, "measure"),
+             (SpindleDrive, "_loop"), (SpindleDrive, "_stepwise"), (SensorModel, "measure"),
              (env_module, "pass_features")]
     originals = [getattr(owner, name) for owner, name in saved]
     simulator_module.engagement_moments = tables.engagement_moments
     simulator_module.mechanistic_forces = oracle_cutting.mechanistic_forces
-    SpindleDrive._linear = linear
+    SpindleDrive._loop = loop
     SpindleDrive._stepwise = stepwise
     SensorModel.measure = oracle_sensors.measure
     env_module.pass_features = oracle_features.pass_features
