@@ -48,7 +48,7 @@ def _wear(d):
 
 
 def _simulator(d):
-    met = "" if d["target_met"] else " (not reached; docs/model.md §7)"
+    met = "" if d["target_met"] else " (not reached; docs/model.md §7.2)"
     oracle = d.get("numpy_oracle")
     before = (f"; numpy oracle (0.1's code) {oracle['real_time_factor']:.0f}, compiled **{oracle['speedup']:.1f}×**"
               if oracle else "")
@@ -78,7 +78,7 @@ def _throughput(d):
             f"{100 * p['env_step_share']:.1f} %" + (f" (oracle {100 * po['env_step_share']:.1f} %)" if po else "")
             + f", CartPole-v1 {100 * c['env_step_share']:.1f} %",
             "≤ 1.5 ms a step; native ≥ 2× sync at 64, ≥ 1000 env-steps/s, ≥ 1.5× async; PPO ≤ 50 %: "
-            + ", ".join(f"{k} {'met' if v else 'missed'}" for k, v in met.items()) + " (docs/model.md §7)")
+            + ", ".join(f"{k} {'met' if v else 'missed'}" for k, v in met.items()) + " (docs/model.md §7.2)")
 
 
 def _realism(d):

@@ -5,10 +5,11 @@
 Run to failure (VB = 0.3 mm) of the realistic preset: Ø20 mm carbide 4-flute end mill cutting
 Table 4.1's line in C45 at a_p = 3 mm, f_z = 0.08 mm, 200 rad/s, every physics sample at
 5 kHz, one new part per pass, sensor noise on. real_time_factor = simulated machine seconds /
-wall seconds, single-threaded, one machine; the batch figure counts machine-seconds of all N
+wall seconds (the best of 3 lives after a warm-up one), single-threaded, one machine; the batch figure counts machine-seconds of all N
 machines. The same life on the numpy oracle of every compiled stage (tests/oracle/, cnc-gym
-0.1's code) is timed in the same run, and the first-call compile (or disk-cache load) time of
-the kernels is recorded. The top of a cProfile of the single-machine run is stored too.
+0.1's code) is timed in the same run; the kernels' first-call time in this process (a disk
+cache load, normally), and a fresh process's import + first CNCMill-v0 step with an empty
+kernel cache (cold: every kernel compiles) and with the cache that run left (warm). The top of a cProfile of the single-machine run is stored too.
 Target (issue 12): real_time_factor >= 5000. Results -> benchmarks/results/simulator.json.
 """
 
@@ -34,6 +35,38 @@ def _timed(n_machines: int):
     return wall, simulated, run
 
 
+_FIRST_STEP = """
+import time
+start = time.perf_counter()
+import numpy as np, gymnasium as gym, cnc_gym
+from cnc_gym._jit import compile_times
+imported = time.perf_counter()
+env = gym.make("CNCMill-v0")
+env.reset(seed=0)
+env.step(np.zeros(1, np.float32))
+print(imported - start, time.perf_counter() - imported, sum(compile_times().values()))
+"""
+
+
+def compile_cost() -> dict:
+    """A fresh process's import + first CNCMill-v0 step with an empty kernel cache (cold: every
+    kernel compiles) and again on the cache it left (warm: what every later process pays)."""
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    out = {}
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        for label in ("cold", "warm"):
+            line = subprocess.run([sys.executable, "-c", _FIRST_STEP], env=env, capture_output=True, text=True,
+                                  check=True).stdout.split()
+            imported, first, kernels = (float(v) for v in line[-3:])
+            out[label] = {"import_s": imported, "first_step_s": first, "kernels_s": kernels}
+    return out
+
+
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--machines", type=int, default=8, help="batch size of the batched run")
@@ -45,7 +78,7 @@ def main(argv=None) -> dict:
     _timed(1)  # warm-up: imports, kernel compile (or cache load), first-touch allocations
     first_run = time.perf_counter() - start
     kernels = compile_times()
-    wall, simulated, run = _timed(1)
+    wall, simulated, run = min((_timed(1) for _ in range(3)), key=lambda r: r[0])  # best of 3
     rtf = simulated / wall
     wall_n, simulated_n, _ = _timed(args.machines)
     rtf_batch = args.machines * simulated_n / wall_n
@@ -54,10 +87,12 @@ def main(argv=None) -> dict:
         from benchmarks._oracle import numpy_oracle
 
         with numpy_oracle():
+            _timed(1)  # the oracle's own warm-up (its tables)
             wall_o, simulated_o, run_o = _timed(1)
         same = bool(run_o.failed_at_pass[0] == run.failed_at_pass[0])
         oracle = {"wall_s": wall_o, "real_time_factor": simulated_o / wall_o, "passes": int(run_o.summaries["vb_end"].shape[0]),
                   "same_life": same, "speedup": (simulated / wall) / (simulated_o / wall_o)}
+    compile_s = compile_cost()
     profiler = cProfile.Profile()
     profiler.enable()
     physical_machine_run(n_machines=1)
@@ -78,6 +113,7 @@ def main(argv=None) -> dict:
         "target_met": bool(rtf >= TARGET),
         "numpy_oracle": oracle,
         "first_run_s": first_run,
+        "first_step_fresh_process": compile_s,
         "kernel_compile_s": {"total": sum(kernels.values()), **kernels},
         "profile_top": out.getvalue().splitlines()[:40],
         "machine": machine_info(),
@@ -89,6 +125,9 @@ def main(argv=None) -> dict:
         print(f"numpy oracle: real_time_factor {oracle['real_time_factor']:.0f} (compiled x{oracle['speedup']:.1f}), "
               f"same life: {oracle['same_life']}")
     print(f"first run {first_run:.1f} s, of which kernels compile/load {sum(kernels.values()):.1f} s")
+    print("fresh process, first CNCMill-v0 step: " + "; ".join(
+        f"{k} cache {v['first_step_s']:.1f} s (kernels {v['kernels_s']:.1f} s, import {v['import_s']:.1f} s)"
+        for k, v in compile_s.items()))
     write_json("simulator.json", payload)
     return payload
 

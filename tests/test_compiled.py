@@ -158,3 +158,33 @@ def test_whole_life_equals_the_numpy_oracle(scenario, realism):
     assert np.all(error <= 1e-9), (error.max(), int(error.argmax()))
     np.testing.assert_allclose(vb, ref_vb, rtol=1e-9, atol=0)
     assert vb[-1] > vb[0]  # the tool wore
+
+
+def test_a_kernel_that_cannot_build_raises_a_clear_error():
+    from cnc_gym._jit import KernelBuildError, kernel
+
+    @kernel
+    def broken(x):  # pragma: no cover - never compiles: arrays have no such attribute
+        return x.not_an_attribute
+
+    with pytest.raises(KernelBuildError, match=r"broken failed to build \(numba .*numpy"):
+        broken(np.zeros(3))
+
+
+def test_kernels_record_their_first_call_and_load_from_the_disk_cache():
+    """Every kernel of the core is compiled with cache=True (machine code on disk, so a new
+    process loads it instead of compiling) and its first call's time is recorded."""
+    import cnc_gym.contact as contact
+    import cnc_gym.cutting as cutting
+    import cnc_gym.features as features
+    import cnc_gym.sensors as sensors
+    import cnc_gym.spindle as spindle
+    from cnc_gym._jit import compile_times
+
+    kernels = [contact._sample_moments, contact._build_tables, cutting._edge_forces, spindle._closed_loop,
+               spindle._limited_loop, sensors._sensor_chain, sensors._standard_normal, features._channel_statistics]
+    assert all(k.compiled._cache.__class__.__name__ == "FunctionCache" for k in kernels)
+    test_features_equal_the_numpy_features()  # makes sure one kernel ran in this process
+    times = compile_times()
+    assert "cnc_gym.features._channel_statistics" in times
+    assert all(t >= 0 for t in times.values())
