@@ -687,18 +687,20 @@ def _flute_weights(name: str, value, n: int, flutes: int, nonnegative: bool):
 
 
 def engagement_moments(profile: EngagementProfile, cloud: EdgeCloud, feed_per_tooth, spindle_angle, position,
-                       counts_per_rev: int = TABLE_COUNTS_PER_REV, chunk: int = 8192,
-                       cache: MomentTables | None = None, flute_chip=None, flute_wear=None) -> EngagementMoments:
+                       counts_per_rev: int = TABLE_COUNTS_PER_REV, cache: MomentTables | None = None,
+                       flute_chip=None, flute_wear=None) -> EngagementMoments:
     """The engagement moments of every sample, with tables for profiles that recur.
 
     The moments depend only on the profile and the spindle angle, with period 2 pi / N (the
     flutes are alike). A profile that recurs over many samples -- steady cutting, where every
-    grid cell of travel sees the same material -- is evaluated once by :func:`engage_points`
-    on ``counts_per_rev / N`` spindle angles per tooth period; its samples read the moments at
+    grid cell of travel sees the same material -- is evaluated once (the edge points of
+    :func:`engage_points`, in float64, by the compiled :func:`_build_tables`) on
+    ``counts_per_rev / N`` spindle angles per tooth period; its samples read the moments at
     their angle quantised to ``counts_per_rev`` counts per revolution. Profiles used by fewer
     samples than a table has angles are evaluated point by point. Identical profiles are
     found across positions and machines by comparing their depth rows. With ``cache``, tables
-    and per-machine usage carry over between calls.
+    and per-machine usage carry over between calls. The per-sample work is the compiled
+    :func:`_sample_moments`.
 
     Flutes that differ (optional, each (N, F) or (F,) for all machines, F = cloud.flutes):
 
@@ -712,9 +714,9 @@ def engagement_moments(profile: EngagementProfile, cloud: EdgeCloud, feed_per_to
     sum_j delta_j S_s,j, sum_j delta_j S_c,j), S_.,j being the moments of flute j's points and
     dc'_j = max(dc_j, -f_z) (a flute never takes a negative chip); ``moments`` stay those of
     identical flutes. Flute j at spindle angle theta is flute 0 at theta + 2 pi j / F: a
-    recurring profile's table holds each flute's moments over one tooth period (the same
-    edge-point evaluation as the plain table), which covers a revolution, and the weighted
-    sums are read from per-machine tables of sum_j w_j T_(j+m) for the m-th tooth period.
+    recurring profile's table holds each flute's moments over one tooth period, which covers
+    a revolution: in the m-th tooth period flute j reads the table's flute (j + m) mod F, and
+    the weighted sums are formed per sample.
     Without them (None or all zero) ``flute_terms`` is None and nothing else changes.
     """
     n, m, bins = profile.depth.shape

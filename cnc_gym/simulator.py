@@ -164,14 +164,13 @@ def check_pass_size(programs, sample_rate: float, n_machines: int) -> None:
 @dataclass(frozen=True)
 class SimulationConfig:
     """sample_rate [Hz] (>= 5 kHz by default); load_model "physical" or "thesis";
-    axial_slices of the edge cloud; chunk: samples per vectorised edge-point call;
+    axial_slices of the edge cloud;
     thesis_feed: the thesis's a [m] in A = a dh (thesis model only); channels: the sensed
     signals (``sensors.CHANNELS``), default torque, speed, current."""
 
     sample_rate: float = 5000.0
     load_model: str = "physical"
     axial_slices: int = 10
-    chunk: int = 8192
     thesis_feed: float = 20 * MM
     channels: tuple = DEFAULT_CHANNELS
 
@@ -180,7 +179,7 @@ class SimulationConfig:
         object.__setattr__(self, "sample_rate", finite_scalar("sample_rate", self.sample_rate, positive=True))
         if self.load_model not in LOAD_MODELS:
             raise ValueError(f"load_model must be one of {LOAD_MODELS}, got {self.load_model!r}")
-        for name in ("axial_slices", "chunk"):
+        for name in ("axial_slices",):
             object.__setattr__(self, name, positive_int(name, getattr(self, name)))
 
 
@@ -868,8 +867,7 @@ class MachiningSimulator:
                                              profile.contact[rows])
                 chunk_tables = MomentTables(size, shared=tables, usage=tables.usage[rows])
                 eng = engagement_moments(part, self._clouds[job], np.broadcast_to(f_z, (size, f_z.size)), theta[rows],
-                                         np.broadcast_to(position, (size, position.size)), chunk=cfg.chunk,
-                                         cache=chunk_tables, **{key: value[rows] for key, value in flutes.items()})
+                                         np.broadcast_to(position, (size, position.size)), cache=chunk_tables, **{key: value[rows] for key, value in flutes.items()})
                 tables.usage[rows] = chunk_tables.usage
                 forces = mechanistic_forces(eng, EdgeCoefficients.from_table(coefficients[rows]), fields["vb"][rows, cols],
                                             geo.radius)

@@ -42,8 +42,8 @@ class _OracleTables:
             old.usage[k] = state["usage"][id(counts)]
         return old, state
 
-    def engagement_moments(self, profile, cloud, feed_per_tooth, spindle_angle, position, chunk=8192, cache=None,
-                           **flutes):
+    def engagement_moments(self, profile, cloud, feed_per_tooth, spindle_angle, position, cache=None, **flutes):
+        chunk = 8192  # 0.1's chunk of samples per edge-point call
         if cache is None:
             return oracle_contact.engagement_moments(profile, cloud, feed_per_tooth, spindle_angle, position,
                                                      chunk=chunk, **flutes)
