@@ -120,9 +120,13 @@ def _rl(d):
 def _soak(d):
     scen = d.get("scenarios")
     where = f", realism `{d['realism']}`, {len(scen)} scenarios" if scen else ""
-    return (f"`python -m benchmarks.soak`: {d['steps']:.2g} random steps{where}, {d['episodes']} episodes",
-            f"{d['bad_steps']} NaN/inf or out-of-space observations; memory growth {d['memory_growth_bytes'] / 1e6:.2f} MB; "
-            f"{d['wall_s']:.0f} s", f"{d.get('target_steps', d['steps']):.0e} steps, no NaN, no memory growth")
+    target = d.get("target_steps", d["steps"])
+    stopped = "" if d["steps"] >= target else f" (stopped at its wall budget; {target:.0e} is the target)"
+    since = f" from {target // 10:.0e} steps to the end" if scen else ""
+    return (f"`python -m benchmarks.soak`: {d['steps']:.2g} random steps{where}, {d['episodes']} episodes{stopped}",
+            f"{d['bad_steps']} NaN/inf or out-of-space observations; memory growth{since} "
+            f"{d['memory_growth_bytes'] / 1e6:.2f} MB; {d['wall_s']:.0f} s",
+            f"{target:.0e} steps, no NaN, no memory growth")
 
 
 def _profile(d):
