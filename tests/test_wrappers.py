@@ -1,0 +1,72 @@
+"""The Gymnasium wrappers users stack on CNCMill-v0, and ``make_vec(..., "async")`` (issue 13,
+sec. 3): each runs over an episode boundary and does what it says."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.wrappers import (FlattenObservation, FrameStackObservation, NormalizeObservation,
+                                RecordEpisodeStatistics)
+
+import cnc_gym  # noqa: F401
+
+FAST = dict(scenario="steel-slot", pass_budget=3)
+
+
+def _run(env, steps):
+    obs, _ = env.reset(seed=0)
+    out, infos = [obs], []
+    for _ in range(steps):
+        obs, _, terminated, truncated, info = env.step(env.action_space.sample())
+        out.append(obs)
+        infos.append(info)
+        if terminated or truncated:
+            obs, _ = env.reset()
+            out.append(obs)
+    return np.array(out), infos
+
+
+def test_record_episode_statistics_reports_the_episode():
+    env = RecordEpisodeStatistics(gym.make("CNCMill-v0", **FAST))
+    env.action_space.seed(0)
+    _, infos = _run(env, 3)
+    episode = infos[-1]["episode"]  # the third step truncates at the pass budget
+    assert episode["l"] == 3 and -3.0 <= episode["r"] <= 0.0
+
+
+def test_normalize_observation_standardises_the_features():
+    env = NormalizeObservation(gym.make("CNCMill-v0", **FAST))
+    env.action_space.seed(0)
+    obs, _ = _run(env, 6)
+    assert np.all(np.isfinite(obs)) and obs.shape[1] == env.observation_space.shape[0]
+    # the running statistics moved away from the identity for the features that vary
+    assert np.any(np.abs(env.obs_rms.mean) > 0) and np.all(env.obs_rms.var >= 0)
+
+
+@pytest.mark.parametrize("obs_mode", ["features", "signals"])
+def test_frame_stack_and_flatten(obs_mode):
+    base = gym.make("CNCMill-v0", obs_mode=obs_mode, **FAST)
+    single = base.observation_space.shape
+    env = FlattenObservation(FrameStackObservation(base, stack_size=4))
+    env.action_space.seed(0)
+    obs, _ = _run(env, 4)
+    assert obs.shape[1] == 4 * int(np.prod(single)) == env.observation_space.shape[0]
+    assert all(env.observation_space.contains(o) for o in obs)
+    # the stack shifts: the last frame of step t is the second-to-last of step t + 1
+    size = int(np.prod(single))
+    np.testing.assert_array_equal(obs[2][-2 * size:-size], obs[1][-size:])
+
+
+def test_async_vector_env_equals_sync():
+    actions = np.random.default_rng(0).uniform(-1, 1, (4, 2, 1)).astype(np.float32)
+    results = {}
+    for mode in ("sync", "async"):
+        venv = gym.make_vec("CNCMill-v0", num_envs=2, vectorization_mode=mode, **FAST)
+        obs, _ = venv.reset(seed=5)
+        log = [obs]
+        for a in actions:
+            obs, rew, term, trunc, _ = venv.step(a)
+            log += [obs, rew[:, None], term[:, None], trunc[:, None]]
+        venv.close()
+        results[mode] = log
+    for a, b in zip(results["sync"], results["async"]):
+        np.testing.assert_array_equal(a, b)
