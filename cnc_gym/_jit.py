@@ -29,7 +29,7 @@ class KernelBuildError(RuntimeError):
     """A compiled kernel of the physics core could not be built."""
 
 
-def kernel(function=None, *, parallel: bool = False):
+def kernel(function):
     """``numba.njit(cache=True, nogil=True)``. Kernels run serially and release the GIL:
     parallelism over machines comes from threads running blocks of machines (the simulator's
     ``MachinePool``), which on a busy 2-core machine beats numba's ``parallel`` (an OpenMP
@@ -39,9 +39,7 @@ def kernel(function=None, *, parallel: bool = False):
     records the time; a failure there is re-raised as :class:`KernelBuildError`. Later calls
     go straight to numba's dispatcher (new argument types compile there, untimed).
     """
-    if function is None:
-        return functools.partial(kernel, parallel=parallel)
-    compiled = numba.njit(cache=True, nogil=True, parallel=parallel)(function)
+    compiled = numba.njit(cache=True, nogil=True)(function)
     name = f"{function.__module__}.{function.__name__}"
 
     built = []  # argument types compiled (or loaded) through this wrapper

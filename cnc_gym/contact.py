@@ -413,8 +413,8 @@ def engage_points(profile: EngagementProfile, cloud: EdgeCloud, feed_per_tooth, 
     return _engage(profile, cloud, feed_per_tooth, spindle_angle, position)
 
 
-def _engage(profile, cloud, feed_per_tooth, spindle_angle, position=None, per_flute=False):
-    """:func:`engage_points`; with ``per_flute`` also the (5, N, S, F) moments of each flute's points."""
+def _engage(profile, cloud, feed_per_tooth, spindle_angle, position=None, dtype=POINT_DTYPE):
+    """:func:`engage_points` with the per-point arrays in ``dtype``."""
     n, m, bins = profile.depth.shape
     f_z = _batched(n, "feed_per_tooth", feed_per_tooth, ())
     theta = _batched(n, "spindle_angle", spindle_angle, ())
@@ -427,7 +427,6 @@ def _engage(profile, cloud, feed_per_tooth, spindle_angle, position=None, per_fl
     position = _batched(n, "position", position, (), dtype=np.int64)
     if np.any(position < 0) or np.any(position >= m):
         raise ValueError(f"position indices must lie in [0, {m}), got [{position.min()}, {position.max()}]")
-    dtype = POINT_DTYPE
     theta_red = np.mod(theta, TWO_PI).astype(dtype)
     phi = theta_red[..., None] + np.mod(cloud.angle_offset, TWO_PI).astype(dtype)
     phi = np.where(phi >= dtype(TWO_PI), phi - dtype(TWO_PI), phi)
@@ -444,7 +443,7 @@ def _engage(profile, cloud, feed_per_tooth, spindle_angle, position=None, per_fl
     moments = np.stack([p.sum(-1) for p in products]).astype(float)
     e_f, e_n = profile.feed_frame
     gather = (np.arange(n)[:, None], position)
-    eng = PointEngagement(
+    return PointEngagement(
         feed_per_tooth=np.array(f_z, dtype=float),
         dz=cloud.dz,
         moments=moments,
@@ -452,12 +451,6 @@ def _engage(profile, cloud, feed_per_tooth, spindle_angle, position=None, per_fl
         phi=phi,
         engaged=engaged,
     )
-    if not per_flute:
-        return eng
-    # the points are flute-major (edge_cloud): flute k's are k * slices ... (k + 1) * slices - 1
-    # (einsum's own loop: faster than a sum over a short last axis, and free of BLAS threads)
-    split = phi.shape[:-1] + (cloud.flutes, cloud.slices)
-    return eng, np.stack([np.einsum("...fl->...f", p.reshape(split)) for p in products]).astype(float)
 
 
 #: Spindle-angle resolution of the tabulated moments: 2^12 counts per revolution (0.088 deg),

@@ -202,8 +202,11 @@ class SensorModel:
         out = np.empty_like(true)
         params = np.array([self.gain, self.bias, self.drift, self.noise_std, self.quantization], dtype=float)
         walk_mode = 2 if walking else (1 if walk is not None else 0)
+        hit_values, hit_at = _ragged(hits, np.int64)
+        spike_values, _ = _ragged(spikes, float)  # one spike per hit: the hits' offsets
+        lost_values, lost_at = _ragged(lost, np.int64)
         _sensor_chain(np.ascontiguousarray(true), time, params, noise, walk_start, walk_end, walk_mode,
-                      *_ragged(hits, np.int64), *_ragged(spikes, float)[:1], *_ragged(lost, np.int64), out)
+                      hit_values, hit_at, spike_values, lost_values, lost_at, out)
         return out if walk is None else (out, walk_end)
 
 

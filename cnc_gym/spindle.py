@@ -398,11 +398,6 @@ class SpindleDrive:
                      np.ascontiguousarray(x0, dtype=float), *outputs, final)
         return outputs, final
 
-    def _linear(self, inputs: np.ndarray, mode: np.ndarray, x0: np.ndarray):
-        """:meth:`_loop` for inputs (N, S, 2) = [r, T_d]: outputs (N, S, 5), final state (N, 5)."""
-        outputs, final = self._loop(inputs[..., 0], inputs[..., 1], mode, x0)
-        return np.stack(outputs, axis=-1), final
-
     def _stepwise(self, inputs: np.ndarray, mode: np.ndarray, x0: np.ndarray):
         """Step-by-step closed loop with the current and voltage limits and the stall rule
         (compiled :func:`_limited_loop`); used only for passes that hit a limit."""

@@ -30,7 +30,8 @@ def test_closed_loop_equals_the_modal_filters(motor):
     contact[1, 2000:2050] = False  # a machine whose contact switches elsewhere
     x0 = drive.equilibrium(np.full(3, omega)) * (1 + 0.01 * rng.standard_normal((3, 5)))
     inputs = np.stack([np.full((3, SAMPLES), omega), load + m.coulomb_friction], axis=-1)
-    out, final = drive._linear(inputs, contact, x0)
+    outputs, final = drive._loop(inputs[..., 0], inputs[..., 1], contact, x0)
+    out = np.stack(outputs, axis=-1)
     ref, ref_final = OracleDrive(drive)._linear(inputs, contact, x0)
     # the oracle filters modes (eigen-decomposition), the kernel recurs on the states:
     # the same linear map, rounded differently

@@ -81,7 +81,8 @@ def test_fast_path_equals_step_by_step_recursion():
     contact[:, 1000:2500] = True
     x0 = DRIVE.equilibrium([200.0, 200.0], LOAD)
     inputs = np.stack([np.full((2, samples), 200.0), load + MOTOR.coulomb_friction], axis=-1)
-    fast, final_fast = DRIVE._linear(inputs, contact, x0)
+    outputs, final_fast = DRIVE._loop(inputs[..., 0], inputs[..., 1], contact, x0)
+    fast = np.stack(outputs, axis=-1)
     slow, final_slow, stalled = DRIVE._stepwise(inputs, contact, x0)
     np.testing.assert_allclose(fast[..., :2], slow[..., :2], rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(final_fast, final_slow, rtol=1e-9, atol=1e-9)

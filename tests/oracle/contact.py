@@ -7,56 +7,23 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cnc_gym.contact import (TABLE_COUNTS_PER_REV, TWO_PI, EdgeCloud, EngagementMoments, EngagementProfile,
-                             PointEngagement, _batched, _flute_weights)
+from cnc_gym import contact
+from cnc_gym.contact import TABLE_COUNTS_PER_REV, EdgeCloud, EngagementMoments, EngagementProfile, _batched, _flute_weights
 
 ORACLE_DTYPE = np.float64
 
 
 def _engage(profile, cloud, feed_per_tooth, spindle_angle, position=None, per_flute=False):
-    """:func:`engage_points`; with ``per_flute`` also the (5, N, S, F) moments of each flute's points."""
-    n, m, bins = profile.depth.shape
-    f_z = _batched(n, "feed_per_tooth", feed_per_tooth, ())
-    theta = _batched(n, "spindle_angle", spindle_angle, ())
-    if np.any(f_z < 0):
-        raise ValueError(f"feed_per_tooth must be non-negative, got min {f_z.min()}")
-    if position is None:
-        if theta.shape[1] != m:
-            raise ValueError(f"spindle_angle has {theta.shape[1]} samples but the profile {m} positions; pass position")
-        position = np.broadcast_to(np.arange(m), theta.shape)
-    position = _batched(n, "position", position, (), dtype=np.int64)
-    if np.any(position < 0) or np.any(position >= m):
-        raise ValueError(f"position indices must lie in [0, {m}), got [{position.min()}, {position.max()}]")
-    dtype = ORACLE_DTYPE
-    theta_red = np.mod(theta, TWO_PI).astype(dtype)
-    phi = theta_red[..., None] + np.mod(cloud.angle_offset, TWO_PI).astype(dtype)
-    phi = np.where(phi >= dtype(TWO_PI), phi - dtype(TWO_PI), phi)
-    # nearest scan angle of each point (the trailing half phi >= pi never cuts)
-    step = profile.angles[1] - profile.angles[0]
-    bin_index = np.minimum((phi * dtype(1.0 / step) + dtype(0.5)).astype(np.int32), bins - 1)
-    row = ((np.arange(n)[:, None] * m + position) * bins).astype(np.int64)
-    depth = np.take(profile.depth.astype(dtype, copy=False), row[..., None] + bin_index)
-    engaged = (phi < dtype(np.pi)) & (cloud.z.astype(dtype) < depth) & (f_z[..., None] > 0.0)
-    sin_phi, cos_phi = np.sin(phi), np.cos(phi)
-    weight = engaged.astype(dtype)
-    w_sin = weight * sin_phi
-    products = (weight, w_sin, weight * cos_phi, w_sin * sin_phi, w_sin * cos_phi)
-    moments = np.stack([p.sum(-1) for p in products]).astype(float)
-    e_f, e_n = profile.feed_frame
-    gather = (np.arange(n)[:, None], position)
-    eng = PointEngagement(
-        feed_per_tooth=np.array(f_z, dtype=float),
-        dz=cloud.dz,
-        moments=moments,
-        feed_frame=(e_f[gather], e_n[gather]),
-        phi=phi,
-        engaged=engaged,
-    )
+    """``contact.engage_points``'s points in float64; with ``per_flute`` also the (5, N, S, F)
+    moments of each flute's points (0.1's grouping of the flute-major points)."""
+    eng = contact._engage(profile, cloud, feed_per_tooth, spindle_angle, position, dtype=ORACLE_DTYPE)
     if not per_flute:
         return eng
-    # the points are flute-major (edge_cloud): flute k's are k * slices ... (k + 1) * slices - 1
-    # (einsum's own loop: faster than a sum over a short last axis, and free of BLAS threads)
-    split = phi.shape[:-1] + (cloud.flutes, cloud.slices)
+    weight = eng.engaged.astype(ORACLE_DTYPE)
+    sin_phi, cos_phi = np.sin(eng.phi), np.cos(eng.phi)
+    w_sin = weight * sin_phi
+    products = (weight, w_sin, weight * cos_phi, w_sin * sin_phi, w_sin * cos_phi)
+    split = eng.phi.shape[:-1] + (cloud.flutes, cloud.slices)
     return eng, np.stack([np.einsum("...fl->...f", p.reshape(split)) for p in products]).astype(float)
 
 

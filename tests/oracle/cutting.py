@@ -7,25 +7,7 @@ from cnc_gym.cutting import CuttingForces, EdgeCoefficients
 
 
 def mechanistic_forces(engagement: EngagementMoments, coefficients: EdgeCoefficients, vb, radius: float) -> CuttingForces:
-    """Sum the per-point linear-edge forces over the engaged points (eq. 2.4-2.5).
-
-    Per engaged point, with h = f_z sin(phi) (eq. 2.4 in linear-edge form):
-    dF_t = (K_tc h + K_te) dz, dF_r = (K_rc h + K_re) dz, dF_a = (K_ac h + K_ae) dz, and on the
-    tool along the feed e_f and its normal e_n (Altintas's convention; the thesis's eq. 2.5
-    takes the reaction on the workpiece): dF_f = -dF_t cos(phi) - dF_r sin(phi),
-    dF_n = dF_t sin(phi) - dF_r cos(phi). Summed over the points these are linear in the
-    engagement moments S0 = sum 1, S_s = sum sin, S_c = sum cos, S_ss = sum sin^2,
-    S_sc = sum sin cos, which ``engage_points`` provides.
-
-    ``vb`` [m] broadcasts to (N, S), e.g. (N, 1) for one value per machine.
-
-    Flutes that differ (``engagement.flute_terms``, see contact.engagement_moments): flute j
-    cuts the chip h_j = (f_z + dc_j) sin(phi) (radial runout, Kline & DeVor 1983; Altintas
-    2012 sec. 2.4: dc_j = r_j - r_{j-1}) and rubs with the wear land VB + delta_j, so its
-    points add dF_t = (K_tc dc_j sin(phi) + mu_VB sigma_VB delta_j) dz,
-    dF_r = (K_rc dc_j sin(phi) + sigma_VB delta_j) dz, dF_a = K_ac dc_j sin(phi) dz; summed,
-    these are the flute-weighted moments sum_j dc_j S_.,j and sum_j delta_j S_.,j.
-    """
+    """0.1's ``cutting.mechanistic_forces``: eq. 2.4-2.5 summed over the engagement moments by numpy."""
     eng = engagement
     s0, s_s, s_c, s_ss, s_sc = eng.moments
     k_te, k_re, k_ae = coefficients.edge_terms(np.broadcast_to(np.asarray(vb, dtype=float), s0.shape))

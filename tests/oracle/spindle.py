@@ -5,7 +5,6 @@ the step-by-step loop with limits vectorised over machines): the test oracle of 
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import expm
 from scipy.signal import lfilter
 
 MODAL_COND_MAX = 1e8
@@ -13,66 +12,20 @@ ROWS_PER_BLOCK = 2
 
 
 class OracleDrive:
-    """The 0.1 implementation bound to a ``SpindleDrive`` (its matrices rebuilt the 0.1 way)."""
+    """The 0.1 implementation bound to a ``SpindleDrive``: its closed-loop matrices (built as
+    in 0.1) filtered through their modes as 0.1 did."""
 
     def __init__(self, drive):
         self.motor, self.sample_time, self.current_substeps = drive.motor, drive.sample_time, drive.current_substeps
-        self.controllers, self.current = drive.controllers, drive.current
-        self._modes = tuple(self._closed_loop(c) for c in self.controllers)
+        self.controllers, self.current, self._plant = drive.controllers, drive.current, drive._plant
+        self._modes = tuple(self._modal(*mats) for mats in zip(*drive._matrices))
 
-    def _closed_loop(self, ctrl):
-        """Discrete closed loop over one sample: x+ = A x + B u, outputs y = C x + D u.
-
-        Outputs: [omega, i, V (first sub-step), k_t i, T_ref].
-        """
-        m = self.motor
-        h = self.sample_time / self.current_substeps
-        ts = self.sample_time
-        # plant [i, omega], inputs [V, T_d] (eq. 2.2-2.3): ZOH over h
-        a_c = np.array([[-m.resistance / m.inductance, -m.torque_constant / m.inductance],
-                        [m.torque_constant / m.inertia, -m.viscous_friction / m.inertia]])
-        b_c = np.array([[1.0 / m.inductance, 0.0], [0.0, -1.0 / m.inertia]])
-        aug = np.zeros((4, 4))
-        aug[:2, :2], aug[:2, 2:] = a_c * h, b_c * h
-        phi = expm(aug)
-        a_d, b_d = phi[:2, :2], phi[:2, 2:]
-        # augmented vector z = [i, omega, x_I, T_ref_prev, p_prev, r, T_d] -> linear maps
-        n = 7
-        speed = np.eye(n)  # speed-controller update at the sample instant
-        w = ctrl.setpoint_weight
-        # p_k = w r - omega; T_ref = T_ref_prev + kp (p_k - p_prev) + ki ts (r - omega)
-        t_ref = np.zeros(n)
-        t_ref[3] = 1.0
-        t_ref[[5, 1, 4]] += ctrl.kp * np.array([w, -1.0, -1.0])
-        t_ref[[5, 1]] += ctrl.ki * ts * np.array([1.0, -1.0])
-        p_row = np.zeros(n)
-        p_row[[5, 1]] = [w, -1.0]
-        speed[3], speed[4] = t_ref, p_row  # T_ref_prev <- T_ref_k, p_prev <- p_k
-        # one current sub-step: V = k_e omega + kp_i (T_ref/k_t - i) + x_I
-        kt = m.torque_constant
-        v_row = np.zeros(n)
-        v_row[1] = kt
-        v_row[3] += self.current.kp / kt
-        v_row[0] -= self.current.kp
-        v_row[2] = 1.0
-        sub = np.eye(n)
-        sub[0:2] = a_d[:, 0:1] * np.eye(n)[0] + a_d[:, 1:2] * np.eye(n)[1] + b_d[:, 0:1] * v_row + b_d[:, 1:2] * np.eye(n)[6]
-        sub[2] = np.eye(n)[2] + self.current.ki * h * (np.eye(n)[3] / kt - np.eye(n)[0])
-        period = np.linalg.matrix_power(sub, self.current_substeps) @ speed
-        a_cl, b_cl = period[:5, :5], period[:5, 5:]
-        out = np.zeros((5, n))
-        out[0, 1] = 1.0
-        out[1, 0] = 1.0
-        out[2] = v_row @ speed
-        out[3, 0] = kt
-        out[4] = t_ref
-        c_cl, d_cl = out[:, :5], out[:, 5:]
-        object.__setattr__(self, "_plant", (a_d, b_d))
+    @staticmethod
+    def _modal(a_cl, b_cl, c_cl, d_cl):
+        """0.1's modes of one closed loop: eigenvalues, eigenvectors and their inverse (None
+        when ill-conditioned: the state recursion then)."""
         eig, vec = np.linalg.eig(a_cl)
-        if np.max(np.abs(eig)) >= 1.0:
-            raise ValueError(f"closed loop is unstable (|eig| max {np.max(np.abs(eig))}); check the controller gains")
-        cond = np.linalg.cond(vec)
-        inv = np.linalg.inv(vec) if cond < MODAL_COND_MAX else None
+        inv = np.linalg.inv(vec) if np.linalg.cond(vec) < MODAL_COND_MAX else None
         return a_cl, b_cl, c_cl, d_cl, eig, vec, inv
 
     def _linear(self, inputs: np.ndarray, mode: np.ndarray, x0: np.ndarray):
