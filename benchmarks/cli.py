@@ -1,6 +1,7 @@
 """The ``cnc-gym`` command.
 
     cnc-gym benchmark [options]   the SOH-method benchmark (benchmarks/soh.py; --help)
+    cnc-gym dataset [options]     a Parquet release of simulated tool lives (cnc_gym/datasets/release.py; --help)
     cnc-gym demo [options]        the main demo (cnc_gym/demo.py)
 """
 
@@ -8,7 +9,7 @@ from __future__ import annotations
 
 import sys
 
-COMMANDS = ("benchmark", "demo")
+COMMANDS = ("benchmark", "dataset", "demo")
 
 
 def main(argv=None) -> int:
@@ -21,6 +22,11 @@ def main(argv=None) -> int:
         from benchmarks.soh import main as benchmark
 
         benchmark(rest)
+        return 0
+    if command == "dataset":
+        from cnc_gym.datasets.release import main as dataset
+
+        dataset(rest)
         return 0
     if command == "demo":
         from cnc_gym.demo import main as demo

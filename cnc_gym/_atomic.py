@@ -7,6 +7,10 @@ import tempfile
 from pathlib import Path
 from typing import Callable
 
+#: Names of the temporary files (a writer killed before its rename leaves one behind; a
+#: resuming writer, e.g. ``cnc_gym.datasets.generate``, removes them).
+TEMP_PREFIX = ".tmp-"
+
 
 def atomic_write(path: str | Path, write: Callable, check: Callable[[Path], None] | None = None) -> Path:
     """``write(handle)`` (a binary file) into a temporary file beside ``path``, then
@@ -15,7 +19,7 @@ def atomic_write(path: str | Path, write: Callable, check: Callable[[Path], None
     gets the usual permissions (0666 less the umask)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=path.suffix, dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=TEMP_PREFIX, suffix=path.suffix, dir=path.parent)
     try:
         umask = os.umask(0)
         os.umask(umask)

@@ -48,7 +48,7 @@ _COLUMNS = ("case", "run", "VB", "time", "DOC", "feed", "material")
 
 def project_root() -> Path:
     """The folder that holds the ``cnc_gym`` package."""
-    return Path(__file__).resolve().parent.parent
+    return Path(__file__).resolve().parents[2]
 
 
 def nasa_data_dir() -> Path:
