@@ -294,3 +294,22 @@ def test_cli_dataset_command(tmp_path, capsys):
     assert "2 lives simulated" in capsys.readouterr().out
     data = datasets.load(out)
     assert data.manifest["spec"]["tools"] == 2 and len(data.test_labels) == 1
+
+
+def test_readme_snippet_plots_a_release(small, tmp_path, monkeypatch):
+    """README's "Datasets" snippet, as written there, on a release at data/shop-v1."""
+    pytest.importorskip("matplotlib")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    text = (ROOT / "README.md").read_text().split("## Datasets", 1)[1]
+    code = text.split("```python\n", 1)[1].split("```", 1)[0]
+    assert 'pd.read_parquet("data/shop-v1/train/passes.parquet")' in code
+    out, _ = small
+    (tmp_path / "data").mkdir()
+    (tmp_path / "data" / "shop-v1").symlink_to(out)
+    (tmp_path / "docs" / "figures").mkdir(parents=True)
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, "README.md", "exec"), {})
+    png = tmp_path / "docs" / "figures" / "dataset_vb.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
