@@ -142,10 +142,29 @@ def _profile(d):
             "≤ 1.5 ms a step (issue 12)")
 
 
+def _zoo(d):
+    runs = d["runs"]
+    base = d["baseline_rl_zoo3_defaults"]["torch_default_threads"]
+    cells = "; ".join(f"{name} {r['fps']:.0f} fps, mean episode reward {r['first_mean_reward']:.1f} → {r['final_mean_reward']:.1f}"
+                      for name, r in sorted(runs.items()))
+    return (f"`python -m benchmarks.zoo`: rl-zoo3 with `cnc_gym/hyperparams/*.yml`, {d['timesteps']} steps each",
+            f"{cells}; rl-zoo3's defaults (ppo, CNCMill-v0) {base['fps']:.0f} fps", "")
+
+
+def _dataset_backends(d):
+    local, ray = d["local"], d["ray"]
+    same = "byte-identical" if d["identical_files"] else "NOT identical"
+    return (f"`python -m benchmarks.dataset_backends`: `cnc-gym dataset`, {d['tool_lives']} lives "
+            f"({', '.join(d['spec']['scenarios'].split(','))}, {d['spec']['track']})",
+            f"local 1 process {local['wall_s']:.0f} s ({local['lives_per_s']:.2f} lives/s); Ray {d['workers']} workers "
+            f"{ray['wall_s']:.0f} s incl. {ray['cluster_start_s']:.0f} s cluster start (**{d['speedup']:.2f}×**, "
+            f"{d['speedup_without_start']:.2f}× without the start); files {same}", "")
+
+
 ROWS = (("kinematics.json", _kinematics), ("cutting.json", _cutting), ("wear_calibration.json", _wear),
         ("simulator.json", _simulator), ("throughput.json", _throughput), ("realism.json", _realism),
         ("maintenance.json", _maintenance), ("soh.json", _soh), ("rl_training.json", _rl), ("soak.json", _soak),
-        ("profile.json", _profile))
+        ("profile.json", _profile), ("zoo.json", _zoo), ("dataset_backends.json", _dataset_backends))
 
 
 def table(directory: Path = RESULTS_DIR) -> str:
