@@ -524,6 +524,18 @@ class RLAgent:
         atomic_write(directory / META_FILE, lambda handle: handle.write(text))
         return directory
 
+    def __reduce__(self):
+        """Pickled in the ``save`` format (the model without its training env and buffers), so
+        an agent can go to and from worker processes (Ray tasks) any number of times; pickled
+        as it is, an SB3 model drags its training env along, whose ``VecNormalize`` cannot be
+        pickled a second time. A copy predicts exactly what the agent does."""
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as folder:
+            self.save(folder)
+            files = {path.name: path.read_bytes() for path in Path(folder).iterdir()}
+        return _agent_from_files, (files,)
+
     def _write_model(self, handle) -> None:
         self.model.save(handle, exclude=list(UNSAVED_TRAINING_STATE))
 
@@ -632,3 +644,13 @@ def _run_episodes(agent: RLAgent, venv: VecEnv, n_episodes: int) -> tuple[list[f
                 counts[i] += 1
                 returns[i], lengths[i] = 0.0, 0
     return episode_rewards, episode_lengths, errors
+
+
+def _agent_from_files(files: dict[str, bytes]) -> RLAgent:
+    """The agent of ``RLAgent.save``'s files (``RLAgent.__reduce__``'s unpickler)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as folder:
+        for name, data in files.items():
+            (Path(folder) / name).write_bytes(data)
+        return RLAgent.load(folder)

@@ -55,7 +55,7 @@ def main(argv=None) -> dict:
     lives = args.tools * len(args.scenarios.split(","))
     passes = manifest["rows"]["train/passes.parquet"]
     result = {
-        "machine": machine_info(), "ray": ray.__version__, "spec": spec, "tool_lives": lives,
+        "machine": machine_info(), "ray_version": ray.__version__, "spec": spec, "tool_lives": lives,
         "train_rows": passes, "workers": args.workers,
         "local": {"wall_s": local_s, "lives_per_s": lives / local_s},
         "ray": {"wall_s": ray_s, "cluster_start_s": up_s, "lives_per_s": lives / ray_s},

@@ -2,6 +2,7 @@
 on two tracks.
 
     cnc-gym benchmark [--quick] [--time-budget SECONDS] [--seeds 5] [--tracks clean,shop]
+                      [--backend local|ray [--address ADDRESS] [--workers N]]
     python -m benchmarks.soh   (the same)
 
 **Tracks** (``TRACKS``): ``clean`` -- cnc-gym 0.1's physics (``realism="clean"``: tools differ
@@ -52,6 +53,14 @@ less its 90 % half-interval, is at or below a threshold tuned on the training to
 values), ``breaks``, ``scrap``, ``unused_life``. The learned estimators' thresholds are tuned
 on their own training tools (in-sample: optimistic).
 
+**Backends** (``cnc_gym.backends``): the independent work of a track -- the tool lives, each
+seed's training, each (seed, test scenario, method or policy) evaluation, each nuisance of the
+robustness profile -- is a set of pieces that run in this process (``--backend local``, the
+default) or as Ray tasks (``--backend ray``: a local Ray cluster of ``--workers`` CPUs, every
+CPU by default, or the existing cluster at ``--address``; every node needs cnc-gym installed,
+and ``--cache`` is a path on each node). The numbers are the same on either; ``soh.json``
+records which ran.
+
 Results: ``benchmarks/results/soh.json`` (``{"config", "tracks": {"clean": T, "shop": T},
 "targets"}``, T with ``estimation``, ``maintenance``, ``robustness``), ``soh.md``; figures
 ``docs/figures/soh_<track>.png`` (each method's SOH with its 90 % band against the truth, one
@@ -73,6 +82,7 @@ from agents.episodes import ReplayMaintenanceEnv, ToolLife, ToolSet, record_tool
 from benchmarks._io import RESULTS_DIR, machine_info, replace_between_markers, write_json
 from cnc_gym import metrics
 from cnc_gym._atomic import atomic_write
+from cnc_gym.backends import BACKENDS, LocalBackend, get_backend
 from cnc_gym.realism import EFFECTS, Realism, get_realism
 from cnc_gym.scenarios import get_scenario
 
@@ -149,7 +159,7 @@ class BenchmarkConfig:
     robustness_scenario: str = "steel-slot"
     methods: tuple[str, ...] = METHODS
     tracks: tuple[TrackSpec, ...] = TRACKS
-    time_budget: float | None = None  # s: seeds not started within it are skipped (reported)
+    time_budget: float | None = None  # s: seeds whose training did not start within it are skipped (reported)
     cache: str | None = None  # folder for recorded tool lives (reused when present)
 
     def __post_init__(self) -> None:
@@ -350,28 +360,35 @@ def oracle_decider():
 
 # --------------------------------------------------------------------------- methods
 
+#: Methods trained per seed on the training tools; the others are the same for every seed.
+LEARNED = ("supervised", "ppo")
+
+
+def make_estimator(name: str, config: BenchmarkConfig, train: ToolSet | None = None, seed: int = 0):
+    """Method ``name``'s estimator (a learned one trained on ``train`` with ``seed``)."""
+    if name == "taylor_prior":
+        return TaylorPrior()
+    if name == "clairvoyant":
+        return ClairvoyantEKF()
+    if name == "ekf_v1":
+        return WearEKF.v1()
+    if name == "ekf":
+        return WearEKF()
+    if name == "supervised":
+        from agents.supervised import fit
+
+        return fit(train, seed=seed, epochs=config.supervised_epochs,
+                   calibration_tools=config.supervised_calibration_tools)
+    if name == "ppo":
+        from agents.rl import train as train_rl
+
+        return train_rl(train, task="estimation", algo="ppo", total_timesteps=config.ppo_timesteps, seed=seed)
+    raise ValueError(f"method must be one of {', '.join(METHODS)}, got {name!r}")
+
+
 def make_estimators(config: BenchmarkConfig, train: ToolSet, seed: int) -> dict:
     """The seed's estimators (learned ones trained on ``train``), by method name."""
-    out = {}
-    for name in config.methods:
-        if name == "taylor_prior":
-            out[name] = TaylorPrior()
-        elif name == "clairvoyant":
-            out[name] = ClairvoyantEKF()
-        elif name == "ekf_v1":
-            out[name] = WearEKF.v1()
-        elif name == "ekf":
-            out[name] = WearEKF()
-        elif name == "supervised":
-            from agents.supervised import fit
-
-            out[name] = fit(train, seed=seed, epochs=config.supervised_epochs,
-                            calibration_tools=config.supervised_calibration_tools)
-        elif name == "ppo":
-            from agents.rl import train as train_rl
-
-            out[name] = train_rl(train, task="estimation", algo="ppo", total_timesteps=config.ppo_timesteps, seed=seed)
-    return out
+    return {name: make_estimator(name, config, train, seed) for name in config.methods}
 
 
 def rl_decider(agent):
@@ -419,7 +436,7 @@ def shift_summary(shifts: list[dict], oracle_shifts: list[dict]) -> dict:
             "return": float(np.mean([s["return"] for s in shifts]))}
 
 
-# --------------------------------------------------------------------------- the run
+# --------------------------------------------------------------------------- aggregation
 
 def _aggregate(per_seed: list[dict]) -> dict:
     """{metric: {"mean", "std"}} over seeds; None where a method has no such number, or where
@@ -444,73 +461,218 @@ def gap_closed(prior: float, method: float, clairvoyant: float) -> float | None:
     return None if not gap > 0 else float((prior - method) / gap)
 
 
-def run_track(spec: TrackSpec, config: BenchmarkConfig, progress: bool = True, start: float | None = None) -> dict:
-    """One track of the benchmark (module docstring): its results dict ``T``."""
+# --------------------------------------------------------------------------- the pieces
+# run_track's independent work, each piece a module-level function of its arguments only (its
+# seeds among them), so that a backend (cnc_gym.backends) runs it in this process or as a Ray
+# task with the same result; _gather puts the results back in index order.
+
+def _context(scenario: str, realism: Realism) -> EstimatorContext:
+    return EstimatorContext.from_scenario(get_scenario(scenario), realism)
+
+
+def training_tracks(estimator, train_by_scenario: dict, realism: Realism) -> dict:
+    """{scenario: {tool index: Track}}: ``estimator`` replayed over the training tools."""
+    out = {}
+    for sc, tools in train_by_scenario.items():
+        context = _context(sc, realism)
+        out[sc] = {k: track(estimator, context, t) for k, t in enumerate(tools)}
+    return out
+
+
+@dataclass
+class SeedModels:
+    """One seed's trained methods: its estimators (by method), its maintenance agents (by
+    policy), each estimator's tuned SOH threshold (all but the clairvoyant's) and the fixed
+    interval's tuned share of the nominal life."""
+
+    estimators: dict
+    agents: dict
+    thresholds: dict
+    share: float
+
+
+def train_seed(config: BenchmarkConfig, realism: Realism, train_by_scenario: dict, fixed_tracks: dict, seed: int,
+               deadline: float | None = None) -> SeedModels | None:
+    """Seed ``seed``'s training: its estimators (the learned ones trained on the training
+    tools), the PPO maintenance agent, and the thresholds and the interval tuned on the
+    training tools (``fixed_tracks``: the untrained estimators' tracks of them, the same for
+    every seed). ``None`` (skipped) if it starts after ``deadline`` (a ``time.time()``)."""
+    if deadline is not None and time.time() > deadline:
+        return None
+    train = ToolSet([t for ts in train_by_scenario.values() for t in ts])
+    estimators = make_estimators(config, train, seed)
+    agents = {}
+    if "ppo" in config.methods:
+        from agents.rl import train as train_rl
+
+        agents["ppo_maintenance"] = train_rl(train, task="maintenance", algo="ppo",
+                                             total_timesteps=config.ppo_maintenance_timesteps, seed=seed)
+    thresholds = {}
+    for name, est in estimators.items():
+        if name == "clairvoyant":
+            continue  # a reference, not a policy's estimator
+        tracks = fixed_tracks[name] if name in fixed_tracks else training_tracks(est, train_by_scenario, realism)
+        thresholds[name] = tune_threshold(tracks, train_by_scenario, config, seed)
+    contexts = {sc: _context(sc, realism) for sc in train_by_scenario}
+    share = tune_interval(train_by_scenario, contexts, config, seed)
+    return SeedModels(estimators, agents, thresholds, share)
+
+
+@dataclass
+class Evaluation:
+    """One method or maintenance policy on one (seed, test scenario) cell: the estimator's
+    tracks of the cell's test tools (by tool index) and its metrics row, and the policy's
+    replayed shifts (``None`` where there is no estimator or no policy)."""
+
+    tracks: dict | None = None
+    row: dict | None = None
+    shifts: list | None = None
+
+
+def _decider_factory(kind: str, value, tracks: dict | None, tools: ToolSet, context: EstimatorContext):
+    """A maker of a fresh ``decide`` per shift for ``evaluate``'s ``policy`` = (kind, value):
+    ``("oracle", None)``, ``("interval", share of the nominal life)``, ``("threshold", SOH
+    threshold)`` (on the piece's estimator's tracks) or ``("agent", trained maintenance agent)``."""
+    if kind == "oracle":
+        return oracle_decider
+    if kind == "interval":
+        passes = value * nominal_life_passes(context, tools[0])
+        return lambda: interval_decider(passes)
+    if kind == "threshold":
+        return lambda: threshold_decider(tracks, value)
+    if kind == "agent":
+        return lambda: rl_decider(value)
+    raise ValueError(f"policy kind must be one of 'oracle', 'interval', 'threshold', 'agent', got {kind!r}")
+
+
+def evaluate(estimator, policy: tuple | None, tools: ToolSet, scenario: str, realism: Realism, config: BenchmarkConfig,
+             seed: int) -> Evaluation:
+    """``estimator`` (or ``None``) replayed over one (seed, test scenario) cell's tools -- its
+    tracks and metrics row (``gap_closed`` is added by run_track) -- and ``policy`` ((kind,
+    value), ``_decider_factory``; or ``None``) on the seed's ``config.shifts`` replayed shifts."""
+    context = _context(scenario, realism)
+    out = Evaluation()
+    if estimator is not None:
+        out.tracks = {k: track(estimator, context, t) for k, t in enumerate(tools)}
+        out.row = _mean_over_tools([tool_metrics(out.tracks[k], t) for k, t in enumerate(tools)])
+    if policy is not None:
+        make = _decider_factory(*policy, out.tracks, tools, context)
+        out.shifts = [run_shift(tools, make(), TEST_SEED + 100 * seed + j, config.shift_passes)
+                      for j in range(config.shifts)]
+    return out
+
+
+def _cell_pieces(models: SeedModels) -> list[tuple[str, object, tuple | None]]:
+    """(name, estimator, policy) of a seed's evaluations of a cell, in the results' order: the
+    oracle, the fixed interval, each method (with its threshold policy, but the clairvoyant),
+    each maintenance agent."""
+    pieces = [("oracle", None, ("oracle", None)), ("fixed_interval", None, ("interval", models.share))]
+    pieces += [(name, est, ("threshold", models.thresholds[name]) if name in models.thresholds else None)
+               for name, est in models.estimators.items()]
+    pieces += [(name, None, ("agent", agent)) for name, agent in models.agents.items()]
+    return pieces
+
+
+def robustness_row(index: int, estimators: dict, config: BenchmarkConfig, knowledge: Realism,
+                   progress: bool = False) -> dict:
+    """{method: {"vb_rmse_um", "coverage_90"}} with nuisance ``EFFECTS[index]`` alone at
+    ``ROBUSTNESS_FACTOR`` x its spread (``robustness_profile``)."""
+    sc = config.robustness_scenario
+    context = _context(sc, knowledge)
+    realism = Realism().only(EFFECTS[index], ROBUSTNESS_FACTOR)
+    tools = _tools(sc, config.robustness_tools, tool_seed(ROBUST_SEED, sc, index), config.cache, progress, realism)
+    out = {}
+    for name, est in estimators.items():
+        mean = _mean_over_tools([tool_metrics(track(est, context, t), t) for t in tools])
+        out[name] = {key: mean[key] for key in ("vb_rmse_um", "coverage_90")}
+    return out
+
+
+def _gather(backend: LocalBackend, fn, items: list[tuple], desc: str, progress: bool) -> list:
+    """``[fn(*item) for item in items]``: the pieces run on ``backend`` (finishing in any
+    order), the results put back in index order."""
     from tqdm import tqdm
 
-    start = time.perf_counter() if start is None else start
-    track_start = time.perf_counter()
-    realism = get_realism(spec.realism)
-    train_by_scenario = {sc: _tools(sc, config.train_tools, tool_seed(TRAIN_SEED, sc), config.cache, progress, realism)
-                         for sc in spec.train_scenarios}
-    train = ToolSet([t for ts in train_by_scenario.values() for t in ts])
-    contexts = {sc: EstimatorContext.from_scenario(get_scenario(sc), realism) for sc in spec.test_scenarios}
+    out = [None] * len(items)
+    for i, result in tqdm(backend.map_unordered(fn, items), total=len(items), desc=desc, disable=not progress):
+        out[i] = result
+    return out
+
+
+# --------------------------------------------------------------------------- the run
+
+def _collect(cells: list[tuple], models: dict, evaluations: dict, test_tools: dict) -> tuple[dict, dict, dict]:
+    """(estimation, maintenance, examples) of the evaluated cells, in (seed, scenario, method)
+    order: per method and scenario the seeds' metrics rows (with ``gap_closed``, from the
+    prior's and the clairvoyant's rows), per policy and scenario the seeds' shift summaries
+    (against the oracle's shifts), and seed 0's example tracks."""
     estimation: dict = {}
     maintenance: dict = {}
     examples: dict = {}
-    completed, skipped = [], []
-    fixed_tracks: dict = {}  # each estimator's tracks of the training tools (untrained ones: computed once)
-    robust_estimators = None
-    for seed in tqdm(range(config.seeds), desc=f"{spec.name} seeds", disable=not progress):
-        if config.time_budget is not None and time.perf_counter() - start > config.time_budget:
-            skipped.append(seed)
+    for seed, sc in cells:
+        if seed not in models:
             continue
-        estimators = make_estimators(config, train, seed)
+        methods = models[seed].estimators
+        cell = {name: evaluations[seed, sc, name] for name, _, _ in _cell_pieces(models[seed])}
+        rows = {name: cell[name].row for name in methods}
+        prior, clair = rows.get("taylor_prior"), rows.get("clairvoyant")
+        for name, row in rows.items():
+            row["gap_closed"] = (gap_closed(prior["vb_rmse_um"], row["vb_rmse_um"], clair["vb_rmse_um"])
+                                 if prior is not None and clair is not None else None)
+            estimation.setdefault(name, {}).setdefault(sc, []).append(row)
         if seed == 0:
-            robust_estimators = estimators
-        policies = {}
-        if "ppo" in config.methods:
-            from agents.rl import train as train_rl
+            examples[sc] = (test_tools[seed, sc][0], {name: cell[name].tracks[0] for name in methods})
+        oracle = cell["oracle"].shifts
+        for name, ev in cell.items():
+            if ev.shifts is not None:
+                policy = f"threshold_{name}" if name in methods else name
+                maintenance.setdefault(policy, {}).setdefault(sc, []).append(shift_summary(ev.shifts, oracle))
+    return estimation, maintenance, examples
 
-            policies["ppo_maintenance"] = train_rl(train, task="maintenance", algo="ppo",
-                                                   total_timesteps=config.ppo_maintenance_timesteps, seed=seed)
-        thresholds = {}
-        for name, est in estimators.items():
-            if name == "clairvoyant":
-                continue  # a reference, not a policy's estimator
-            learned = name in ("supervised", "ppo")  # retrained per seed; the others' tracks are kept
-            if learned or name not in fixed_tracks:
-                fixed_tracks[name] = {sc: {k: track(est, contexts[sc], t) for k, t in enumerate(ts)}
-                                      for sc, ts in train_by_scenario.items()}
-            thresholds[name] = tune_threshold(fixed_tracks[name], train_by_scenario, config, seed)
-        share = tune_interval(train_by_scenario, contexts, config, seed)
-        for sc in spec.test_scenarios:
-            tools = _tools(sc, config.test_tools, tool_seed(TEST_SEED, sc, seed), config.cache, progress, realism)
-            tracks, rows = {}, {}
-            for name, est in estimators.items():
-                tracks[name] = {k: track(est, contexts[sc], t) for k, t in enumerate(tools)}
-                rows[name] = _mean_over_tools([tool_metrics(tracks[name][k], t) for k, t in enumerate(tools)])
-            prior, clair = rows.get("taylor_prior"), rows.get("clairvoyant")
-            for name, row in rows.items():
-                row["gap_closed"] = (gap_closed(prior["vb_rmse_um"], row["vb_rmse_um"], clair["vb_rmse_um"])
-                                     if prior is not None and clair is not None else None)
-                estimation.setdefault(name, {}).setdefault(sc, []).append(row)
-            if seed == 0:
-                examples[sc] = (tools[0], {name: tracks[name][0] for name in tracks})
-            shift_seeds = [TEST_SEED + 100 * seed + j for j in range(config.shifts)]
-            oracle = [run_shift(tools, oracle_decider(), s, config.shift_passes) for s in shift_seeds]
-            life = nominal_life_passes(contexts[sc], tools[0])
-            deciders = {"oracle": None, "fixed_interval": lambda: interval_decider(share * life)}
-            for name in thresholds:
-                deciders[f"threshold_{name}"] = (lambda n=name: threshold_decider(tracks[n], thresholds[n]))
-            for name, agent in policies.items():
-                deciders[name] = (lambda a=agent: rl_decider(a))
-            for name, make in deciders.items():
-                shifts = oracle if make is None else [run_shift(tools, make(), s, config.shift_passes) for s in shift_seeds]
-                maintenance.setdefault(name, {}).setdefault(sc, []).append(shift_summary(shifts, oracle))
-        completed.append(seed)
+
+def run_track(spec: TrackSpec, config: BenchmarkConfig, progress: bool = True, deadline: float | None = None,
+              backend: LocalBackend | None = None) -> dict:
+    """One track of the benchmark (module docstring): its results dict ``T``.
+
+    Its pieces run on ``backend`` (``cnc_gym.backends``; default: in this process), stage by
+    stage: the tool lives (the training tools per training scenario, the test tools per
+    (seed, test scenario)); the untrained estimators' tracks of the training tools; each
+    seed's training (skipped if it starts after ``deadline``, a ``time.time()``); each (seed,
+    test scenario, method or policy) evaluation; each nuisance of the robustness profile.
+    Then ``gap_closed`` (the prior's and the clairvoyant's rows) and the maintenance summaries
+    (the oracle's shifts) are put together here."""
+    backend = LocalBackend() if backend is None else backend
+    track_start = time.perf_counter()
+    realism = get_realism(spec.realism)
+    seeds = list(range(config.seeds))
+    cells = [(seed, sc) for seed in seeds for sc in spec.test_scenarios]
+    recordings = [(sc, config.train_tools, tool_seed(TRAIN_SEED, sc)) for sc in spec.train_scenarios]
+    recordings += [(sc, config.test_tools, tool_seed(TEST_SEED, sc, seed)) for seed, sc in cells]
+    lives = _gather(backend, _tools, [(sc, n, s, config.cache, progress, realism) for sc, n, s in recordings],
+                    f"{spec.name} tool lives", progress)
+    train_by_scenario = dict(zip(spec.train_scenarios, lives))
+    test_tools = dict(zip(cells, lives[len(spec.train_scenarios):]))
+
+    fixed = [name for name in config.methods if name not in LEARNED and name != "clairvoyant"]
+    items = [(make_estimator(name, config), train_by_scenario, realism) for name in fixed]
+    fixed_tracks = dict(zip(fixed, _gather(backend, training_tracks, items, f"{spec.name} training tracks", progress)))
+    trained = _gather(backend, train_seed, [(config, realism, train_by_scenario, fixed_tracks, seed, deadline)
+                                            for seed in seeds], f"{spec.name} seeds", progress)
+    models = {seed: m for seed, m in zip(seeds, trained) if m is not None}
+
+    labels, items = [], []
+    for seed, sc in cells:
+        if seed in models:
+            for name, est, policy in _cell_pieces(models[seed]):
+                labels.append((seed, sc, name))
+                items.append((est, policy, test_tools[seed, sc], sc, realism, config, seed))
+    evaluations = dict(zip(labels, _gather(backend, evaluate, items, f"{spec.name} evaluations", progress)))
+
+    estimation, maintenance, examples = _collect(cells, models, evaluations, test_tools)
+    completed = list(models)
     out = {
-        "realism": realism.name, "seeds_completed": completed, "seeds_skipped": skipped,
+        "realism": realism.name, "seeds_completed": completed,
+        "seeds_skipped": [seed for seed in seeds if seed not in models],
         "splits": {"train_scenarios": list(spec.train_scenarios), "held_out_scenarios": list(spec.held_out_scenarios),
                    "train_seeds": {sc: tool_seed(TRAIN_SEED, sc) for sc in spec.train_scenarios},
                    "test_seeds": {sc: [tool_seed(TEST_SEED, sc, k) for k in completed] for sc in spec.test_scenarios},
@@ -518,37 +680,36 @@ def run_track(spec: TrackSpec, config: BenchmarkConfig, progress: bool = True, s
         "estimation": {m: {sc: _aggregate(v) for sc, v in per.items()} for m, per in estimation.items()},
         "maintenance": {m: {sc: _aggregate(v) for sc, v in per.items()} for m, per in maintenance.items()},
     }
-    if spec.robustness and robust_estimators is not None:
-        out["robustness"] = robustness_profile(robust_estimators, config, realism, progress)
+    if spec.robustness and 0 in models:
+        out["robustness"] = robustness_profile(models[0].estimators, config, realism, progress, backend)
     out["wall_time_s"] = time.perf_counter() - track_start
     out["_examples"] = examples
     return out
 
 
-def robustness_profile(estimators: dict, config: BenchmarkConfig, knowledge: Realism, progress: bool = False) -> dict:
+def robustness_profile(estimators: dict, config: BenchmarkConfig, knowledge: Realism, progress: bool = False,
+                       backend: LocalBackend | None = None) -> dict:
     """{nuisance: {method: {"vb_rmse_um", "coverage_90"}}}: each nuisance of ``EFFECTS`` alone
     at ``ROBUSTNESS_FACTOR`` x its spread on ``config.robustness_tools`` lives of
     ``config.robustness_scenario``; the estimators keep the track's knowledge (``knowledge``:
-    the published spreads, not the doubled one)."""
-    sc = config.robustness_scenario
-    context = EstimatorContext.from_scenario(get_scenario(sc), knowledge)
-    out = {}
-    for i, effect in enumerate(EFFECTS):
-        realism = Realism().only(effect, ROBUSTNESS_FACTOR)
-        tools = _tools(sc, config.robustness_tools, tool_seed(ROBUST_SEED, sc, i), config.cache, progress, realism)
-        out[effect] = {}
-        for name, est in estimators.items():
-            mean = _mean_over_tools([tool_metrics(track(est, context, t), t) for t in tools])
-            out[effect][name] = {key: mean[key] for key in ("vb_rmse_um", "coverage_90")}
-    return out
+    the published spreads, not the doubled one). One piece per nuisance on ``backend``."""
+    backend = LocalBackend() if backend is None else backend
+    items = [(i, estimators, config, knowledge, progress) for i in range(len(EFFECTS))]
+    return dict(zip(EFFECTS, _gather(backend, robustness_row, items, "robustness", progress)))
 
 
-def run(config: BenchmarkConfig = BenchmarkConfig(), progress: bool = True) -> dict:
-    """Run the benchmark's tracks (module docstring); returns the results dict written to soh.json."""
+def run(config: BenchmarkConfig = BenchmarkConfig(), progress: bool = True, backend: str = "local",
+        address: str | None = None, workers: int | None = None) -> dict:
+    """Run the benchmark's tracks (module docstring); returns the results dict written to soh.json.
+
+    ``backend`` (``cnc_gym.backends.BACKENDS``), ``address`` and ``workers`` say where the
+    pieces run (``get_backend``); the numbers do not depend on it, the results record it."""
     start = time.perf_counter()
-    tracks = {spec.name: run_track(spec, config, progress, start) for spec in config.tracks}
-    results = {"config": _config_dict(config), "machine": machine_info(), "wall_time_s": time.perf_counter() - start,
-               "tracks": tracks}
+    deadline = None if config.time_budget is None else time.time() + config.time_budget
+    with get_backend(backend, address, workers) as pieces:
+        tracks = {spec.name: run_track(spec, config, progress, deadline, pieces) for spec in config.tracks}
+    results = {"config": _config_dict(config), "machine": machine_info(), "backend": pieces.name,
+               "wall_time_s": time.perf_counter() - start, "tracks": tracks}
     results["targets"] = targets(results)
     return results
 
@@ -762,7 +923,17 @@ def main(argv=None) -> dict:
     parser.add_argument("--cache", default=None, help="folder to keep recorded tool lives in")
     parser.add_argument("--out", default=str(RESULTS_DIR), help="results folder")
     parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--backend", choices=BACKENDS, default="local",
+                        help="where the pieces run: this process, or Ray tasks (pip install \"cnc-gym[ray]\")")
+    parser.add_argument("--address", default=None,
+                        help="an existing Ray cluster to join ('auto', 'ray://head:10001'); --backend ray only")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="CPUs of the local Ray cluster started without --address; --backend ray only")
     args = parser.parse_args(argv)
+    if args.backend != "ray":
+        for flag, value in (("--address", args.address), ("--workers", args.workers)):
+            if value is not None:
+                parser.error(f"{flag} is only for --backend ray; got {flag} {value} with --backend {args.backend}")
     config = QUICK if args.quick else BenchmarkConfig()
     changes = {}
     if args.seeds is not None:
@@ -781,7 +952,8 @@ def main(argv=None) -> dict:
     if args.cache:
         changes["cache"] = args.cache
     config = replace(config, **changes)
-    results = run(config, progress=not args.no_progress)
+    results = run(config, progress=not args.no_progress, backend=args.backend, address=args.address,
+                  workers=args.workers)
     write(results, Path(args.out))
     print(markdown(results))
     print(f"wall time {results['wall_time_s']:.0f} s; targets: {results['targets']}")

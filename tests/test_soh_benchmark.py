@@ -164,8 +164,8 @@ def test_cli_passes_its_options_to_the_benchmark(monkeypatch, tmp_path):
 
     seen = {}
 
-    def fake_run(config, progress=True):
-        seen["config"], seen["progress"] = config, progress
+    def fake_run(config, progress=True, **where):
+        seen["config"], seen["progress"], seen["where"] = config, progress, where
         return {"config": {}, "tracks": {}, "wall_time_s": 0.0, "targets": {}}
 
     monkeypatch.setattr(soh, "run", fake_run)
@@ -176,6 +176,7 @@ def test_cli_passes_its_options_to_the_benchmark(monkeypatch, tmp_path):
                                                                                        soh.QUICK.train_tools)
     assert [t.name for t in config.tracks] == ["shop"]
     assert seen["progress"] is False and (tmp_path / "soh.json").exists()
+    assert seen["where"] == {"backend": "local", "address": None, "workers": None}
     assert cli.main(["nonsense"]) == 2 and cli.main([]) == 0
 
 

@@ -2,6 +2,7 @@
 registered cnc-gym envs with accepted env_kwargs and algorithm / policy pairs SB3 builds, and
 ``python -m rl_zoo3.train`` (ppo, ppo_lstm, dqn) and ``python -m rl_zoo3.enjoy`` run on them."""
 
+import importlib.util
 import os
 import subprocess
 import sys
@@ -10,12 +11,14 @@ from pathlib import Path
 import gymnasium as gym
 import pytest
 
-pytest.importorskip("rl_zoo3")
-pytest.importorskip("sb3_contrib")
+# not imported here: importing rl_zoo3 replaces gymnasium's TimeLimit in the whole process
+# (rl_zoo3.gym_patches), which would change every other test module's envs (see zoo_algos)
+for _name in ("rl_zoo3", "sb3_contrib"):
+    if importlib.util.find_spec(_name) is None:
+        pytest.skip(f"{_name} is not installed (the [zoo] extra)", allow_module_level=True)
 yaml = pytest.importorskip("yaml")
 
 import torch  # noqa: E402
-from rl_zoo3 import ALGOS  # noqa: E402
 from stable_baselines3.common.vec_env import DummyVecEnv  # noqa: E402
 
 import cnc_gym  # noqa: E402,F401  (registers the envs)
@@ -33,6 +36,28 @@ RUNS = {
     "dqn": ("CNCMillMaintenance-v0", ["learning_starts:32"]),  # 32 gradient steps
 }
 STEPS = 64
+
+
+@pytest.fixture
+def zoo_algos():
+    """rl_zoo3's ALGOS. Importing rl_zoo3 swaps gymnasium's TimeLimit for its PatchedTimeLimit
+    (which adds info["TimeLimit.truncated"]) process-wide; gymnasium's own is put back after
+    each test (the patch is applied once, at the first import), so the other tests see the
+    envs users get without rl-zoo3."""
+    import gymnasium.envs.registration as registration
+    import gymnasium.wrappers as wrappers
+    import gymnasium.wrappers.common as common
+
+    modules = (wrappers, common, registration)
+    saved = [module.__dict__.get("TimeLimit") for module in modules]  # registration has none of its own
+    from rl_zoo3 import ALGOS
+
+    yield ALGOS
+    for module, value in zip(modules, saved):
+        if value is None:
+            module.__dict__.pop("TimeLimit", None)
+        else:
+            module.TimeLimit = value
 
 
 def _load(algo: str) -> dict:
@@ -53,7 +78,8 @@ def test_path_and_choices():
 
 
 @pytest.mark.parametrize("algo,env_id", _entries())
-def test_hyperparams_build(algo, env_id):
+def test_hyperparams_build(algo, env_id, zoo_algos):
+    ALGOS = zoo_algos
     params = dict(_load(algo)[env_id])
     assert env_id in CNC_ENVS and env_id in gym.registry
     assert algo in ALGOS
@@ -116,3 +142,16 @@ def test_zoo_enjoy(train):
                "-n", "10", "--no-render", "--deterministic")
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     assert "Loading" in out.stdout
+
+
+def test_importing_rl_zoo3_here_leaves_gymnasiums_time_limit_to_the_other_tests():
+    """After this module's fixture, gym.make wraps in gymnasium's own TimeLimit again (no
+    'TimeLimit.truncated' in info): rl-zoo3's patch must not leak into the rest of the suite."""
+    from gymnasium.wrappers import TimeLimit
+
+    env = gym.make("CNCMillMaintenance-v0", max_episode_steps=1, scenario="steel-slot", sample_rate=1000.0,
+                   shift_passes=4)
+    assert type(env) is TimeLimit and TimeLimit.__module__ == "gymnasium.wrappers.common"
+    env.reset(seed=0)
+    *_, truncated, info = env.step(0)
+    assert truncated and "TimeLimit.truncated" not in info
