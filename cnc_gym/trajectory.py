@@ -334,6 +334,72 @@ class CircularPath:
         return self._local(s, 2)[..., : self.dim]
 
 
+@dataclass(frozen=True)
+class HelicalPath:
+    """A helix: the circle of ``CircularPath(axis, axis_point, p_start, sweep)`` while the
+    point rises ``rise`` [m] along ``axis``, uniformly in the angle (3-D; a G-code G2/G3 with
+    a move along the axis normal to its plane). p(s) = c + R [rho cos a, rho sin a, h a /
+    phi]^T with a = phi s / L, L = sqrt((rho phi)^2 + h^2) (eq. 4.26 with a linear axial
+    term, the helix of Siciliano et al. 2009, sec. 4.3.1)."""
+
+    axis: np.ndarray
+    axis_point: np.ndarray
+    p_start: np.ndarray
+    sweep: float
+    rise: float
+    circle: CircularPath = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        p_start = _point("p_start", self.p_start, dims=(3,))
+        circle = CircularPath(self.axis, self.axis_point, p_start, self.sweep)
+        object.__setattr__(self, "circle", circle)
+        object.__setattr__(self, "axis", circle.axis)
+        object.__setattr__(self, "p_start", p_start)
+        object.__setattr__(self, "sweep", circle.sweep)
+        object.__setattr__(self, "rise", _scalar("rise", self.rise))
+
+    @property
+    def dim(self) -> int:
+        return 3
+
+    @property
+    def center(self) -> np.ndarray:
+        return self.circle.center
+
+    @property
+    def radius(self) -> float:
+        return self.circle.radius
+
+    @property
+    def length(self) -> float:
+        return float(np.hypot(self.radius * self.sweep, self.rise))
+
+    @property
+    def start(self) -> np.ndarray:
+        return self.p_start.copy()
+
+    @property
+    def end(self) -> np.ndarray:
+        return self.point(self.length)
+
+    def _arc(self, s) -> np.ndarray:
+        """The circle's arc length at helix arc length s (both uniform in the angle)."""
+        return _arc_lengths(self.length, s) * (self.circle.length / self.length)
+
+    def point(self, s) -> np.ndarray:
+        u = _arc_lengths(self.length, s) / self.length
+        return self.circle.point(self._arc(s)) + (self.rise * u)[..., None] * self.axis
+
+    def tangent(self, s) -> np.ndarray:
+        k = self.circle.length / self.length
+        return self.circle.tangent(self._arc(s)) * k + np.broadcast_to(self.axis * self.rise / self.length,
+                                                                      np.shape(self._arc(s)) + (3,))
+
+    def curvature_vector(self, s) -> np.ndarray:
+        k = self.circle.length / self.length
+        return self.circle.curvature_vector(self._arc(s)) * k * k
+
+
 # --------------------------------------------------------------------------- trajectory
 
 def _check_path(name: str, path) -> None:

@@ -1,0 +1,229 @@
+"""G-code programs (cnc_gym.gcode): words, modal state, arcs (R = IJK, full circles, helices,
+planes), units, incremental = absolute, tool changes, refusals naming the line, and a program
+that removes the expected volume on the simulator."""
+
+import numpy as np
+import pytest
+
+from cnc_gym.gcode import ARC_TOLERANCE, NO_OP_CODES, RPM, parse
+from cnc_gym.materials import get_material, get_tool
+from cnc_gym.programs import block
+from cnc_gym.simulator import NOISELESS, MachiningSimulator
+from cnc_gym.spindle import get_motor
+from cnc_gym.trajectory import CircularPath, HelicalPath, LinearPath
+from cnc_gym.wear import nasa_steel_wear
+
+MM = 1e-3
+HEAD = "G21 G90 G17\nS3000 M3\n"
+
+
+def _points(program, block=0, n=400):
+    tp = program.blocks[block].toolpath
+    return tp.position(np.linspace(0.0, tp.duration, n))
+
+
+def test_words_with_and_without_spaces_comments_and_line_numbers():
+    a = parse(HEAD + "N10 G0X0Y0Z5 (to the start)\nN20 G1Z-1F300 ; plunge\nN30 G1X20.5Y-3.25\n")
+    b = parse(HEAD + "N10 G0 X 0 Y 0 Z 5\nN20 G1 Z -1 F 300\nN30 G1 X 20.5 Y -3.25\n")
+    np.testing.assert_array_equal(_points(a), _points(b))
+    end = a.blocks[0].toolpath.end
+    np.testing.assert_allclose(end, [20.5 * MM, -3.25 * MM, -1 * MM], atol=1e-15)
+    assert a.cut_length == pytest.approx(6 * MM + np.hypot(20.5, 3.25) * MM, rel=1e-12)
+    assert a.rapid_length == 0.0  # the first G0 only sets the position
+    seg = a.blocks[0].toolpath.segments
+    assert [s.kind for s in seg] == ["cut", "cut"] and seg[0].feed == pytest.approx(300 * MM / 60)
+    assert a.blocks[0].spindle_speed == pytest.approx(3000 * RPM) and a.blocks[0].direction == 1
+
+
+def test_modal_state_carries_motion_feed_and_coordinates():
+    p = parse(HEAD + "G0 X0 Y0 Z2\nG1 Z-1 F120\nX10\nY10\nG0 Z2\nX0\n")
+    segs = p.blocks[0].toolpath.segments
+    kinds = [(s.kind, s.trajectory.path.end.round(6).tolist()) for s in segs]
+    assert kinds == [("cut", [0.0, 0.0, -0.001]), ("cut", [0.01, 0.0, -0.001]), ("cut", [0.01, 0.01, -0.001]),
+                     ("rapid", [0.01, 0.01, 0.002]), ("rapid", [0.0, 0.01, 0.002])]
+    assert all(s.feed == pytest.approx(2 * MM) for s in segs if s.kind == "cut")  # F120 mm/min, carried
+    assert segs[-1].feed == p.blocks[0].toolpath.rapid_speed
+    assert p.cut_length == pytest.approx(23 * MM) and p.rapid_length == pytest.approx(13 * MM)
+
+
+def test_incremental_equals_absolute_and_inches_equal_millimetres():
+    absolute = parse(HEAD + "G0 X1 Y1 Z2\nG1 Z-1 F200\nX11 Y6\nG2 X21 Y6 I5 J0\nG0 Z2\n")
+    incremental = parse(HEAD + "G0 X1 Y1 Z2\nG91\nG1 Z-3 F200\nX10 Y5\nG2 X10 Y0 I5 J0\nG0 Z3\n")
+    np.testing.assert_allclose(_points(incremental), _points(absolute), atol=1e-12)
+    inches = parse("G20 G90 G17\nS3000 M3\nG0 X0 Y0 Z0.1\nG1 Z-0.05 F10\nX2\n")
+    mm = parse(HEAD + "G0 X0 Y0 Z2.54\nG1 Z-1.27 F254\nX50.8\n")
+    np.testing.assert_allclose(_points(inches), _points(mm), atol=1e-12)
+    assert inches.cut_length == pytest.approx((0.15 + 2) * 25.4 * MM)
+    # G90.1: absolute arc centres give the same arc as the default incremental I J
+    absolute_centre = parse(HEAD + "G90.1\nG0 X1 Y1 Z2\nG1 Z-1 F200\nX11 Y6\nG2 X21 Y6 I16 J6\nG0 Z2\n")
+    np.testing.assert_allclose(_points(absolute_centre), _points(absolute), atol=1e-12)
+
+
+@pytest.mark.parametrize("motion,sweep,r", [("G3", np.pi / 2, 10), ("G2", 3 * np.pi / 2, -10)])
+def test_the_r_form_and_the_ijk_form_give_the_same_arc(motion, sweep, r):
+    """(10, 0) to (0, 10) about the origin: counter-clockwise the quarter (R > 0), clockwise
+    the three quarters (R < 0: the arc over 180 degrees)."""
+    ijk = parse(HEAD + f"G0 X10 Y0 Z-1\n{motion} X0 Y10 I-10 J0 F300\n")
+    by_r = parse(HEAD + f"G0 X10 Y0 Z-1\n{motion} X0 Y10 R{r} F300\n")
+    np.testing.assert_allclose(_points(by_r), _points(ijk), atol=1e-12)
+    path = ijk.blocks[0].toolpath.segments[0].trajectory.path
+    assert isinstance(path, CircularPath) and path.sweep == pytest.approx(sweep)
+    np.testing.assert_allclose(path.center, [0, 0, -MM], atol=1e-15)
+    assert ijk.cut_length == pytest.approx(10 * MM * sweep)
+    pts = _points(by_r)
+    if motion == "G3":
+        assert pts[:, 0].min() > -1e-9 and pts[:, 1].min() > -1e-9  # the quarter in the first quadrant
+    else:
+        assert pts[:, 0].min() == pytest.approx(-10 * MM, abs=1e-6) and pts[:, 1].min() == pytest.approx(-10 * MM, abs=1e-6)
+    # the short arc with the other sign of R is the other arc
+    other = parse(HEAD + f"G0 X10 Y0 Z-1\n{motion} X0 Y10 R{-r} F300\n")
+    assert other.cut_length == pytest.approx(10 * MM * (2 * np.pi - sweep))
+
+
+def test_clockwise_and_counter_clockwise_arcs_turn_the_right_way():
+    cw = parse(HEAD + "G0 X10 Y0 Z-1\nG2 X-10 Y0 I-10 J0 F300\n")
+    ccw = parse(HEAD + "G0 X10 Y0 Z-1\nG3 X-10 Y0 I-10 J0 F300\n")
+    assert _points(cw)[200, 1] < 0 < _points(ccw)[200, 1]  # G2 passes y < 0 (clockwise seen from +Z)
+
+
+def test_full_circles_and_helices():
+    full = parse(HEAD + "G0 X10 Y0 Z-1\nG3 X10 Y0 I-10 J0 F300\n")
+    path = full.blocks[0].toolpath.segments[0].trajectory.path
+    assert path.sweep == pytest.approx(2 * np.pi) and full.cut_length == pytest.approx(2 * np.pi * 10 * MM)
+    helix = parse(HEAD + "G0 X10 Y0 Z0\nG2 X10 Y0 Z-2 I-10 J0 F300\nG2 X0 Y-10 Z-2.5 I-10 J0\n")
+    first, second = (s.trajectory.path for s in helix.blocks[0].toolpath.segments)
+    assert isinstance(first, HelicalPath) and first.sweep == pytest.approx(2 * np.pi)
+    np.testing.assert_allclose(first.end, [10 * MM, 0, -2 * MM], atol=1e-12)
+    assert first.length == pytest.approx(np.hypot(2 * np.pi * 10, 2) * MM)
+    np.testing.assert_allclose(second.end, [0, -10 * MM, -2.5 * MM], atol=1e-12)
+    s = np.linspace(0, first.length, 4001)  # the tangent is the derivative of the position (interior)
+    fd = np.gradient(first.point(s), s, axis=0)[5:-5]
+    np.testing.assert_allclose(fd, first.tangent(s)[5:-5], atol=1e-5)
+    np.testing.assert_allclose(np.linalg.norm(first.tangent(s), axis=1), 1.0, rtol=1e-12)
+
+
+@pytest.mark.parametrize("plane,code,end,center", [
+    (18, "G18", "X10 Z0", "I0 K-10"),  # ZX plane: the circle about Y, Z -> X counter-clockwise
+    (19, "G19", "Y0 Z10", "J-10 K0"),  # YZ plane: the circle about X, Y -> Z counter-clockwise
+])
+def test_arc_planes(plane, code, end, center):
+    start = {18: "X0 Y0 Z10", 19: "X0 Y10 Z0"}[plane]
+    p = parse(HEAD + f"{code}\nG0 {start}\nG3 {end} {center} F300\n")
+    path = p.blocks[0].toolpath.segments[0].trajectory.path
+    normal = {18: [0, 1, 0], 19: [1, 0, 0]}[plane]
+    np.testing.assert_allclose(path.axis, normal, atol=1e-15)
+    assert path.sweep == pytest.approx(np.pi / 2)
+    pts = _points(p)
+    np.testing.assert_allclose(np.linalg.norm(pts, axis=1), 10 * MM, rtol=1e-9)  # on the circle about the origin
+
+
+def test_tool_changes_give_one_block_per_tool_with_its_spindle_speed():
+    p = parse("G21 G90\nT1 M6\nS3000 M3\nG0 X0 Y0 Z2\nG1 Z-1 F300\nX10\nG0 Z5\nT2 M6\nS6000 M4\nG0 X0 Y5\nG1 Z-0.5\nX10\nM5\nM30\nG1 X99\n",
+              tools={1: "carbide-4f-d20", 2: "carbide-4f-d10"})
+    assert [b.tool for b in p.blocks] == ["carbide-4f-d20", "carbide-4f-d10"] and [b.t_number for b in p.blocks] == [1, 2]
+    assert p.blocks[0].spindle_speed == pytest.approx(3000 * RPM) and p.blocks[1].spindle_speed == pytest.approx(6000 * RPM)
+    assert p.blocks[1].direction == -1
+    assert p.blocks[1].toolpath.start.tolist() == pytest.approx([0.01, 0.0, 0.005])  # where the first tool left
+    assert p.cut_length == pytest.approx((3 + 10 + 5.5 + 10) * MM)  # the line after M30 is ignored
+    program = p.program(1)
+    assert program.spindle_speed == pytest.approx(6000 * RPM) and program.passes == (p.blocks[1].toolpath,)
+    with pytest.raises(ValueError, match="block must be an index in 0..1"):
+        p.program(2)
+
+
+def test_no_op_codes_change_nothing():
+    plain = parse(HEAD + "G0 X0 Y0 Z2\nG1 Z-1 F300\nX10\n")
+    noisy = parse("G21 G90 G17 G54 G40 G49 G80 G94\nS3000 M3 M8\nG43 H1 G0 X0 Y0 Z2\nG17 G1 Z-1 F300\nG55 X10 M9\n")
+    np.testing.assert_array_equal(_points(noisy), _points(plain))
+    assert {"G54", "G40", "G43", "G49", "G80", "G94", "M8"} <= set(NO_OP_CODES)
+
+
+def test_rotary_positioning_records_the_pose_and_starts_a_new_setup():
+    p = parse(HEAD + "G0 A0 B0\nG0 X0 Y0 Z2\nG1 Z-1 F300\nX10\nG0 Z20\nG0 A90\nG0 X0 Y0 Z2\nG1 Z-1\nX10\n")
+    assert len(p.blocks) == 2 and p.blocks[0].rotary == (0.0, 0.0)
+    assert p.blocks[1].rotary == pytest.approx((np.pi / 2, 0.0))
+    with pytest.raises(ValueError, match=r"line 5: A/B: a feed move that turns a rotary axis"):
+        parse(HEAD + "G0 X0 Y0 Z2\nG1 Z-1 F300\nX10 A15\n")
+
+
+@pytest.mark.parametrize("line,match", [
+    ("G81 X0 Y0 Z-3 R1", r"line 4: G81: canned cycles"),
+    ("G83 X0 Y0 Z-3 R1 Q1", r"line 4: G83: canned cycles"),
+    ("G5.2 X1 Y1", r"line 4: G5.2: NURBS"),
+    ("G41 D1 G1 X5", r"line 4: G41: cutter radius compensation"),
+    ("M98 P100", r"line 4: M98: subroutines"),
+    ("O100", r"line 4: O100: program numbers"),
+    ("#1=5", r"line 4: '#1=5': parameters and expressions"),
+    ("G1 X[1+2]", r"line 4: 'X\[1\+2\]': parameters and expressions"),
+    ("G95 F0.1", r"line 4: G95: feed per revolution"),
+    ("G28 X0", r"line 4: G28: not supported"),
+    ("G1 X5 X6", r"line 4: X6: X given twice"),
+    ("N40 G4", r"line 4 \(N40\): G4: not supported"),
+    ("G2 X5 Y10 I5 J0 F300", r"line 4: G2: the end point is 5 off the circle"),
+    ("G2 X50 Y0 R10 F300", r"line 4: G2 R10: the end point is 50 from the start, more than the diameter"),
+    ("G2 X0 Y0 R10 F300", r"line 4: G2 R: a full circle needs the centre form"),
+    ("G2 X10 Y0 F300", r"line 4: G2: an arc needs its centre"),
+    ("G2 X10 Y0 I5 R5 F300", r"line 4: G2: give the centre \(I J K\) or the radius \(R\), not both"),
+    ("G2 X10 Y0 I5 K1 F300", r"line 4: K: not an offset of the G17 plane"),
+    ("/G1 X5", r"line 4: '/': block delete"),
+    ("G1 X5 (open", r"line 4: comment '\(' not closed"),
+    ("T7 M6", r"line 4: T7: no catalogue tool for T7"),
+    ("G1 X5 Q3", r"line 4: Q3: the word Q is not supported"),
+])
+def test_refusals_name_the_line_the_word_and_why(line, match):
+    with pytest.raises(ValueError, match=match):
+        parse(HEAD + "G0 X0 Y0 Z-1\n" + line + "\n", tools={1: "carbide-4f-d20"})
+
+
+def test_other_refusals():
+    with pytest.raises(ValueError, match=r"line 3: G1: a feed move with no feed \(F\)"):
+        parse("S3000 M3\nG0 X0 Y0 Z0\nG1 X5\n")
+    with pytest.raises(ValueError, match=r"line 3: G1: a feed move with the spindle off"):
+        parse("G21\nG0 X0 Y0 Z0\nG1 X5 F100\n")
+    with pytest.raises(ValueError, match=r"line 2: G1: the first move must be a rapid"):
+        parse("S3000 M3\nG1 X5 F100\n")
+    with pytest.raises(ValueError, match=r"line 5: S4000: the spindle speed changes between feed moves"):
+        parse(HEAD + "G0 X0 Y0 Z0\nG1 X5 F100\nS4000 G1 X6\n")
+    with pytest.raises(ValueError, match="has no moves"):
+        parse("G21 G90\nM30\n")
+    with pytest.raises(ValueError, match="no G-code file"):
+        parse("missing_part.nc")
+    with pytest.raises(ValueError, match="source must be a path"):
+        parse(42)
+    with pytest.raises(ValueError, match="tools: keys must be T numbers"):
+        parse(HEAD + "G0 X0 Y0 Z0\n", tools={"T1": "carbide-4f-d20"})
+    with pytest.raises(KeyError):
+        parse(HEAD + "G0 X0 Y0 Z0\n", tools={1: "no-such-tool"})
+
+
+def test_arc_end_within_the_tolerance_is_accepted_and_snapped_onto_the_circle():
+    off = 0.5 * ARC_TOLERANCE / MM  # mm, well inside the tolerance
+    p = parse(HEAD + f"G0 X10 Y0 Z-1\nG3 X0 Y{10 + off:.6f} I-10 J0 F300\nG1 X-5\n")
+    first, second = p.blocks[0].toolpath.segments
+    assert second.trajectory.path.p_start.tolist() == pytest.approx(first.trajectory.path.end.tolist(), abs=1e-15)
+    assert np.linalg.norm(first.trajectory.path.end[:2]) == pytest.approx(10 * MM, rel=1e-12)
+
+
+def test_a_file_path_and_lines(tmp_path):
+    text = HEAD + "G0 X0 Y0 Z2\nG1 Z-1 F300\nX10\n"
+    f = tmp_path / "part.nc"
+    f.write_text(text)
+    for source in (f, str(f), text.splitlines()):
+        np.testing.assert_array_equal(_points(parse(source)), _points(parse(text)))
+    assert parse(f).name == "part"
+
+
+def test_a_gcode_slot_removes_its_volume_on_the_simulator():
+    """A 40 mm slot 2 mm deep with the Ø10 mm end mill, plunged outside the block: the Z-map
+    loses 40 x 10 x 2 mm^3 (within its resolution), as the Python slot program does."""
+    tool = get_tool("carbide-4f-d10")
+    top = 20.0
+    gcode = (f"G21 G90 G17\nT1 M6\nS3820 M3\nG0 X-8 Y10 Z{top + 2}\nG1 Z{top - 2} F764\nX48\nG0 Z{top + 2}\nM30\n")
+    program = parse(gcode, tools={1: "carbide-4f-d10"})
+    stock = block(40 * MM, 20 * MM, top * MM, 0.25 * MM)
+    sim = MachiningSimulator(program.program(0), stock, tool, get_material("C45"), nasa_steel_wear(),
+                             get_motor("machining-centre"), sensors=NOISELESS)
+    res = sim.run_pass(np.random.default_rng(0))
+    assert res.removed_volume[0] == pytest.approx(40 * MM * tool.geometry.diameter * 2 * MM, rel=0.03)
+    assert res.contact[0].any() and sim.program.spindle_speed == pytest.approx(3820 * RPM)
+    assert isinstance(program.blocks[0].toolpath.segments[1].trajectory.path, LinearPath)
