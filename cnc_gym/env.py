@@ -81,8 +81,8 @@ from cnc_gym._validation import finite_scalar, flag, positive_int
 from cnc_gym.features import PATH_IDS, FeatureLayout, conditions_vector, layout, pass_features
 from cnc_gym.materials import MATERIALS, get_tool
 from cnc_gym.realism import DEFAULT_REALISM, EdgeHazard, ToolDraws, get_realism
-from cnc_gym.scenarios import (DEFAULT_SCENARIO, EpisodeParams, build_simulator, draw_episode, episode, get_scenario,
-                               reset_tools)
+from cnc_gym.scenarios import (DEFAULT_SCENARIO, EpisodeParams, build_simulator, draw_episode, episode, gcode_scenario,
+                               get_scenario, reset_tools)
 from cnc_gym.sensors import CHANNELS, DEFAULT_CHANNELS, check_channels
 from cnc_gym.simulator import MachinePool, PassResult, check_pass_size
 
@@ -224,7 +224,8 @@ class _Episodes:
 
     def __init__(self, n: int, scenario: str, noise: float, randomize: bool, obs_mode: str, window: int,
                  pass_budget: int | None = None, wear_scale: float = 1.0, workers: int = 1,
-                 sample_rate: float | None = None, realism=DEFAULT_REALISM, channels=DEFAULT_CHANNELS) -> None:
+                 sample_rate: float | None = None, realism=DEFAULT_REALISM, channels=DEFAULT_CHANNELS,
+                 program=None, stock=None) -> None:
         _check_choice("obs_mode", obs_mode, OBS_MODES)
         noise = finite_scalar("noise", noise, nonnegative=True)
         window = positive_int("window", window)
@@ -235,6 +236,10 @@ class _Episodes:
         self.channels = check_channels(channels)
         self.layout: FeatureLayout = layout(self.channels)
         self.scenario = get_scenario(scenario)
+        if program is not None:
+            self.scenario = gcode_scenario(self.scenario, program, stock)
+        elif stock is not None:
+            raise ValueError(f"stock is for a G-code program: give program=..., got stock={stock!r} alone")
         if pass_budget is not None:
             self.scenario = replace(self.scenario, pass_budget=positive_int("pass_budget", pass_budget))
         if sample_rate is not None:
@@ -469,6 +474,11 @@ class CNCMillingEnv(gym.Env):
     scenarios : further scenarios ``reset(options={"scenario": ...})`` may switch to (the
         observation space covers them all)
     render_mode : None, "rgb_array" or "human"
+    program : a G-code part (a file, or a name of the part library ``cnc_gym/parts``), or a
+        list of them (a job mix of equal weights): the scenario's machine, tool and material
+        cut it instead of the scenario's program (``cnc_gym.gcode``, ``scenarios.gcode_scenario``)
+    stock : (length, width, height) [m] of the block the program cuts (its corner at the
+        program's origin, its top at z = height); default the scenario's block
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 2}
@@ -477,14 +487,15 @@ class CNCMillingEnv(gym.Env):
                  randomize: bool = True, record_signals: bool = False, window: int = DEFAULT_WINDOW,
                  pass_budget: int | None = None, wear_scale: float = 1.0, sample_rate: float | None = None,
                  realism=DEFAULT_REALISM, channels=DEFAULT_CHANNELS, scenarios=(),
-                 render_mode: str | None = None) -> None:
+                 render_mode: str | None = None, program=None, stock=None) -> None:
         super().__init__()
         if render_mode is not None:
             _check_choice("render_mode", render_mode, self.metadata["render_modes"])
         self.render_mode = render_mode
         self.record_signals = flag("record_signals", record_signals)
         self._kwargs = dict(noise=noise, randomize=randomize, obs_mode=obs_mode, window=window, pass_budget=pass_budget,
-                            wear_scale=wear_scale, sample_rate=sample_rate, realism=realism, channels=channels)
+                            wear_scale=wear_scale, sample_rate=sample_rate, realism=realism, channels=channels,
+                            program=program, stock=stock)
         self._core = _Episodes(1, scenario, **self._kwargs)
         self._default_scenario = scenario
         if isinstance(scenarios, str) or not isinstance(scenarios, (tuple, list)):
@@ -724,7 +735,7 @@ class _NativeVectorEnv(VectorEnv):
                  workers: int = 2, sample_rate: float | None = None, max_episode_steps: int | None = None,
                  realism=DEFAULT_REALISM, channels=DEFAULT_CHANNELS,
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, render_mode: str | None = None,
-                 **kwargs) -> None:
+                 program=None, stock=None, **kwargs) -> None:
         if isinstance(num_envs, bool) or int(num_envs) != num_envs or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         self.num_envs = int(num_envs)
@@ -737,7 +748,7 @@ class _NativeVectorEnv(VectorEnv):
         self.render_mode = render_mode
         self.record_signals = flag("record_signals", record_signals)
         self._core = _Episodes(self.num_envs, scenario, noise, randomize, obs_mode, window, pass_budget, wear_scale,
-                               workers, sample_rate, realism, channels)
+                               workers, sample_rate, realism, channels, program=program, stock=stock)
         limit = None if max_episode_steps is None else positive_int("max_episode_steps", max_episode_steps)
         self._rule = self._make_rule(limit)
         lo, hi = observation_bounds(self._core)

@@ -7,6 +7,8 @@ v_f = f_z N omega / (2 pi).
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from cnc_gym._validation import MAX_SIZE, bounded_size, finite_scalar, positive_int
@@ -15,6 +17,11 @@ from cnc_gym.simulator import MachiningProgram
 from cnc_gym.trajectory import Toolpath, TrapezoidalProfile
 
 CM = 0.01
+#: The part library: G-code programs shipped with the package (``part_path("pocket")``).
+PARTS_DIR = Path(__file__).resolve().parent / "parts"
+#: A G-code file's S may differ from the job's spindle speed by this much [rad/s] (the
+#: rounding of S to whole rpm: 0.5 rpm).
+SPINDLE_MATCH = 0.5 * 2 * np.pi / 60
 #: Clearance of rapid moves above the stock [m].
 CLEARANCE = 2e-3
 #: Axis acceleration of cutting moves [m/s^2] (trajectory.Toolpath default).
@@ -174,3 +181,38 @@ def thesis_program(spindle_speed: float) -> MachiningProgram:
     accel = TrapezoidalProfile(length, 2.0, 4.0 * CM).accel  # the same timing law as Table 4.1
     tp = Toolpath(start=(*THESIS_P_START, 0.0), accel=accel).line_to((*THESIS_P_END, 0.0), feed=4.0 * CM)
     return MachiningProgram((tp,), spindle_speed, name=f"thesis Table 4.1 line at {spindle_speed:.0f} rad/s")
+
+
+# --------------------------------------------------------------------------- G-code parts
+
+def parts() -> tuple[str, ...]:
+    """Names of the part library's programs (``cnc_gym/parts/*.nc``)."""
+    return tuple(sorted(p.stem for p in PARTS_DIR.glob("*.nc")))
+
+
+def part_path(name) -> Path:
+    """A part library name ("pocket") or a path to a G-code file, as a path; ``ValueError``
+    naming the library's parts for neither."""
+    if isinstance(name, str) and name in parts():
+        return PARTS_DIR / f"{name}.nc"
+    if not isinstance(name, (str, Path)) or not Path(name).is_file():
+        raise ValueError(f"program must be a G-code file or one of the part library's {list(parts())}, got {name!r}")
+    return Path(name)
+
+
+def gcode_program(source, tool: str, spindle_speed: float | None = None) -> MachiningProgram:
+    """The part program of G-code ``source`` (a library name, a path) cut with catalogue
+    ``tool`` as T1 (or T0): its single tool's moves (``cnc_gym.gcode``). With
+    ``spindle_speed`` [rad/s], the file's S must match it (``SPINDLE_MATCH``)."""
+    from cnc_gym.gcode import parse
+
+    path = part_path(source)
+    program = parse(path, tools={0: tool, 1: tool})
+    if len(program.blocks) != 1:
+        raise ValueError(f"program {path.name}: a part of a scenario cuts with one tool in one setup, the file has "
+                         f"{len(program.blocks)} blocks (tool changes or A/B setups)")
+    machining = program.program(0)
+    if spindle_speed is not None and abs(machining.spindle_speed - spindle_speed) > SPINDLE_MATCH:
+        raise ValueError(f"program {path.name}: its S gives {machining.spindle_speed:.2f} rad/s, the job's spindle_speed "
+                         f"is {spindle_speed:.2f} rad/s")
+    return MachiningProgram(machining.passes, machining.spindle_speed, name=path.stem)

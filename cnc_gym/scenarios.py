@@ -8,7 +8,7 @@ the spread that ``randomize=True`` draws per episode.
 | ``nasa-cast-iron`` | 70 mm face mill, 6 inserts | NASA cast iron | a_p 1.5 mm, 0.5 mm/rev, 200 m/min | 95.2 rad/s | nasa-mc510v |
 | ``nasa-steel`` | 70 mm face mill, 6 inserts | NASA steel J45 | a_p 0.75 mm, 0.25 mm/rev, 200 m/min | 95.2 rad/s | nasa-mc510v |
 | ``thesis`` | thesis Ø20 mm cutter | C45 | Table 4.1 line into an inclined block, thesis beta model | 200 rad/s | thesis |
-| ``job-shop`` | Ø20 mm carbide 4-flute | C45 | each part one of ``JOB_SHOP_MIX``: slots, side milling, a pocket with arcs | 180-250 rad/s | machining-centre |
+| ``job-shop`` | Ø20 mm carbide 4-flute | C45 | each part one of ``JOB_SHOP_MIX``: slots, side milling, a contour with arcs, a pocket, face milling (G-code parts) | 180-250 rad/s | machining-centre |
 
 Every scenario cuts one part per pass (one step of the environment), so that N machines of a
 vector environment stay at the same point of the program whatever their tools' history. In
@@ -30,7 +30,8 @@ import numpy as np
 from cnc_gym._validation import finite_scalar, lookup, positive_int
 from cnc_gym.contact import ZMap
 from cnc_gym.materials import MATERIALS, Material, get_material, get_tool
-from cnc_gym.programs import block, feed_rate, pocket_program, side_program, slot_program, thesis_program, thesis_stock
+from cnc_gym.programs import (block, feed_rate, gcode_program, part_path, pocket_program, side_program, slot_program,
+                              thesis_program, thesis_stock)
 from cnc_gym.features import PartConditions
 from cnc_gym.realism import Realism, ToolDraws, draw_tool, get_realism, sensor_chain_kwargs
 from cnc_gym.sensors import DEFAULT_CHANNELS, SensorModel
@@ -81,8 +82,13 @@ class Job:
     depth: float
     radial_depth: float = 0.0
     weight: float = 1.0
+    #: a G-code program (a part-library name or a file) whose moves the job cuts; its S must be
+    #: ``spindle_speed``; kind and depths are then the job's declared programmed conditions
+    gcode: str = ""
 
     def __post_init__(self) -> None:
+        if self.gcode:
+            part_path(self.gcode)
         if self.kind not in KINDS[:3]:
             raise ValueError(f"kind must be one of {KINDS[:3]}, got {self.kind!r}")
         for name in ("spindle_speed", "feed_per_tooth", "depth", "weight"):
@@ -119,6 +125,7 @@ class Scenario:
     wear_life_factor: float = 1.0  # scales the wear preset's Taylor life (uncalibrated materials)
     randomization: Randomization = Randomization()
     jobs: tuple = ()
+    gcode: str = ""  # a G-code part (library name or file) instead of the kind's generated program
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -139,6 +146,8 @@ class Scenario:
 
     def program(self) -> MachiningProgram:
         tool = get_tool(self.tool).geometry
+        if self.gcode:
+            return gcode_program(self.gcode, self.tool, self.spindle_speed)
         if self.kind == "thesis":
             return thesis_program(self.spindle_speed)
         feed = feed_rate(self.feed_per_tooth, tool.flutes, self.spindle_speed)
@@ -169,7 +178,8 @@ class Scenario:
         if not self.jobs:
             return (self,)
         return tuple(replace(self, name=f"{self.name}:{j.name}", kind=j.kind, spindle_speed=j.spindle_speed,
-                             feed_per_tooth=j.feed_per_tooth, depth=j.depth, radial_depth=j.radial_depth, jobs=())
+                             feed_per_tooth=j.feed_per_tooth, depth=j.depth, radial_depth=j.radial_depth, jobs=(),
+                             gcode=j.gcode)
                      for j in self.jobs)
 
     @property
@@ -195,6 +205,7 @@ class Scenario:
             "name": self.name, "kind": self.kind, "tool": self.tool, "material": self.material, "machine": self.machine,
             "spindle_speed": self.spindle_speed, "feed_per_tooth": self.feed_per_tooth, "depth": self.depth,
             "radial_depth": self.radial_depth, "sample_rate": self.sample_rate, "load_model": self.load_model,
+            "gcode": self.gcode,
         }
 
 
@@ -204,12 +215,15 @@ NASA_OMEGA = 200.0 / 60.0 / 0.035  # 200 m/min on the 70 mm face mill [rad/s]
 #: m/min and feeds 0.05-0.10 mm/tooth, within a tool maker's range for coated carbide in
 #: medium-carbon steel (e.g. Sandvik / Walter catalogue start values, 100-250 m/min,
 #: 0.05-0.15 mm/tooth); slotting at a_p <= 0.15 D, side milling a_e 2-5 mm at a_p 5-8 mm.
+#: Four jobs are the G-code part library's (``cnc_gym/parts``): the slot, the contour with
+#: arcs (side finishing round an R8-cornered boss), the pocket and the face milling.
 JOB_SHOP_MIX = (
-    Job("slot-rough", "slot", 200.0, 0.08 * MM, 3 * MM, weight=0.3),
+    Job("slot-rough", "slot", 200.0, 0.08 * MM, 3 * MM, weight=0.25, gcode="slot"),
     Job("slot-light", "slot", 250.0, 0.06 * MM, 2 * MM, weight=0.2),
-    Job("side-finish", "side", 250.0, 0.05 * MM, 8 * MM, radial_depth=2 * MM, weight=0.2),
+    Job("side-finish", "side", 250.0, 0.05 * MM, 8 * MM, radial_depth=2 * MM, weight=0.2, gcode="contour"),
     Job("side-rough", "side", 180.0, 0.10 * MM, 5 * MM, radial_depth=5 * MM, weight=0.15),
-    Job("pocket", "pocket", 200.0, 0.07 * MM, 2.5 * MM, weight=0.15),
+    Job("pocket", "pocket", 200.0, 0.07 * MM, 2.5 * MM, weight=0.15, gcode="pocket"),
+    Job("face", "side", 200.0, 0.08 * MM, 1 * MM, radial_depth=15 * MM, weight=0.05, gcode="face"),
 )
 
 SCENARIOS: dict[str, Scenario] = {
@@ -234,6 +248,48 @@ SCENARIOS: dict[str, Scenario] = {
     )
 }
 DEFAULT_SCENARIO = "steel-slot"
+
+
+def gcode_scenario(base: Scenario, program, stock=None) -> Scenario:
+    """``base`` (its machine, tool, material, wear and spreads) cutting G-code ``program``: a
+    file or a part-library name, or a list of them (a job mix of equal weights), on a block
+    ``stock`` = (length, width, height) [m] (default ``base``'s). What the CNC knows of such a
+    part (its programmed conditions): the file's S and largest feed, the depth below the stock
+    top of its lowest cutting move, path kind "pocket" (a general path) and the tool's
+    diameter as radial depth (an upper bound: the file does not say)."""
+    from pathlib import Path
+
+    from cnc_gym.trajectory import CUT
+
+    files = [program] if isinstance(program, (str, Path)) else program
+    if not isinstance(files, (list, tuple)) or not files:
+        raise ValueError(f"program must be a G-code file, a part-library name or a list of them, got {program!r}")
+    if stock is None:
+        length, width, top = base.length, base.width, base.top
+    else:
+        if not isinstance(stock, (tuple, list)) or len(stock) != 3:
+            raise ValueError(f"stock must be (length, width, height) in m, got {stock!r}")
+        length, width, top = (finite_scalar(f"stock[{k}]", v, positive=True) for k, v in enumerate(stock))
+    geometry = get_tool(base.tool).geometry
+    jobs = []
+    for f in files:
+        path = part_path(f)
+        machining = gcode_program(path, base.tool)
+        cuts = [seg for tp in machining.passes for seg in tp.segments if seg.kind == CUT]
+        if not cuts:
+            raise ValueError(f"program {path.name}: no feed moves (G1/G2/G3): nothing is cut")
+        lowest = min(float(np.min(seg.trajectory.path.point(np.linspace(0.0, seg.trajectory.path.length, 9))[:, 2]))
+                     for seg in cuts)
+        if lowest >= top:
+            raise ValueError(f"program {path.name}: its lowest feed move is at z = {lowest:.4g} m, not below the stock "
+                             f"top {top:.4g} m: it cuts air")
+        feed = max(seg.feed for seg in cuts)
+        f_z = feed * 2 * np.pi / (geometry.flutes * machining.spindle_speed)  # v_f = f_z N omega / 2 pi
+        jobs.append(Job(path.stem, "pocket", machining.spindle_speed, f_z, top - lowest, gcode=str(path)))
+    first = jobs[0]
+    return replace(base, name=f"{base.name}:gcode", kind="pocket", spindle_speed=first.spindle_speed,
+                   feed_per_tooth=first.feed_per_tooth, depth=first.depth, radial_depth=0.0, length=length, width=width,
+                   top=top, jobs=tuple(jobs) if len(jobs) > 1 else (), gcode="" if len(jobs) > 1 else first.gcode)
 
 
 def get_scenario(name: str) -> Scenario:
