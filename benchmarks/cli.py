@@ -3,13 +3,14 @@
     cnc-gym benchmark [options]   the SOH-method benchmark (benchmarks/soh.py; --help)
     cnc-gym dataset [options]     a Parquet release of simulated tool lives (cnc_gym/datasets/release.py; --help)
     cnc-gym demo [options]        the main demo (cnc_gym/demo.py)
+    cnc-gym plot PART.nc [...]    a G-code part's toolpath and the machined stock (cnc_gym/figures.py; --help)
 """
 
 from __future__ import annotations
 
 import sys
 
-COMMANDS = ("benchmark", "dataset", "demo")
+COMMANDS = ("benchmark", "dataset", "demo", "plot")
 
 
 def main(argv=None) -> int:
@@ -27,6 +28,11 @@ def main(argv=None) -> int:
         from cnc_gym.datasets.release import main as dataset
 
         dataset(rest)
+        return 0
+    if command == "plot":
+        from cnc_gym.figures import plot_main
+
+        plot_main(rest)
         return 0
     if command == "demo":
         from cnc_gym.demo import main as demo

@@ -227,3 +227,70 @@ def test_a_gcode_slot_removes_its_volume_on_the_simulator():
     assert res.removed_volume[0] == pytest.approx(40 * MM * tool.geometry.diameter * 2 * MM, rel=0.03)
     assert res.contact[0].any() and sim.program.spindle_speed == pytest.approx(3820 * RPM)
     assert isinstance(program.blocks[0].toolpath.segments[1].trajectory.path, LinearPath)
+
+
+LIBRARY_VOLUMES = {  # mm^3 each library part removes from the 50 x 50 mm block (exact geometry)
+    "slot": 50 * 20 * 3,  # a full-width Ø20 slot, 3 mm deep, straight through
+    "face": 50 * 50 * 1,  # the whole top, 1 mm
+    "contour": 8 * (50 * 50 - (46 * 46 - (4 - np.pi) * 8 ** 2)),  # round a 46 x 46 boss with R8 corners, 8 mm deep
+    "pocket": 2.5 * (30 * 30 - (4 - np.pi) * 10 ** 2),  # 30 x 30 with the Ø20 tool's R10 corners, 2.5 mm deep
+}
+
+
+@pytest.mark.parametrize("name", sorted(LIBRARY_VOLUMES))
+def test_the_part_library_machines_its_geometry(name):
+    from cnc_gym.figures import machine_gcode_part
+
+    sc, toolpath, heights, result = machine_gcode_part(name)
+    assert result.removed_volume[0] * 1e9 == pytest.approx(LIBRARY_VOLUMES[name], rel=0.01)  # 0.25 mm Z-map cells
+    assert heights.min() == pytest.approx(sc.top - sc.depth, abs=1e-12) and result.contact[0].any()
+
+
+def test_job_shop_cuts_the_library_parts():
+    from cnc_gym.programs import parts
+    from cnc_gym.scenarios import get_scenario
+
+    jobs = {j.name: j.gcode for j in get_scenario("job-shop").jobs}
+    assert set(parts()) == {"slot", "contour", "pocket", "face"} == {g for g in jobs.values() if g}
+    for job in get_scenario("job-shop").job_scenarios():
+        program = job.program()
+        assert program.spindle_speed == pytest.approx(job.spindle_speed, abs=0.06)
+        if job.gcode:
+            assert program.name == job.gcode
+
+
+def test_the_env_runs_a_gcode_program_and_a_mix_of_them(tmp_path):
+    import gymnasium as gym
+
+    import cnc_gym  # noqa: F401
+
+    f = tmp_path / "part.nc"
+    f.write_text("G21 G90\nT1 M6\nS2387 M3\nG0 X-15 Y10 Z22\nG1 Z18 F500\nX55\nG0 Z22\nM30\n")
+    env = gym.make("CNCMill-v0", program=str(f), stock=(0.04, 0.02, 0.02), sample_rate=2000.0)
+    obs, _ = env.reset(seed=0)
+    obs, _, _, _, info = env.step(np.zeros(1, np.float32))
+    layout = env.unwrapped.feature_layout
+    assert obs[layout.index("spindle_speed")] == pytest.approx(2387 * RPM, rel=1e-6)
+    assert obs[layout.index("depth")] == pytest.approx(2e-3, rel=1e-6) and info["vb"] > 0
+    assert info["scenario"]["gcode"] == str(f)
+    mix = gym.make("CNCMill-v0", scenario="job-shop", program=["slot", "pocket"], sample_rate=2000.0)
+    mix.reset(seed=1)
+    names = {mix.step(np.zeros(1, np.float32))[4]["scenario"]["name"] for _ in range(6)}
+    assert names <= {"job-shop:gcode:slot", "job-shop:gcode:pocket"} and len(names) == 2
+    with pytest.raises(ValueError, match="stock is for a G-code program"):
+        gym.make("CNCMill-v0", stock=(0.04, 0.02, 0.02))
+    with pytest.raises(ValueError, match="program must be a G-code file or one of the part library"):
+        gym.make("CNCMill-v0", program="no-such-part")
+    with pytest.raises(ValueError, match="not below the stock top"):
+        gym.make("CNCMill-v0", program=str(f), stock=(0.04, 0.02, 0.015))
+    with pytest.raises(ValueError, match=r"stock\[1\] must be"):
+        gym.make("CNCMill-v0", program=str(f), stock=(0.04, -0.02, 0.02))
+
+
+def test_cnc_gym_plot_draws_the_part(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    from benchmarks.cli import main
+
+    out = tmp_path / "part.png"
+    assert main(["plot", "pocket", "--out", str(out)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and "wrote" in capsys.readouterr().out
