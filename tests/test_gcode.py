@@ -294,3 +294,45 @@ def test_cnc_gym_plot_draws_the_part(tmp_path, capsys):
     out = tmp_path / "part.png"
     assert main(["plot", "pocket", "--out", str(out)]) == 0
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and "wrote" in capsys.readouterr().out
+
+
+def test_a_and_b_pose_the_stock_through_the_workpiece_chain():
+    from cnc_gym.gcode import posed_stock, rotary_chain, stock_pose
+
+    np.testing.assert_allclose(stock_pose((0.0, 0.0)), np.eye(4), atol=1e-15)
+    # A turns about X (the chain's theta2), B about the tool axis at A = 0 (theta3): eq. 3.12's rotations
+    a90 = stock_pose((np.pi / 2, 0.0))
+    np.testing.assert_allclose(a90[:3, :3] @ [1, 0, 0], [1, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(a90[:3, :3] @ [0, 1, 0], [0, 0, 1], atol=1e-12)  # +90 deg about X: the stock's +Y goes up
+    b90 = stock_pose((0.0, np.pi / 2))
+    np.testing.assert_allclose(b90[:3, :3] @ [0, 0, 1], [0, 0, 1], atol=1e-12)
+    chain = rotary_chain()  # the same motion as the chain's own fkine, seen in the program frame
+    q = np.array([0.0, 0.3, -0.7])
+    rel = chain.fkine(q) @ np.linalg.inv(chain.fkine(np.zeros(3)))
+    np.testing.assert_allclose(np.linalg.det(stock_pose((0.3, -0.7))[:3, :3]), 1.0, rtol=1e-12)
+    np.testing.assert_allclose(np.trace(stock_pose((0.3, -0.7))[:3, :3]), np.trace(rel[:3, :3]), rtol=1e-12)
+    r = 0.5 * MM
+    home = posed_stock(0.05, 0.03, 0.02, (0.0, 0.0), r)
+    tilted = posed_stock(0.05, 0.03, 0.02, (np.pi / 2, 0.0), r)  # the 50 x 20 side face looks up, 30 mm tall
+    turned = posed_stock(0.05, 0.03, 0.02, (0.0, np.pi / 2), r)  # the footprint turns: 30 x 50
+    assert home.heights.shape == (1, 100, 60) and home.heights.max() == pytest.approx(0.02)
+    assert tilted.heights.shape == (1, 100, 40) and tilted.heights.max() - tilted.floor == pytest.approx(0.03)
+    assert turned.heights.shape == (1, 60, 100)
+    for z in (home, tilted, turned):  # a quarter turn keeps the volume
+        assert ((z.heights - z.floor).sum() * r * r) == pytest.approx(0.05 * 0.03 * 0.02, rel=1e-9)
+    np.testing.assert_allclose(tilted.pose, stock_pose((np.pi / 2, 0.0)))
+
+
+def test_a_posed_setup_is_cut_on_its_posed_stock():
+    """3+2: A90 puts the block's 50 x 20 mm side face up (30 mm tall); facing it 1 mm removes
+    50 x 20 x 1 mm^3 on the simulator."""
+    gcode = ("G21 G90\nT1 M6\nG0 A90 B0\nS1910 M3\nG0 X-15 Y-60 Z-18\nG1 Z-21 F611\nX65\nG0 Z-18\nM30\n")
+    program = parse(gcode, tools={1: "carbide-4f-d20"})
+    assert program.blocks[0].rotary == pytest.approx((np.pi / 2, 0.0))
+    stock = program.stock(0, 0.05, 0.03, 0.02, 0.25 * MM)
+    assert stock.y0 == pytest.approx(-0.07) and stock.heights.max() == pytest.approx(-0.02)
+    tool = get_tool("carbide-4f-d20")
+    sim = MachiningSimulator(program.program(0), stock, tool, get_material("C45"), nasa_steel_wear(),
+                             get_motor("machining-centre"), sensors=NOISELESS)
+    res = sim.run_pass(np.random.default_rng(0))
+    assert res.removed_volume[0] == pytest.approx(50 * 20 * 1 * MM ** 3, rel=0.01)
