@@ -200,6 +200,14 @@ def part_path(name) -> Path:
     return Path(name)
 
 
+def gcode_rotary(source) -> tuple:
+    """(A, B) [rad] of a one-setup G-code part (``gcode_program``'s file)."""
+    from cnc_gym.gcode import parse
+
+    program = parse(part_path(source), tools={0: "carbide-4f-d20", 1: "carbide-4f-d20"})
+    return tuple(float(v) for v in program.blocks[0].rotary)
+
+
 def gcode_program(source, tool: str, spindle_speed: float | None = None) -> MachiningProgram:
     """The part program of G-code ``source`` (a library name, a path) cut with catalogue
     ``tool`` as T1 (or T0): its single tool's moves (``cnc_gym.gcode``). With

@@ -30,7 +30,7 @@ import numpy as np
 from cnc_gym._validation import finite_scalar, lookup, positive_int
 from cnc_gym.contact import ZMap
 from cnc_gym.materials import MATERIALS, Material, get_material, get_tool
-from cnc_gym.programs import (block, feed_rate, gcode_program, part_path, pocket_program, side_program, slot_program,
+from cnc_gym.programs import (block, feed_rate, gcode_program, gcode_rotary, part_path, pocket_program, side_program, slot_program,
                               thesis_program, thesis_stock)
 from cnc_gym.features import PartConditions
 from cnc_gym.realism import Realism, ToolDraws, draw_tool, get_realism, sensor_chain_kwargs
@@ -159,9 +159,25 @@ class Scenario:
                             self.spindle_speed, passes=1)
 
     def stock(self) -> ZMap:
+        """The blank of every part: the block, posed at the G-code part's A/B (3+2) if it has one."""
         if self.kind == "thesis":
             return thesis_stock(self.resolution)
+        rotary = self.rotary()
+        if rotary != (0.0, 0.0):
+            from cnc_gym.gcode import posed_stock
+
+            return posed_stock(self.length, self.width, self.top, rotary, self.resolution)
         return block(self.length, self.width, self.top, self.resolution)
+
+    def rotary(self) -> tuple:
+        """(A, B) [rad] of the G-code part(s); a job mix shares one blank, so its parts must
+        share one pose."""
+        sources = [j.gcode for j in self.jobs] if self.jobs else [self.gcode]
+        poses = {gcode_rotary(g) if g else (0.0, 0.0) for g in sources}
+        if len(poses) > 1:
+            raise ValueError(f"the jobs of {self.name!r} pose the blank differently (A/B {sorted(poses)}); "
+                             f"a job mix cuts one blank in one setup")
+        return poses.pop()
 
     def wear_law(self) -> WearLaw:
         law = WEAR_PRESETS[self.wear]
@@ -280,12 +296,19 @@ def gcode_scenario(base: Scenario, program, stock=None) -> Scenario:
             raise ValueError(f"program {path.name}: no feed moves (G1/G2/G3): nothing is cut")
         lowest = min(float(np.min(seg.trajectory.path.point(np.linspace(0.0, seg.trajectory.path.length, 9))[:, 2]))
                      for seg in cuts)
-        if lowest >= top:
+        rotary = gcode_rotary(path)
+        if rotary != (0.0, 0.0):  # a 3+2 part: the top of the posed blank
+            from cnc_gym.gcode import posed_stock
+
+            top_here = float(posed_stock(length, width, top, rotary, base.resolution).heights.max())
+        else:
+            top_here = top
+        if lowest >= top_here:
             raise ValueError(f"program {path.name}: its lowest feed move is at z = {lowest:.4g} m, not below the stock "
-                             f"top {top:.4g} m: it cuts air")
+                             f"top {top_here:.4g} m: it cuts air")
         feed = max(seg.feed for seg in cuts)
         f_z = feed * 2 * np.pi / (geometry.flutes * machining.spindle_speed)  # v_f = f_z N omega / 2 pi
-        jobs.append(Job(path.stem, "pocket", machining.spindle_speed, f_z, top - lowest, gcode=str(path)))
+        jobs.append(Job(path.stem, "pocket", machining.spindle_speed, f_z, top_here - lowest, gcode=str(path)))
     first = jobs[0]
     return replace(base, name=f"{base.name}:gcode", kind="pocket", spindle_speed=first.spindle_speed,
                    feed_per_tooth=first.feed_per_tooth, depth=first.depth, radial_depth=0.0, length=length, width=width,

@@ -36,7 +36,7 @@ from cnc_gym.kinematics import DHChain, tool_chain, workpiece_chain
 from cnc_gym.realism import Realism, ToolDraws
 from cnc_gym.sensors import CHANNELS, DEFAULT_CHANNELS, NOISELESS, SensorModel, check_channels  # noqa: F401 (re-exported)
 from cnc_gym.spindle import MOTORS, SpindleDrive, SpindleMotor
-from cnc_gym.trajectory import CUT, CircularPath, LinearPath, Toolpath
+from cnc_gym.trajectory import CUT, CircularPath, HelicalPath, LinearPath, Toolpath
 from cnc_gym.wear import WearLaw
 
 LOAD_MODELS = ("physical", "thesis")
@@ -145,6 +145,9 @@ class MachiningProgram:
                 path = seg.trajectory.path
                 if isinstance(path, CircularPath) and seg.kind == CUT and abs(abs(path.axis[2]) - 1.0) > 1e-9:
                     raise ValueError(f"passes[{k}].segments[{j}]: cutting arcs must lie in a plane normal to the tool axis")
+                if isinstance(path, HelicalPath) and seg.kind == CUT:
+                    raise ValueError(f"passes[{k}].segments[{j}]: helical cutting moves are not simulated (the Z-map "
+                                     f"removes material along arcs at a constant height); ramp in with straight moves")
         object.__setattr__(self, "passes", passes)
         object.__setattr__(self, "spindle_speed", finite_scalar("spindle_speed", self.spindle_speed, positive=True))
 

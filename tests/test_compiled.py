@@ -105,7 +105,7 @@ def test_features_equal_the_numpy_features():
 
 
 #: Wear-rate factors that end a life within ~40 passes (nasa-steel's passes are long).
-WEAR_SCALE = {"nasa-steel": 2.0}
+WEAR_SCALE = {"nasa-steel": 2.0, "job-shop": 5.0}  # job-shop: its contour part wears ~25 µm a part (issue 14)
 
 
 def _life(scenario, realism, seed, steps):

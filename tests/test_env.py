@@ -121,7 +121,7 @@ def test_job_shop_parts_differ_and_vector_equals_sync():
     """Sub-envs on different parts of the job mix: native == SyncVectorEnv exactly; every
     part's programmed conditions are in the observation."""
     n, steps = 4, 6
-    kwargs = dict(scenario="job-shop", pass_budget=4, wear_scale=30.0)
+    kwargs = dict(scenario="job-shop", pass_budget=4, wear_scale=2.0)  # no tool ends within its 4-pass budget (the contour job wears ~25 µm a part)
     sync = gym.make_vec("CNCMill-v0", num_envs=n, vectorization_mode="sync", **kwargs)
     native = gym.make_vec("CNCMill-v0", num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
     np.testing.assert_array_equal(sync.reset(seed=2)[0], native.reset(seed=2)[0])

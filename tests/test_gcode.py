@@ -336,3 +336,30 @@ def test_a_posed_setup_is_cut_on_its_posed_stock():
                              get_motor("machining-centre"), sensors=NOISELESS)
     res = sim.run_pass(np.random.default_rng(0))
     assert res.removed_volume[0] == pytest.approx(50 * 20 * 1 * MM ** 3, rel=0.01)
+
+
+def test_the_simulator_refuses_what_its_z_map_cannot_cut():
+    helix = parse(HEAD + "G0 X10 Y0 Z0\nG2 X10 Y0 Z-2 I-10 J0 F300\n")
+    with pytest.raises(ValueError, match="helical cutting moves are not simulated"):
+        helix.program(0)
+    side_arc = parse(HEAD + "G18\nG0 X0 Y0 Z10\nG3 X10 Z0 I0 K-10 F300\n")
+    with pytest.raises(ValueError, match="cutting arcs must lie in a plane normal to the tool axis"):
+        side_arc.program(0)
+
+
+def test_the_env_cuts_a_posed_part_on_its_posed_blank(tmp_path):
+    """gym.make(program=...) of a 3+2 part: the scenario's blank is posed at its A/B."""
+    import gymnasium as gym
+
+    import cnc_gym  # noqa: F401
+
+    f = tmp_path / "side_face.nc"
+    f.write_text("G21 G90\nT1 M6\nG0 A90 B0\nS1910 M3\nG0 X-15 Y-60 Z-18\nG1 Z-21 F611\nX65\nG0 Z-18\nM30\n")
+    env = gym.make("CNCMill-v0", program=str(f), stock=(0.05, 0.03, 0.02), realism="clean", sample_rate=2000.0)
+    env.reset(seed=0)
+    sc = env.unwrapped._core.scenario
+    assert sc.rotary() == pytest.approx((np.pi / 2, 0.0)) and sc.stock().y0 == pytest.approx(-0.07)
+    obs, _, _, _, info = env.step(np.zeros(1, np.float32))
+    layout = env.unwrapped.feature_layout
+    assert info["vb"] > 0 and obs[layout.index("torque.mean")] > 0
+    assert obs[layout.index("depth")] == pytest.approx(1e-3, rel=1e-5)  # 1 mm below the posed blank's top
