@@ -212,9 +212,16 @@ class _State:
         self.t_active = None
 
 
+def _is_file(text: str) -> bool:
+    try:
+        return len(text) < 4096 and Path(text).is_file()
+    except (OSError, ValueError):
+        return False
+
+
 def _lines(source) -> tuple[list[str], str]:
-    if isinstance(source, Path) or (isinstance(source, str) and "\n" not in source and source.strip().lower()
-                                    .endswith((".nc", ".gcode", ".ngc", ".tap", ".cnc", ".txt"))):
+    if isinstance(source, Path) or (isinstance(source, str) and "\n" not in source and (_is_file(source) or source.strip()
+                                    .lower().endswith((".nc", ".gcode", ".ngc", ".tap", ".cnc", ".txt")))):
         path = Path(source)
         if not path.is_file():
             raise ValueError(f"source: no G-code file {str(path)!r}")

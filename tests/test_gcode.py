@@ -211,6 +211,9 @@ def test_a_file_path_and_lines(tmp_path):
     for source in (f, str(f), text.splitlines()):
         np.testing.assert_array_equal(_points(parse(source)), _points(parse(text)))
     assert parse(f).name == "part"
+    other = tmp_path / "program_without_suffix"  # an existing file is read whatever its name
+    other.write_text(text)
+    np.testing.assert_array_equal(_points(parse(str(other))), _points(parse(text)))
 
 
 def test_a_gcode_slot_removes_its_volume_on_the_simulator():
