@@ -366,3 +366,16 @@ def test_the_env_cuts_a_posed_part_on_its_posed_blank(tmp_path):
     layout = env.unwrapped.feature_layout
     assert info["vb"] > 0 and obs[layout.index("torque.mean")] > 0
     assert obs[layout.index("depth")] == pytest.approx(1e-3, rel=1e-5)  # 1 mm below the posed blank's top
+
+
+def test_readme_gcode_example_prints_what_its_comment_says():
+    """README's G-code example: the program in it parses to the spindle speed and cut length
+    its comment gives."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text().split("## G-code", 1)[1]
+    part = text.split('part = """', 1)[1].split('"""', 1)[0]
+    comment = text.split("program.cut_length", 1)[1].split("\n", 1)[0]
+    program = parse(part, tools={1: "carbide-4f-d20"})
+    assert f"{program.blocks[0].spindle_speed:.2f} rad/s" in comment
+    assert f"{program.cut_length:.4f} m" in comment
