@@ -80,6 +80,10 @@ _REFUSED = {
     "M98": "subroutines are not supported", "M99": "subroutines are not supported",
     "G68": "coordinate rotation is not supported", "G68.2": "tilted work planes are not supported: use A/B positioning",
 }
+#: Codes that set one modal value of the controller: code -> (state field, value).
+_MODAL = {"G17": ("plane", 17), "G18": ("plane", 18), "G19": ("plane", 19), "G20": ("unit", INCH), "G21": ("unit", MM),
+          "G90": ("absolute", True), "G91": ("absolute", False), "G90.1": ("arc_absolute", True),
+          "G91.1": ("arc_absolute", False), "M3": ("spindle", 1), "M4": ("spindle", -1), "M5": ("spindle", 0)}
 _WORD = re.compile(r"([A-Za-z])\s*([+-]?(?:\d+\.?\d*|\.\d+))")
 _PLANES = {17: (0, 1, 2), 18: (2, 0, 1), 19: (1, 2, 0)}  # (u, v, normal) axes: right-handed about the normal
 _OFFSETS = {17: ("I", "J"), 18: ("K", "I"), 19: ("J", "K")}
@@ -349,7 +353,7 @@ def parse(source, *, tools: dict | None = None) -> GcodeProgram:
                 raise ValueError(f"{where}: {word}: the word {letter} is not supported")
         for code in codes:  # units first: F on a G20/G21 line is in the new unit
             if code in ("G20", "G21"):
-                st.unit = INCH if code == "G20" else MM
+                setattr(st, *_MODAL[code])
         if "F" in values:
             if values["F"] <= 0:
                 raise ValueError(f"{where}: F{values['F']:g}: the feed must be positive")
@@ -366,30 +370,12 @@ def parse(source, *, tools: dict | None = None) -> GcodeProgram:
             tool_name(st.t_selected)
         motion_on_line = None
         for code in codes:
-            if code in _REFUSED:
-                raise ValueError(f"{where}: {code}: {_REFUSED[code]}")
             if code in ("G0", "G1", "G2", "G3"):
                 if motion_on_line is not None:
                     raise ValueError(f"{where}: {code}: two motion codes on one line")
                 motion_on_line = code
-            elif code in ("G17", "G18", "G19"):
-                st.plane = int(code[1:])
-            elif code == "G20":
-                st.unit = INCH
-            elif code == "G21":
-                st.unit = MM
-            elif code == "G90":
-                st.absolute = True
-            elif code == "G91":
-                st.absolute = False
-            elif code == "G90.1":
-                st.arc_absolute = True
-            elif code == "G91.1":
-                st.arc_absolute = False
-            elif code in ("M3", "M4"):
-                st.spindle = 1 if code == "M3" else -1
-            elif code == "M5":
-                st.spindle = 0
+            elif code in _MODAL:
+                setattr(st, *_MODAL[code])
             elif code == "M6":
                 if st.t_selected is None:
                     raise ValueError(f"{where}: M6: tool change with no tool selected (T)")
@@ -429,13 +415,10 @@ def parse(source, *, tools: dict | None = None) -> GcodeProgram:
         if st.position is None:
             if st.motion != "G0":
                 raise ValueError(f"{where}: {st.motion}: the first move must be a rapid (G0) to a known position")
-            st.position = target
-            current = current or _new_block(st, tool_name(st.t_active), where)
-            current["toolpath"] = Toolpath(start=target, accel=ACCEL, rapid_speed=RAPID_SPEED)
+            st.position = target  # the first position: where the first block starts
             continue
         if current is None:
             current = _new_block(st, tool_name(st.t_active), where)
-            current["toolpath"] = Toolpath(start=st.position, accel=ACCEL, rapid_speed=RAPID_SPEED)
         tp = current["toolpath"]
         if st.motion == "G0":
             if np.linalg.norm(target - st.position) > MIN_MOVE:
@@ -470,8 +453,9 @@ def parse(source, *, tools: dict | None = None) -> GcodeProgram:
 
 
 def _new_block(st: _State, tool: str, where: str) -> dict:
-    return {"tool": tool, "t": st.t_active, "toolpath": None, "rpm": None, "dir": st.spindle, "rotary": st.rotary,
-            "cut": 0.0, "rapid": 0.0, "where": where}
+    """A block being read: its moves start at the current position."""
+    return {"tool": tool, "t": st.t_active, "toolpath": Toolpath(start=st.position, accel=ACCEL, rapid_speed=RAPID_SPEED),
+            "rpm": None, "dir": st.spindle, "rotary": st.rotary, "cut": 0.0, "rapid": 0.0, "where": where}
 
 
 def _arc(st: _State, values: dict, target: np.ndarray, where: str):

@@ -200,11 +200,11 @@ def part_path(name) -> Path:
     return Path(name)
 
 
-def gcode_rotary(source) -> tuple:
-    """(A, B) [rad] of a one-setup G-code part (``gcode_program``'s file)."""
+def gcode_rotary(source, tool: str) -> tuple:
+    """(A, B) [rad] of a one-setup G-code part cut with catalogue ``tool`` (``gcode_program``'s file)."""
     from cnc_gym.gcode import parse
 
-    program = parse(part_path(source), tools={0: "carbide-4f-d20", 1: "carbide-4f-d20"})
+    program = parse(part_path(source), tools={0: tool, 1: tool})
     return tuple(float(v) for v in program.blocks[0].rotary)
 
 

@@ -173,7 +173,7 @@ class Scenario:
         """(A, B) [rad] of the G-code part(s); a job mix shares one blank, so its parts must
         share one pose."""
         sources = [j.gcode for j in self.jobs] if self.jobs else [self.gcode]
-        poses = {gcode_rotary(g) if g else (0.0, 0.0) for g in sources}
+        poses = {gcode_rotary(g, self.tool) if g else (0.0, 0.0) for g in sources}
         if len(poses) > 1:
             raise ValueError(f"the jobs of {self.name!r} pose the blank differently (A/B {sorted(poses)}); "
                              f"a job mix cuts one blank in one setup")
@@ -296,7 +296,7 @@ def gcode_scenario(base: Scenario, program, stock=None) -> Scenario:
             raise ValueError(f"program {path.name}: no feed moves (G1/G2/G3): nothing is cut")
         lowest = min(float(np.min(seg.trajectory.path.point(np.linspace(0.0, seg.trajectory.path.length, 9))[:, 2]))
                      for seg in cuts)
-        rotary = gcode_rotary(path)
+        rotary = gcode_rotary(path, base.tool)
         if rotary != (0.0, 0.0):  # a 3+2 part: the top of the posed blank
             from cnc_gym.gcode import posed_stock
 
