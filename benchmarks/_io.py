@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import time
@@ -10,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cnc_gym._atomic import atomic_write
+from cnc_gym._atomic import atomic_write, atomic_write_json
 
 RESULTS_DIR = Path(__file__).resolve().parent / "results"
 
@@ -28,8 +27,7 @@ def machine_info() -> dict:
 
 def write_json(name: str, payload: dict, directory: Path = RESULTS_DIR) -> Path:
     """Write ``payload`` as ``directory/name`` atomically (temporary file, then rename)."""
-    text = (json.dumps(payload, indent=2, sort_keys=True) + "\n").encode()
-    return atomic_write(Path(directory) / name, lambda handle: handle.write(text))
+    return atomic_write_json(Path(directory) / name, payload)
 
 
 def best_of(func, repeats: int) -> float:

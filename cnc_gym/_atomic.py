@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 from pathlib import Path
@@ -35,3 +36,10 @@ def atomic_write(path: str | Path, write: Callable, check: Callable[[Path], None
         if os.path.exists(tmp):
             os.unlink(tmp)
     return path
+
+
+def atomic_write_json(path: str | Path, payload, allow_nan: bool = True) -> Path:
+    """``payload`` as indented JSON with sorted keys (the same data, the same bytes), written
+    with :func:`atomic_write`; ``allow_nan=False`` refuses NaN and infinities."""
+    text = (json.dumps(payload, indent=2, sort_keys=True, allow_nan=allow_nan) + "\n").encode()
+    return atomic_write(path, lambda handle: handle.write(text))

@@ -313,3 +313,15 @@ def test_readme_snippet_plots_a_release(small, tmp_path, monkeypatch):
     exec(compile(code, "README.md", "exec"), {})
     png = tmp_path / "docs" / "figures" / "dataset_vb.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+
+
+def test_a_release_without_test_tools_has_empty_test_tables_of_the_same_schema(tmp_path):
+    out = tmp_path / "train_only"
+    datasets.generate(out, track="clean", scenarios="steel-slot", tools=1, seed=2, test_fraction=0.0, wear_scale=20.0,
+                      sample_rate=2000.0)
+    data = datasets.load(out, library="arrow")
+    assert data.train.num_rows > 0 and data.test.num_rows == data.test_labels.num_rows == 0
+    assert data.test.schema.names == [n for n in data.train.schema.names if n not in release.TRUTH_COLUMNS]
+    assert data.test.schema.field("torque.mean").metadata[b"unit"] == b"N m"
+    assert data.test_labels.schema.names == ["tool_id", "scenario", "pass", "vb", "soh", "rul_passes", "rul_seconds"]
+    assert data.test.schema.metadata[b"cnc_gym.table"] == b"test"

@@ -51,7 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cnc_gym._atomic import TEMP_PREFIX, atomic_write
+from cnc_gym._atomic import TEMP_PREFIX, atomic_write, atomic_write_json
 from cnc_gym._validation import finite_scalar, flag, positive_int
 
 FORMAT = "cnc-gym-dataset"
@@ -339,11 +339,6 @@ def _jsonable(value):
     return value
 
 
-def _write_json(path: Path, data: dict) -> Path:
-    text = json.dumps(data, indent=2, sort_keys=True, allow_nan=False) + "\n"
-    return atomic_write(path, lambda handle: handle.write(text.encode()))
-
-
 # --------------------------------------------------------------------------- generation
 
 def _tool_name(tool_id: int) -> str:
@@ -381,7 +376,7 @@ def _prepare(out: Path, spec: DatasetSpec) -> str:
     if out.exists() and any(out.iterdir()):
         raise DatasetError(f"{out}: not empty and not a cnc-gym release (no {MANIFEST} or {PARTIAL}); "
                            f"choose an empty or new output directory")
-    _write_json(partial / REQUEST, request)
+    atomic_write_json(partial / REQUEST, request, allow_nan=False)
     return "new"
 
 
@@ -455,27 +450,24 @@ def _assemble(out: Path, spec: DatasetSpec, simulated: int, reused: int) -> dict
     layout = feature_layout(DEFAULT_CHANNELS)
     units = _units(layout)
     truth = list(TRUTH_COLUMNS)
-    train, test, labels = [], [], []
+    label_columns = ["tool_id", "scenario", "pass"] + truth
+    splits = {TRAIN_PASSES: [], TEST_PASSES: [], TEST_LABELS: []}
     for sc, k in spec.pieces():
         life = _read_table(out / PARTIAL / _tool_name(spec.tool_id(sc, k)))
         if k < spec.train_tools:
-            train.append(life)
+            splits[TRAIN_PASSES].append(life)
             continue
         cut = spec.test_cut(sc, k, life.num_rows)
         head = life.slice(0, cut)
-        test.append(head.drop_columns(truth))
-        labels.append(head.slice(cut - 1, 1).select(["tool_id", "scenario", "pass"] + truth))
-    label_units = {name: units[name] for name in ["tool_id", "scenario", "pass"] + truth}
-    tables = {TRAIN_PASSES: (train, units), TEST_PASSES: (test, {n: u for n, u in units.items() if n not in truth}),
-              TEST_LABELS: (labels, label_units)}
+        splits[TEST_PASSES].append(head.drop_columns(truth))
+        splits[TEST_LABELS].append(head.slice(cut - 1, 1).select(label_columns))
+    none = life.slice(0, 0)  # a split with no tools (test_fraction 0): the same schema, no rows
+    empty = {TRAIN_PASSES: none, TEST_PASSES: none.drop_columns(truth), TEST_LABELS: none.select(label_columns)}
     kinds = {TRAIN_PASSES: "train", TEST_PASSES: "test", TEST_LABELS: "test_labels"}
     rows = {}
-    for name, (parts, field_units) in tables.items():
-        if parts:
-            table = pa.concat_tables(parts)
-            table = table.replace_schema_metadata({**table.schema.metadata, b"cnc_gym.table": kinds[name].encode()})
-        else:  # e.g. test_fraction = 0: an empty table of the same schema
-            table = _empty_like(kinds[name], field_units)
+    for name, parts in splits.items():
+        table = pa.concat_tables(parts) if parts else empty[name]
+        table = table.replace_schema_metadata({**table.schema.metadata, b"cnc_gym.table": kinds[name].encode()})
         _write_table(out / name, table)
         rows[name] = table.num_rows
     files = {}
@@ -500,29 +492,11 @@ def _assemble(out: Path, spec: DatasetSpec, simulated: int, reused: int) -> dict
         "rows": rows,
         "files": files,
     }
-    _write_json(out / MANIFEST, manifest)
+    atomic_write_json(out / MANIFEST, manifest, allow_nan=False)
     shutil.rmtree(out / PARTIAL)
     manifest = dict(manifest)
     manifest["generation"] = {"simulated": simulated, "reused": reused}  # not written: it varies with interruptions
     return manifest
-
-
-def _empty_like(kind: str, field_units: dict):
-    pa, _ = _pyarrow()
-    types = {"scenario": pa.string(), "job": pa.string(), "tool": pa.string(), "material": pa.string(),
-             "tool_id": pa.int32(), "pass": pa.int32(), "rul_passes": pa.int32()}
-    from cnc_gym.features import layout as feature_layout
-    from cnc_gym.sensors import DEFAULT_CHANNELS
-
-    features = set(feature_layout(DEFAULT_CHANNELS).names)
-    columns = {}
-    for name in field_units:
-        t = types.get(name, pa.float32() if name in features else pa.float64())
-        columns[name] = pa.array([], type=t)
-    schema = pa.schema([pa.field(n, columns[n].type, metadata={"unit": field_units[n]}) for n in field_units],
-                       metadata={"cnc_gym.format": FORMAT, "cnc_gym.format_version": str(FORMAT_VERSION),
-                                 "cnc_gym.table": kind})
-    return pa.Table.from_arrays(list(columns.values()), schema=schema)
 
 
 def _versions(package: str) -> dict:
