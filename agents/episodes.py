@@ -182,15 +182,35 @@ def _check_tools(tools) -> ToolSet:
     return tools
 
 
+#: What a replayed estimation step scores the action against: the SOH after the pass the step
+#: cuts (``"next"``, the live env's reward) or after the last pass the agent has seen
+#: (``"current"``: the filtering problem the SOH benchmark scores, no one-pass lag).
+TARGETS = ("next", "current")
+
+
+def _rng_state(env: gym.Env) -> dict:
+    return env.np_random.bit_generator.state
+
+
+def _set_rng_state(env: gym.Env, state: dict) -> None:
+    env.np_random.bit_generator.state = state
+
+
 class ReplayEstimationEnv(gym.Env):
     """``CNCMill-v0`` replayed from recorded tool lives: each episode is one recorded tool,
-    drawn uniformly with ``np_random``; spaces and reward as the live env's; terminated when
-    the recorded life ends (it ended at VB_limit or at the pass budget: ``truncated`` then)."""
+    drawn uniformly with ``np_random``; spaces and reward as the live env's (``target="next"``;
+    ``"current"`` scores the action against the SOH of the observation it was taken on,
+    ``TARGETS``); terminated when the recorded life ends (it ended at VB_limit or at the pass
+    budget: ``truncated`` then). ``get_state`` / ``set_state``: the whole state as plain data
+    (the tool, the pass, the generator), for exact training checkpoints."""
 
     metadata = {"render_modes": []}
 
-    def __init__(self, tools: ToolSet) -> None:
+    def __init__(self, tools: ToolSet, target: str = "next") -> None:
         super().__init__()
+        if target not in TARGETS:
+            raise ValueError(f"target must be one of {list(TARGETS)}, got {target!r}")
+        self.target = target
         self.tools = _check_tools(tools)
         lo, hi = self.tools.observation_bounds()
         self.observation_space = spaces.Box(lo, hi, dtype=np.float32)
@@ -200,9 +220,18 @@ class ReplayEstimationEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        self._tool = self.tools[int(self.np_random.integers(len(self.tools)))]
+        self.tool_index = int(self.np_random.integers(len(self.tools)))
+        self._tool = self.tools[self.tool_index]
         self._t = 0
         return self._tool.observations[0].copy(), self._info()
+
+    def get_state(self) -> dict:
+        return {"tool_index": self.tool_index, "t": self._t, "rng": _rng_state(self)}
+
+    def set_state(self, state: dict) -> None:
+        self.tool_index, self._t = int(state["tool_index"]), int(state["t"])
+        self._tool = self.tools[self.tool_index]
+        _set_rng_state(self, state["rng"])
 
     def _info(self) -> dict:
         t = self._tool
@@ -214,9 +243,10 @@ class ReplayEstimationEnv(gym.Env):
         if self._tool is None:
             raise RuntimeError("call reset() before step()")
         estimate = soh_from_action(action)
+        scored = self._t if self.target == "current" else self._t + 1
         self._t += 1
         t = self._tool
-        reward = estimation_reward(estimate, t.soh[self._t])
+        reward = estimation_reward(estimate, t.soh[scored])
         end = self._t >= t.passes
         terminated = bool(end and t.vb[self._t] >= t.vb_limit)
         return t.observations[self._t].copy(), reward, terminated, bool(end and not terminated), self._info()
@@ -261,6 +291,16 @@ class ReplayMaintenanceEnv(gym.Env):
     def observation(self) -> np.ndarray:
         t = self._tool
         return t.observations[min(self._t, t.passes)].copy()
+
+    def get_state(self) -> dict:
+        return {"tool_index": self.tool_index, "t": self._t, "tools_used": self._tools_used, "step": self._step,
+                "rng": _rng_state(self)}
+
+    def set_state(self, state: dict) -> None:
+        self.tool_index, self._t = int(state["tool_index"]), int(state["t"])
+        self._tool = self.tools[self.tool_index]
+        self._tools_used, self._step = int(state["tools_used"]), int(state["step"])
+        _set_rng_state(self, state["rng"])
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

@@ -91,6 +91,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from sb3_contrib import RecurrentPPO
 from stable_baselines3 import DQN, PPO
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.logger import Logger
@@ -107,11 +108,17 @@ from cnc_gym._validation import positive_int
 from cnc_gym.env import soh_from_action
 
 TASKS = ("estimation", "maintenance")
-ALGOS: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "dqn": DQN}
+ALGOS: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "dqn": DQN, "recurrent_ppo": RecurrentPPO}
 #: Algorithms each task accepts (estimation has a continuous action: no DQN).
-TASK_ALGOS = {"estimation": ("ppo",), "maintenance": ("ppo", "dqn")}
-#: SB3 policy of every model: an MLP on the flat stacked observation.
-POLICY = "MlpPolicy"
+TASK_ALGOS = {"estimation": ("ppo", "recurrent_ppo"), "maintenance": ("ppo", "dqn", "recurrent_ppo")}
+#: SB3 policy of each algorithm: an MLP on the flat stacked observation; sb3-contrib's
+#: RecurrentPPO an LSTM (one layer, then the MLP heads) on it.
+POLICIES = {"ppo": "MlpPolicy", "dqn": "MlpPolicy", "recurrent_ppo": "MlpLstmPolicy"}
+#: Algorithms whose policy carries a hidden state (no frame stack needed: ``n_stack`` 1).
+RECURRENT = ("recurrent_ppo",)
+#: Algorithms whose training resumes exactly from a checkpoint (``agents.rl_checkpoint``): the
+#: on-policy ones (DQN's replay buffer is not checkpointed: ``ValueError``).
+RESUMABLE = ("ppo", "recurrent_ppo")
 #: Models are trained and loaded on the CPU (reproducible parameters).
 DEVICE = "cpu"
 #: torch intra-op threads while training / predicting (restored afterwards): the parameters
@@ -124,6 +131,7 @@ TORCH_THREADS = 1
 DEFAULT_N_STACK = 4
 DEFAULT_N_ENVS = 4
 DEFAULT_TIMESTEPS = 100_000
+DEFAULT_CHECKPOINT_EVERY = 10
 #: ``VecNormalize``: standardised observations are clipped to +-CLIP_OBS; epsilon under the root.
 CLIP_OBS = 10.0
 NORM_EPSILON = 1e-8
@@ -247,24 +255,25 @@ def _vec_env(env, task: str, n_envs: int | None, seed: int, env_kwargs: dict, de
 # --------------------------------------------------------------------------- callbacks
 
 class LearningCurve(BaseCallback):
-    """(timesteps, mean raw episode reward) of the episodes ended in each rollout (``VecMonitor``
-    puts ``info["episode"]`` on an episode's last step)."""
+    """(timesteps, mean raw episode reward, mean episode length) of the episodes ended in each
+    rollout (``VecMonitor`` puts ``info["episode"]`` on an episode's last step)."""
 
     def __init__(self) -> None:
         super().__init__()
-        self.curve: list[tuple[int, float]] = []
-        self._rewards: list[float] = []
+        self.curve: list[tuple[int, float, float]] = []
+        self._rewards: list[tuple[float, float]] = []
 
     def _on_step(self) -> bool:
         for info in self.locals.get("infos", ()):
             episode = info.get("episode")
             if episode is not None:
-                self._rewards.append(float(episode["r"]))
+                self._rewards.append((float(episode["r"]), float(episode["l"])))
         return True
 
     def _on_rollout_end(self) -> None:
         if self._rewards:
-            self.curve.append((int(self.num_timesteps), float(np.mean(self._rewards))))
+            r, length = np.mean(np.array(self._rewards), axis=0)
+            self.curve.append((int(self.num_timesteps), float(r), float(length)))
             self._rewards = []
 
 
@@ -320,7 +329,7 @@ def _hyperparameters(task: str, algo: str, algo_kwargs: dict) -> dict:
     reserved = sorted(set(algo_kwargs) & set(RESERVED_ALGO_KWARGS))
     if reserved:
         raise ValueError(f"algo_kwargs must not set {reserved}: train sets them (see its arguments)")
-    defaults = PPO_DEFAULTS if algo == "ppo" else DQN_DEFAULTS
+    defaults = DQN_DEFAULTS if algo == "dqn" else PPO_DEFAULTS
     gamma = ESTIMATION_GAMMA if task == "estimation" else MAINTENANCE_GAMMA
     return {**defaults, "gamma": gamma, **algo_kwargs}
 
@@ -328,14 +337,23 @@ def _hyperparameters(task: str, algo: str, algo_kwargs: dict) -> dict:
 def train(env, task: str = "estimation", algo: str = "ppo", total_timesteps: int = DEFAULT_TIMESTEPS,
           seed: int = 0, n_stack: int = DEFAULT_N_STACK, n_envs: int | None = None,
           policy_kwargs: dict | None = None, algo_kwargs: dict | None = None, env_kwargs: dict | None = None,
-          progress: bool = False, callback: BaseCallback | None = None) -> "RLAgent":
+          progress: bool = False, callback: BaseCallback | None = None, checkpoint_dir: str | Path | None = None,
+          checkpoint_every: int = DEFAULT_CHECKPOINT_EVERY, env_id: str | None = None) -> "RLAgent":
     """Train an SB3 agent on ``env`` (see the module docstring) and return it.
 
     ``n_envs``: sub-envs built from a ToolSet / callable / id (default ``DEFAULT_N_ENVS``); for a
     VecEnv None or its ``num_envs``. ``algo_kwargs`` override the algorithm's defaults
     (``PPO_DEFAULTS`` / ``DQN_DEFAULTS``, gamma by task); ``env_kwargs`` go to the replay env,
     the callable or ``gym.make``; ``callback`` runs besides the learning-curve recorder.
+
+    ``checkpoint_dir``: a folder for training checkpoints (``agents.rl_checkpoint``), one every
+    ``checkpoint_every`` rollouts. If it holds a checkpoint of the same run (the same task,
+    algo, seed, timesteps, stack, hyperparameters, policy and ``env_id`` -- a name the caller
+    gives the training data; a checkpoint of another run is a ``ValueError``), training goes on
+    from there: on replay envs the result is bit-identical to an uninterrupted run.
     """
+    from agents import rl_checkpoint
+
     task = _check_choice("task", task, TASKS)
     algo = _check_choice("algo", algo, tuple(ALGOS))
     if algo not in TASK_ALGOS[task]:
@@ -344,6 +362,10 @@ def train(env, task: str = "estimation", algo: str = "ppo", total_timesteps: int
     total_timesteps = positive_int("total_timesteps", total_timesteps)
     seed = _check_seed(seed)
     n_stack = positive_int("n_stack", n_stack)
+    checkpoint_every = positive_int("checkpoint_every", checkpoint_every)
+    if checkpoint_dir is not None and algo not in RESUMABLE:
+        raise ValueError(f"checkpoint_dir needs an on-policy algo {list(RESUMABLE)} (a {algo!r} replay buffer is "
+                         f"not checkpointed), got algo={algo!r}")
     policy_kwargs = _check_json("policy_kwargs", policy_kwargs)
     hyper = _hyperparameters(task, algo, _check_json("algo_kwargs", algo_kwargs))
     env_kwargs = dict(env_kwargs or {})
@@ -351,18 +373,70 @@ def train(env, task: str = "estimation", algo: str = "ppo", total_timesteps: int
     venv = _wrap(base, task, n_stack, float(hyper["gamma"]))
     curve = LearningCurve()
     callbacks: list[BaseCallback] = [curve] + ([TqdmProgress()] if progress else []) + ([callback] if callback else [])
+    fingerprint = {"task": task, "algo": algo, "seed": seed, "total_timesteps": total_timesteps, "n_stack": n_stack,
+                   "hyperparameters": hyper, "policy_kwargs": policy_kwargs, "env_id": env_id,
+                   "num_envs": base.num_envs}
+    state = None
+    if checkpoint_dir is not None:
+        checkpoint_dir = Path(checkpoint_dir)
+        state = rl_checkpoint.read_state(checkpoint_dir, fingerprint)
+        callbacks.append(rl_checkpoint.Checkpoint(checkpoint_dir, checkpoint_every, curve, fingerprint,
+                                                  lambda model, path: _save_model(model, hyper, path)))
     try:
         with torch_threads(TORCH_THREADS):
-            model = ALGOS[algo](POLICY, venv, seed=seed, device=DEVICE, verbose=0, policy_kwargs=policy_kwargs,
-                                **hyper)
+            if state is None:
+                model = ALGOS[algo](POLICIES[algo], venv, seed=seed, device=DEVICE, verbose=0,
+                                    policy_kwargs=policy_kwargs, **hyper)
+            else:
+                model = _load_model(algo, hyper, checkpoint_dir / MODEL_FILE, _space_arrays(venv), env=venv)
+                rl_checkpoint.restore(checkpoint_dir, state, model, venv, curve, seed)
             # a logger with no outputs: SB3's default (verbose=0) creates a folder in the temp dir per run
             model.set_logger(Logger(folder=None, output_formats=[]))
-            model.learn(total_timesteps, callback=CallbackList(callbacks))
+            remaining = total_timesteps - model.num_timesteps
+            if remaining > 0:
+                model.learn(remaining, callback=CallbackList(callbacks), reset_num_timesteps=state is None)
     finally:
         if owned:
             venv.close()
     return RLAgent(model, task, algo, n_stack, ObsNormalization.from_vec_normalize(venv), curve.curve, hyper,
                    policy_kwargs, seed)
+
+
+def _space_arrays(venv: VecEnv) -> dict[str, np.ndarray]:
+    """The spaces' bounds as ``normalization.npz`` keeps them (``_custom_objects``)."""
+    arrays = {"observation_low": venv.observation_space.low, "observation_high": venv.observation_space.high}
+    if isinstance(venv.action_space, spaces.Box):
+        arrays["action_low"], arrays["action_high"] = venv.action_space.low, venv.action_space.high
+    else:
+        arrays["action_n"] = np.int64(venv.action_space.n)
+    return arrays
+
+
+def _save_model(model: BaseAlgorithm, hyper: dict, path: Path) -> None:
+    """``model.zip`` without any entry ``_load_model`` would have to unpickle (atomic)."""
+    def check(written: Path) -> None:
+        pickled = _pickled_entries(written) - set(_custom_objects(type(model), hyper, _space_arrays(model.env or model)))
+        if pickled:
+            raise ValueError(f"the model has entries SB3 pickles, which RLAgent.load would not read: {sorted(pickled)}")
+    atomic_write(path, lambda handle: model.save(handle, exclude=list(UNSAVED_TRAINING_STATE)), check=check)
+
+
+def _load_model(algo: str, hyper: dict, model_path: Path, arrays: dict, env=None) -> BaseAlgorithm:
+    """SB3's ``load`` of a ``_save_model`` file, reading no pickle."""
+    objects = _custom_objects(ALGOS[algo], hyper, arrays)
+    pickled = _pickled_entries(model_path) - set(objects)
+    if pickled:
+        raise ValueError(f"{model_path} holds pickled entries {sorted(pickled)}; RLAgent.load reads no pickle")
+    return ALGOS[algo].load(model_path, env=env, device=DEVICE, custom_objects=objects)
+
+
+def load(directory: str | Path) -> "RLAgent":
+    """A saved agent (``RLAgent.save``), read without unpickling anything (``RLAgent.load``)."""
+    return RLAgent.load(directory)
+
+
+def _algo_name(algo_cls: type[BaseAlgorithm]) -> str:
+    return next(name for name, cls in ALGOS.items() if cls is algo_cls)
 
 
 # --------------------------------------------------------------------------- the agent
@@ -382,7 +456,7 @@ class RLAgent:
         self.algo = _check_choice("algo", algo, tuple(ALGOS))
         self.n_stack = positive_int("n_stack", n_stack)
         self.normalization = normalization
-        self.learning_curve = [(int(t), float(r)) for t, r in learning_curve]
+        self.learning_curve = [(int(t), *map(float, rest)) for t, *rest in learning_curve]
         self.hyperparameters = dict(hyperparameters or {})
         self.policy_kwargs = dict(policy_kwargs or {})
         self.seed = int(seed)
@@ -391,20 +465,45 @@ class RLAgent:
         self.context: EstimatorContext | None = None
         self._stack: StackedObservations | None = None
         self._stacked: np.ndarray | None = None
+        self._hidden = None
         self._soh: deque[float] = deque(maxlen=RUL_WINDOW)
         self._time: deque[float] = deque(maxlen=RUL_WINDOW)
 
     # ------------------------------------------------------------------ batched prediction
-    def predict(self, stacked_observations) -> np.ndarray:
+    @property
+    def recurrent(self) -> bool:
+        """Whether the policy carries a hidden state (``RECURRENT``)."""
+        return self.algo in RECURRENT
+
+    def predict(self, stacked_observations, state=None, episode_start=None):
         """Deterministic actions of raw stacked observations, (n, n_stack * n_features) or one
-        row: the model's actions ((n, 1) floats in [-1, 1] / (n,) ints; one row: unbatched)."""
+        row: the model's actions ((n, 1) floats in [-1, 1] / (n,) ints; one row: unbatched).
+
+        A recurrent agent also takes and returns its hidden state: ``predict(obs, state,
+        episode_start)`` -> (actions, state), ``state`` None and ``episode_start`` True at an
+        episode's first observation (sb3-contrib's convention); without a state it predicts
+        each row as an episode's first step."""
         obs = np.asarray(stacked_observations, dtype=np.float32)
         if obs.shape[-1:] != (self.stacked_size,) or obs.ndim > 2:
             raise ValueError(f"stacked_observations must have shape (n, {self.stacked_size}) or "
                              f"({self.stacked_size},), got {obs.shape}")
         with torch_threads(TORCH_THREADS):
-            actions, _ = self.model.predict(self.normalization(obs), deterministic=True)
-        return actions
+            if not self.recurrent:
+                actions, _ = self.model.predict(self.normalization(obs), deterministic=True)
+                return actions
+            n = obs.shape[0] if obs.ndim == 2 else 1
+            starts = np.ones(n, dtype=bool) if episode_start is None else np.asarray(episode_start, dtype=bool)
+            actions, new_state = self.model.predict(self.normalization(obs), state=state, episode_start=starts,
+                                                    deterministic=True)
+        return (actions, new_state) if state is not None or episode_start is not None else actions
+
+    def _history_step(self):
+        """The action on the current history; a recurrent policy's state advances by it."""
+        if not self.recurrent:
+            return self.predict(self._stacked)[0]
+        start = self._hidden is None
+        actions, self._hidden = self.predict(self._stacked, self._hidden, np.array([start]))
+        return actions[0]
 
     def soh(self, stacked_observations) -> np.ndarray:
         """SOH estimates (n,) in [0, 1] of raw stacked observations (estimation task)."""
@@ -427,6 +526,7 @@ class RLAgent:
         low = np.full(self.n_features, -np.inf, dtype=np.float32)
         self._stack = StackedObservations(1, self.n_stack, spaces.Box(low, -low, dtype=np.float32))
         self._stacked = self._stack.reset(first_observation[None])
+        self._hidden = None  # a recurrent policy's state: None until it has seen the reset observation
 
     # ------------------------------------------------------------------ acting with a history
     def start_history(self, first_observation) -> None:
@@ -439,14 +539,20 @@ class RLAgent:
         if getattr(self, "_stack", None) is None:
             raise RuntimeError("call start_history(first_observation) before act()")
         obs = self._check_observation("observation", observation)
+        self._consume_reset()
         self._stacked, _ = self._stack.update(obs[None], np.zeros(1, dtype=bool), [{}])
-        return self.predict(self._stacked)[0]
+        return self._history_step()
+
+    def _consume_reset(self) -> None:
+        """A recurrent policy sees the reset observation first (as in training) if it has not."""
+        if self.recurrent and self._hidden is None:
+            self._history_step()
 
     def act_first(self):
         """The action at the episode's reset observation (nothing pushed)."""
         if getattr(self, "_stack", None) is None:
             raise RuntimeError("call start_history(first_observation) before act_first()")
-        return self.predict(self._stacked)[0]
+        return self._history_step()
 
     def reset(self, context: EstimatorContext, first_observation=None) -> None:
         """A new tool; ``first_observation``: the env's reset observation (module docstring)."""
@@ -466,8 +572,9 @@ class RLAgent:
             reset_obs = np.zeros_like(obs)
             reset_obs[RESET_FEATURES] = obs[RESET_FEATURES]
             self._new_stack(reset_obs)
+        self._consume_reset()
         self._stacked, _ = self._stack.update(obs[None], np.zeros(1, dtype=bool), [{}])
-        self._soh.append(float(self.soh(self._stacked)[0]))
+        self._soh.append(soh_from_action(self._history_step()))
         self._time.append(float(obs[CUT_TIME_FEATURE]))
 
     def estimate(self) -> Estimate:
@@ -503,22 +610,14 @@ class RLAgent:
 
     def _arrays(self) -> dict[str, np.ndarray]:
         n = self.normalization
-        arrays = {"obs_mean": n.mean, "obs_var": n.var, "obs_count": np.float64(n.count),
-                  "clip_obs": np.float64(n.clip_obs), "epsilon": np.float64(n.epsilon),
-                  "observation_low": self.model.observation_space.low,
-                  "observation_high": self.model.observation_space.high}
-        action_space = self.model.action_space
-        if isinstance(action_space, spaces.Box):
-            arrays["action_low"], arrays["action_high"] = action_space.low, action_space.high
-        else:
-            arrays["action_n"] = np.int64(action_space.n)
-        return arrays
+        return {"obs_mean": n.mean, "obs_var": n.var, "obs_count": np.float64(n.count),
+                "clip_obs": np.float64(n.clip_obs), "epsilon": np.float64(n.epsilon), **_space_arrays(self.model)}
 
     def save(self, directory: str | Path) -> Path:
         """Write model.zip, normalization.npz and agent.json into ``directory`` (each atomically)."""
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
-        atomic_write(directory / MODEL_FILE, self._write_model, check=self._check_model_file)
+        _save_model(self.model, self.hyperparameters, directory / MODEL_FILE)
         atomic_write(directory / NORMALIZATION_FILE, lambda handle: np.savez(handle, **self._arrays()))
         text = json.dumps(self._metadata(), indent=1).encode()
         atomic_write(directory / META_FILE, lambda handle: handle.write(text))
@@ -536,16 +635,6 @@ class RLAgent:
             files = {path.name: path.read_bytes() for path in Path(folder).iterdir()}
         return _agent_from_files, (files,)
 
-    def _write_model(self, handle) -> None:
-        self.model.save(handle, exclude=list(UNSAVED_TRAINING_STATE))
-
-    def _check_model_file(self, path: Path) -> None:
-        """``ValueError`` if SB3 pickled an entry that ``load`` could not replace."""
-        hyper = self.hyperparameters
-        pickled = _pickled_entries(path) - set(_custom_objects(type(self.model), hyper, self._arrays()))
-        if pickled:
-            raise ValueError(f"the model has entries SB3 pickles, which RLAgent.load would not read: {sorted(pickled)}")
-
     @classmethod
     def load(cls, directory: str | Path) -> "RLAgent":
         """Read a directory written by ``save`` -- no pickle anywhere (module docstring)."""
@@ -560,12 +649,7 @@ class RLAgent:
             arrays = {k: data[k] for k in data.files}
         normalization = ObsNormalization(arrays["obs_mean"], arrays["obs_var"], float(arrays["obs_count"]),
                                          float(arrays["clip_obs"]), float(arrays["epsilon"]))
-        model_path = directory / MODEL_FILE
-        objects = _custom_objects(ALGOS[algo], meta["hyperparameters"], arrays)
-        pickled = _pickled_entries(model_path) - set(objects)
-        if pickled:
-            raise ValueError(f"{model_path} holds pickled entries {sorted(pickled)}; RLAgent.load reads no pickle")
-        model = ALGOS[algo].load(model_path, device=DEVICE, custom_objects=objects)
+        model = _load_model(algo, meta["hyperparameters"], directory / MODEL_FILE, arrays)
         return cls(model, meta["task"], algo, meta["n_stack"], normalization, meta["learning_curve"],
                    meta["hyperparameters"], meta["policy_kwargs"], meta["seed"])
 
@@ -584,7 +668,7 @@ def _custom_objects(algo_cls: type[BaseAlgorithm], hyper: dict, arrays: dict[str
         action_space: spaces.Space = spaces.Discrete(int(arrays["action_n"]))
     else:
         action_space = spaces.Box(arrays["action_low"], arrays["action_high"], dtype=np.float32)
-    objects: dict[str, Any] = {"policy_class": algo_cls.policy_aliases[POLICY], "observation_space": observation_space,
+    objects: dict[str, Any] = {"policy_class": algo_cls.policy_aliases[POLICIES[_algo_name(algo_cls)]], "observation_space": observation_space,
                                "action_space": action_space, **{k: None for k in REBUILT_AT_LOAD}}
     for key in SCHEDULED_HYPERPARAMETERS:
         if key in hyper:
@@ -629,9 +713,14 @@ def _run_episodes(agent: RLAgent, venv: VecEnv, n_episodes: int) -> tuple[list[f
     errors: list[float] = []
     stack = StackedObservations(n, agent.n_stack, venv.observation_space)
     stacked = stack.reset(venv.reset())
+    hidden, starts = None, np.ones(n, dtype=bool)
     while (counts < targets).any():
-        actions = agent.predict(stacked)
+        if agent.recurrent:
+            actions, hidden = agent.predict(stacked, hidden, starts)
+        else:
+            actions = agent.predict(stacked)
         obs, rewards, dones, infos = venv.step(actions)
+        starts = np.asarray(dones, dtype=bool)
         stacked, infos = stack.update(obs, dones, infos)
         for i in np.flatnonzero(counts < targets):
             returns[i] += rewards[i]

@@ -47,9 +47,9 @@ def _stacked_rows(observations: np.ndarray, n_stack: int = N_STACK) -> np.ndarra
 
 def _assert_curve(curve) -> None:
     assert curve, "no episode ended during training"
-    steps = [t for t, _ in curve]
+    steps = [t for t, _, _ in curve]
     assert all(b > a for a, b in zip(steps, steps[1:]))
-    assert all(np.isfinite(r) for _, r in curve)
+    assert all(np.isfinite(r) and length >= 1 for _, r, length in curve)
 
 
 def test_ppo_on_the_live_vector_env():
@@ -58,7 +58,7 @@ def test_ppo_on_the_live_vector_env():
     agent = rl.train(venv, total_timesteps=32, seed=0, algo_kwargs={"n_steps": 16, "batch_size": 16, "n_epochs": 2})
     venv.close()
     _assert_curve(agent.learning_curve)
-    assert all(r <= 0 for _, r in agent.learning_curve)  # sums of rewards in [-1, 0]
+    assert all(r <= 0 for _, r, _ in agent.learning_curve)  # sums of rewards in [-1, 0]
     assert agent.task == "estimation" and agent.algo == "ppo" and agent.stacked_size == N_STACK * DEFAULT_LAYOUT.size
     eval_env = SB3VecEnv(num_envs=2, seed=100, scenario=SCENARIO, **SHORT)
     result = rl.evaluate(agent, eval_env, n_episodes=2, seed=100)

@@ -1,0 +1,149 @@
+"""Belief-state observations: the pass features with a filter's belief about the tool next to them.
+
+A real machine controller does not hand a policy raw sensor statistics alone: a state
+estimator runs beside it and the policy reads the estimator's belief. ``BeliefFeatures``
+is that combination for the RL baselines (``agents.rl``): after every pass the shipped,
+honest ``agents.ekf.WearEKF`` (nominal knowledge only, ``EstimatorContext``) is updated
+with the observation, and its belief is appended to the observation:
+
+| index | entry | unit |
+|---|---|---|
+| n | the EKF's SOH, 1 - VB_hat / VB_lim | - |
+| n + 1 | its standard deviation (the reported one: state and model error) | - |
+| n + 2 | its RUL in passes, min(RUL, ``RUL_CAP``) (``RUL_CAP`` when it is infinite or undefined) | passes |
+
+``n`` is the env's feature count (28 by default, ``cnc_gym.features``). The reset observation
+(before the first pass) carries the EKF's prior belief after ``reset`` (SOH of a new tool,
+its prior spread, the nominal life). The cap keeps the RUL finite for ``VecNormalize``: a
+policy only needs to tell "far" from "near", and the benchmark's longest nominal life is well
+under it.
+
+``with_belief(tools, realism)`` augments recorded lives (``agents.episodes.ToolSet``) once, so
+that training replays them at no filter cost; ``BeliefEstimator`` and ``BeliefPolicy`` wrap a
+trained agent so that it can be run on raw observations (the benchmark's replay, a live env):
+they run the filter themselves and feed the agent what it was trained on. The filter only
+ever sees the observations: no ``info``, no draws (``tests/test_rl_training.py``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from agents.baselines import Estimate, EstimatorContext
+from agents.episodes import ToolLife, ToolSet
+from agents.ekf import WearEKF
+from cnc_gym.realism import get_realism
+from cnc_gym.scenarios import get_scenario
+
+#: Names and units of the appended entries (``BELIEF_UNITS``), in order.
+BELIEF_FEATURES = ("ekf_soh", "ekf_soh_std", "ekf_rul_passes")
+BELIEF_UNITS = ("-", "-", "passes")
+N_BELIEF = len(BELIEF_FEATURES)
+#: RUL entry's cap [passes] (also its value where the EKF's RUL is infinite or undefined).
+RUL_CAP = 1000.0
+
+
+def belief_vector(estimate: Estimate) -> np.ndarray:
+    """The appended entries of one ``Estimate`` (module docstring), float32."""
+    rul = float(estimate.rul_passes)
+    rul = RUL_CAP if not np.isfinite(rul) else min(max(rul, 0.0), RUL_CAP)
+    soh, std = float(estimate.soh), float(estimate.soh_std)
+    if not (np.isfinite(soh) and np.isfinite(std)):
+        raise ValueError(f"the filter's belief must be finite, got soh={soh!r}, soh_std={std!r}")
+    return np.array([soh, std, rul], dtype=np.float32)
+
+
+class BeliefFeatures:
+    """The running filter of one tool: ``reset(context)`` -> the belief before the first pass;
+    ``__call__(observation)`` updates the filter and returns the augmented observation."""
+
+    def __init__(self, make_filter=WearEKF) -> None:
+        self.make_filter = make_filter
+        self.filter = make_filter()
+
+    def reset(self, context: EstimatorContext, first_observation) -> np.ndarray:
+        self.filter.reset(context)
+        return self._augment(first_observation)
+
+    def __call__(self, observation) -> np.ndarray:
+        self.filter.update(observation)
+        return self._augment(observation)
+
+    def _augment(self, observation) -> np.ndarray:
+        obs = np.asarray(observation, dtype=np.float32)
+        return np.concatenate([obs, belief_vector(self.filter.estimate())])
+
+
+def context_for(scenario: str, realism) -> EstimatorContext:
+    """The nominal knowledge of ``scenario`` under ``realism`` (its published spreads)."""
+    return EstimatorContext.from_scenario(get_scenario(scenario), get_realism(realism))
+
+
+def augment_life(life: ToolLife, context: EstimatorContext, make_filter=WearEKF) -> ToolLife:
+    """``life`` with the filter's belief appended to every observation (row 0: the prior's)."""
+    belief = BeliefFeatures(make_filter)
+    rows = [belief.reset(context, life.observations[0])]
+    rows += [belief(obs) for obs in life.observations[1:]]
+    return replace(life, observations=np.stack(rows).astype(np.float32))
+
+
+def with_belief(tools: ToolSet, realism="shop", make_filter=WearEKF) -> ToolSet:
+    """Every life of ``tools`` augmented (``augment_life``), each with its scenario's context."""
+    contexts: dict[str, EstimatorContext] = {}
+    out = []
+    for life in tools:
+        if life.scenario not in contexts:
+            contexts[life.scenario] = context_for(life.scenario, realism)
+        out.append(augment_life(life, contexts[life.scenario], make_filter))
+    return ToolSet(out)
+
+
+class BeliefEstimator:
+    """A belief-trained estimation agent (``agents.rl.RLAgent``) as an SOH estimator on raw
+    observations: it runs the filter and passes the agent the augmented observation. Its
+    ``estimate`` is the agent's (SOH, VB, RUL from its SOH trend; ``soh_std`` nan)."""
+
+    wants_first_observation = True
+
+    def __init__(self, agent, make_filter=WearEKF) -> None:
+        self.agent = agent
+        self.belief = BeliefFeatures(make_filter)
+
+    def reset(self, context: EstimatorContext, first_observation=None) -> None:
+        if first_observation is None:
+            raise ValueError("BeliefEstimator needs the reset observation (first_observation=...)")
+        self.agent.reset(context, first_observation=self.belief.reset(context, first_observation))
+
+    def update(self, observation) -> None:
+        self.agent.update(self.belief(observation))
+
+    def estimate(self) -> Estimate:
+        return self.agent.estimate()
+
+
+class BeliefPolicy:
+    """A belief-trained maintenance agent on raw observations (``start_history`` / ``act`` /
+    ``act_first`` as ``RLAgent``'s): a new filter at every new tool, the agent's history of
+    augmented observations. ``context`` is the nominal knowledge of the scenario it runs on."""
+
+    def __init__(self, agent, context: EstimatorContext, make_filter=WearEKF) -> None:
+        self.agent = agent
+        self.context = context
+        self.belief = BeliefFeatures(make_filter)
+
+    def new_tool(self, first_observation) -> np.ndarray:
+        """A fresh filter for the tool just put in: the augmented reset observation."""
+        return self.belief.reset(self.context, first_observation)
+
+    def start_history(self, first_observation) -> None:
+        self.agent.start_history(self.new_tool(first_observation))
+
+    def act_first(self):
+        return self.agent.act_first()
+
+    def act(self, observation, new_tool: bool = False):
+        """The action after ``observation``; ``new_tool``: it is a new tool's reset observation."""
+        augmented = self.new_tool(observation) if new_tool else self.belief(observation)
+        return self.agent.act(augmented)

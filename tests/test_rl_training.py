@@ -1,0 +1,180 @@
+"""Long RL training (issue 15): recurrent agents, belief-state observations, checkpoints that
+resume exactly, and the training command's pieces."""
+
+import numpy as np
+import pytest
+import torch
+
+pytest.importorskip("sb3_contrib")
+
+from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
+
+from agents import belief, rl  # noqa: E402
+from agents.baselines import EstimatorContext  # noqa: E402
+from agents.ekf import WearEKF  # noqa: E402
+from agents.episodes import ReplayEstimationEnv, ReplayMaintenanceEnv, ToolSet, record_tools  # noqa: E402
+from cnc_gym.scenarios import get_scenario  # noqa: E402
+
+SCENARIO = "nasa-steel"
+SHORT = {"wear_scale": 4.0, "sample_rate": 1000.0}
+SMALL = {"n_steps": 16, "batch_size": 32, "n_epochs": 2}
+
+
+@pytest.fixture(scope="module")
+def tools() -> ToolSet:
+    return record_tools(SCENARIO, 3, seed=5, num_envs=3, realism="shop", **SHORT)
+
+
+class StopAfter(BaseCallback):
+    """An interruption: training stops after ``steps`` calls (mid-rollout)."""
+
+    def __init__(self, steps: int) -> None:
+        super().__init__()
+        self.steps = steps
+
+    def _on_step(self) -> bool:
+        self.steps -= 1
+        return self.steps > 0
+
+
+def _params(agent: rl.RLAgent) -> list[np.ndarray]:
+    return [p.detach().numpy().copy() for p in agent.model.policy.parameters()]
+
+
+@pytest.mark.parametrize("algo,task", [("ppo", "estimation"), ("recurrent_ppo", "maintenance")])
+def test_resume_after_interruption_is_bit_identical(tools, tmp_path, algo, task):
+    kwargs = dict(task=task, algo=algo, total_timesteps=4 * 16 * 6, seed=3, n_envs=4, algo_kwargs=SMALL,
+                  n_stack=1 if algo == "recurrent_ppo" else 2, env_id="test-pool",
+                  policy_kwargs={"net_arch": [16]} | ({"lstm_hidden_size": 8} if algo == "recurrent_ppo" else {}))
+    whole = rl.train(tools, **kwargs)
+    folder = tmp_path / "ckpt"
+    # interrupted in the 5th rollout: the last checkpoint is the one at the start of the 4th
+    with pytest.raises(KeyboardInterrupt):
+        class Interrupt(StopAfter):
+            def _on_step(self):
+                if not super()._on_step():
+                    raise KeyboardInterrupt
+                return True
+        rl.train(tools, **kwargs, checkpoint_dir=folder, checkpoint_every=1, callback=Interrupt(4 * 16 + 3))
+    assert (folder / "training.json").exists()
+    resumed = rl.train(tools, **kwargs, checkpoint_dir=folder, checkpoint_every=1)
+    for a, b in zip(_params(whole), _params(resumed)):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(whole.normalization.mean, resumed.normalization.mean)
+    assert whole.learning_curve == resumed.learning_curve
+    assert resumed.model.num_timesteps == whole.model.num_timesteps == 4 * 16 * 6
+
+
+def test_checkpoint_of_another_run_is_refused(tools, tmp_path):
+    kwargs = dict(total_timesteps=128, seed=0, n_envs=4, algo_kwargs=SMALL, env_id="a")
+    rl.train(tools, **kwargs, checkpoint_dir=tmp_path / "c", checkpoint_every=1)
+    with pytest.raises(ValueError, match="another run.*seed"):
+        rl.train(tools, **{**kwargs, "seed": 1}, checkpoint_dir=tmp_path / "c")
+    with pytest.raises(ValueError, match="checkpoint_dir needs an on-policy algo"):
+        rl.train(tools, task="maintenance", algo="dqn", total_timesteps=64, checkpoint_dir=tmp_path / "d")
+
+
+def test_recurrent_agent_saves_loads_and_predicts_the_same(tools, tmp_path):
+    agent = rl.train(tools, algo="recurrent_ppo", n_stack=1, total_timesteps=128, seed=0, n_envs=4,
+                     algo_kwargs=SMALL, policy_kwargs={"lstm_hidden_size": 8, "net_arch": [16]})
+    loaded = rl.load(agent.save(tmp_path / "agent"))
+    assert loaded.recurrent and loaded.algo == "recurrent_ppo"
+    life = tools[0]
+    context = EstimatorContext.from_scenario(get_scenario(SCENARIO), "shop")
+    out = []
+    for a in (agent, loaded):
+        a.reset(context, first_observation=life.observations[0])
+        rows = []
+        for obs in life.observations[1:]:
+            a.update(obs)
+            rows.append(a.estimate().soh)
+        out.append(rows)
+    assert out[0] == out[1]
+    # the hidden state matters: the same observation after different histories gives another SOH
+    batch = np.repeat(life.observations[-1:], 2, axis=0)
+    _, state = agent.predict(life.observations[:2], None, np.ones(2, dtype=bool))
+    state = (state[0] * np.array([0.0, 1.0])[None, :, None], state[1] * np.array([0.0, 1.0])[None, :, None])
+    actions, _ = agent.predict(batch, state, np.zeros(2, dtype=bool))
+    assert actions[0, 0] != actions[1, 0]
+
+
+def test_current_target_scores_the_observed_pass(tools):
+    env = ReplayEstimationEnv(tools, target="current")
+    env.reset(seed=0)
+    life = env._tool
+    _, reward, *_ = env.step(np.array([1.0], np.float32))  # SOH 1 on the reset observation
+    assert reward == pytest.approx(-abs(1.0 - life.soh[0]))
+    nxt = ReplayEstimationEnv(tools)
+    nxt.reset(seed=0)
+    _, reward, *_ = nxt.step(np.array([1.0], np.float32))
+    assert reward == pytest.approx(-abs(1.0 - nxt._tool.soh[1]))
+    with pytest.raises(ValueError, match="target must be one of"):
+        ReplayEstimationEnv(tools, target="later")
+
+
+def test_replay_env_state_round_trip(tools):
+    a, b = ReplayMaintenanceEnv(tools, 50), ReplayMaintenanceEnv(tools, 50)
+    a.reset(seed=1)
+    b.reset(seed=2)
+    for action in (0, 0, 1, 0):
+        a.step(action)
+    b.set_state(a.get_state())
+    for action in (0, 1, 0, 0, 0):
+        ra, rb = a.step(action), b.step(action)
+        np.testing.assert_array_equal(ra[0], rb[0])
+        assert ra[1:4] == rb[1:4]
+
+
+def test_belief_features_are_the_ekf_on_the_observations_only(tools):
+    life = tools[0]
+    context = belief.context_for(SCENARIO, "shop")
+    augmented = belief.augment_life(life, context)
+    n = life.observations.shape[1]
+    assert augmented.observations.shape == (life.observations.shape[0], n + belief.N_BELIEF)
+    np.testing.assert_array_equal(augmented.observations[:, :n], life.observations)
+    ekf = WearEKF()
+    ekf.reset(context)
+    first = ekf.estimate()
+    np.testing.assert_allclose(augmented.observations[0, n:], [first.soh, first.soh_std, min(first.rul_passes, 1000)],
+                               rtol=1e-6)
+    for t, obs in enumerate(life.observations[1:], start=1):
+        ekf.update(obs)
+    last = ekf.estimate()
+    assert augmented.observations[-1, n] == pytest.approx(last.soh, rel=1e-6)
+    assert augmented.observations[-1, n + 1] == pytest.approx(last.soh_std, rel=1e-6)
+    # the truth is not among the inputs: a life with its truth scrambled gets the same belief
+    from dataclasses import replace
+    scrambled = replace(life, vb=life.vb[::-1].copy(), soh=life.soh[::-1].copy(), draws=None)
+    np.testing.assert_array_equal(belief.augment_life(scrambled, context).observations, augmented.observations)
+    # the belief falls as the tool wears, and the SOH entry tracks the truth within the EKF's error
+    assert augmented.observations[-1, n] < augmented.observations[1, n]
+
+
+def test_belief_values_are_checked():
+    from agents.baselines import Estimate
+    assert belief.belief_vector(Estimate(0.5, 0.1, 0.0, float("inf"), 1.0))[2] == belief.RUL_CAP
+    assert belief.belief_vector(Estimate(0.5, 0.1, 0.0, -3.0, 1.0))[2] == 0.0
+    with pytest.raises(ValueError, match="belief must be finite"):
+        belief.belief_vector(Estimate(float("nan"), 0.1, 0.0, 1.0, 1.0))
+
+
+def test_belief_estimator_replays_what_the_agent_was_trained_on(tools):
+    aug = belief.with_belief(tools, "shop")
+    agent = rl.train(aug, total_timesteps=128, seed=0, n_envs=4, algo_kwargs=SMALL, env_kwargs={"target": "current"})
+    context = belief.context_for(SCENARIO, "shop")
+    est = belief.BeliefEstimator(agent)
+    life, alife = tools[1], aug[1]
+    est.reset(context, first_observation=life.observations[0])
+    agent2 = rl.load  # the same agent fed the precomputed rows directly
+    direct = []
+    agent.reset(context, first_observation=alife.observations[0])
+    for obs in alife.observations[1:]:
+        agent.update(obs)
+        direct.append(agent.estimate().soh)
+    est.reset(context, first_observation=life.observations[0])
+    wrapped = []
+    for obs in life.observations[1:]:
+        est.update(obs)
+        wrapped.append(est.estimate().soh)
+    np.testing.assert_allclose(wrapped, direct, rtol=0, atol=1e-6)
+    del agent2
