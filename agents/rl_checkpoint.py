@@ -2,7 +2,8 @@
 exactly as if it had not stopped.
 
 A checkpoint is taken at the start of a rollout (after the previous rollout's update, before
-any random number of the next one is drawn) every ``every`` rollouts, into one folder:
+any random number of the next one is drawn) every ``every`` rollouts, and when training ends,
+into one folder:
 
 * ``model.zip`` -- the SB3 model (``agents.rl``'s no-pickle save: parameters, the Adam state,
   ``num_timesteps`` and the update count);
@@ -196,6 +197,10 @@ class Checkpoint(BaseCallback):
             self._rollouts += 1
             if self._rollouts % self.every == 0:
                 save(self.folder, self.model, self.training_env, self.curve, self.fingerprint, self.save_model)
+
+    def _on_training_end(self) -> None:
+        """The finished run's state too: running the command again returns its model at once."""
+        save(self.folder, self.model, self.training_env, self.curve, self.fingerprint, self.save_model)
 
     def _on_step(self) -> bool:
         return True

@@ -1,88 +1,352 @@
-"""A longer RL training run: learning curves and final scores of the PPO baselines.
+"""Long training runs of the RL baselines: the models the SOH benchmark uses.
 
-    python -m benchmarks.rl_training [--timesteps 200000] [--cache DIR]
+    python -m benchmarks.rl_training --task estimation|maintenance --algo ppo|recurrent_ppo|dqn
+        [--obs features|belief] [--n-stack 4] [--timesteps 2000000] [--seed 0]
+        [--checkpoint-every 10] [--checkpoint-dir DIR] [--cache DIR] [--no-progress]
+    python -m benchmarks.rl_training --figure     (redraw the learning-curve figure only)
 
-PPO for SOH estimation and PPO for maintenance (``agents.rl``), trained on the SOH
-benchmark's training tools (``benchmarks.soh``: 8 recorded lives each of steel-slot and
-nasa-cast-iron) replayed, seed 0; evaluated on the benchmark's seed-0
-test tools of the same scenarios (held-out tools). Results -> benchmarks/results/rl_training.json
-(learning curves: timesteps vs mean episode reward; final scores) and the figure
-docs/figures/rl_learning_curves.png.
+**Training data** (``shop`` track, ``cnc_gym.realism``'s every nuisance): a pool of fresh,
+randomized tool lives of the track's three training scenarios -- ``POOL`` lives each
+(seeds ``soh.tool_seed(POOL_SEED, scenario)``: none is a benchmark training, test or
+robustness tool), simulated once by the native vector env (``agents.episodes.record_tools``)
+and replayed. Replay, not the live env, because a live step machines a whole part: the
+native vector env runs ~100 parts/s on this 2-core machine (``benchmarks/results/
+throughput.json``), so 2 M live steps would take ~5.5 h per run against the 45 min target.
+Each sub-env replays one scenario's lives (``N_ENVS_PER_SCENARIO`` per scenario, so every
+scenario gets the same share of the steps), a life drawn uniformly at each episode start.
+
+**Tasks.** ``estimation``: ``ReplayEstimationEnv(target="current")`` -- the action after the
+observation of pass t is scored -|SOH_est - SOH_t|, the filtering problem the benchmark
+scores (the live env scores against the SOH after the next pass; trained on that, an agent
+lags one pass, ~10 µm on the short nasa-steel lives). ``maintenance``: ``ReplayMaintenanceEnv``
+(a ``SHIFT_PASSES`` shift, ``CNCMillMaintenance-v0``'s costs).
+
+**Observations** (normalised by ``VecNormalize``): ``features`` -- the env's 28 pass features;
+``belief`` -- the features and the shipped EKF's SOH, its standard deviation and RUL
+(``agents.belief``: the filter runs beside the policy, nominal knowledge only).
+**Algorithms**: ``ppo`` (an MLP on the last ``--n-stack`` observations), ``recurrent_ppo``
+(sb3-contrib's LSTM policy; ``--n-stack`` 1), ``dqn`` (maintenance; no checkpoints).
+
+**Outputs** (run name ``<task>-<algo>-<obs>``): the model in ``benchmarks/models/<name>/``
+(``RLAgent.save``, no pickle; ``agents.rl.load`` reads it; the SOH benchmark evaluates it),
+the learning curve ``benchmarks/results/rl_curves/<name>.csv`` (timesteps, mean episode
+reward, mean episode length, and for estimation the mean |SOH error| per pass), the run's
+entry in ``benchmarks/results/rl_training.json`` (wall time, steps/s, the configuration, the
+references) and the figure ``docs/figures/rl_learning_curves.png`` (every run's curve; the
+Taylor prior and the EKF on the same pool as horizontal references).
+
+**Checkpoints** every ``--checkpoint-every`` rollouts in ``--checkpoint-dir`` (default
+``.rl_checkpoints/<name>``): run the same command again after an interruption and it goes on
+from the last one, with the same final model as an uninterrupted run (``agents.rl_checkpoint``).
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
+import io
+import json
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from agents import rl
-from agents.baselines import EstimatorContext
-from agents.episodes import ToolSet
-from benchmarks import soh
-from benchmarks._io import machine_info, write_json
+from benchmarks._io import RESULTS_DIR, machine_info, write_json
 from cnc_gym._atomic import atomic_write
-from cnc_gym.scenarios import get_scenario
 
-FIGURE = Path(__file__).resolve().parents[1] / "docs" / "figures" / "rl_learning_curves.png"
-EVAL_SHIFT_SEEDS = 4
+ROOT = Path(__file__).resolve().parents[1]
+MODELS = ROOT / "benchmarks" / "models"
+CURVES = RESULTS_DIR / "rl_curves"
+RESULTS = "rl_training.json"
+FIGURE = ROOT / "docs" / "figures" / "rl_learning_curves.png"
+CHECKPOINTS = ROOT / ".rl_checkpoints"
+
+REALISM = "shop"
+#: Fresh training lives per scenario (the shop track's training scenarios).
+POOL = {"steel-slot": 100, "nasa-cast-iron": 100, "job-shop": 200}
+POOL_SEED = 40_000
+N_ENVS_PER_SCENARIO = 4
+SHIFT_PASSES = 600
+DEFAULT_TIMESTEPS = 2_000_000
+OBS_KINDS = ("features", "belief")
+
+#: Hyperparameters of the published runs (``agents.rl`` defaults otherwise). Estimation is a
+#: contextual bandit (gamma 0): long rollouts, big batches. Maintenance: a 600-pass shift.
+ALGO_KWARGS = {
+    ("estimation", "ppo"): {"n_steps": 256, "batch_size": 512, "n_epochs": 5, "learning_rate": 3e-4},
+    ("estimation", "recurrent_ppo"): {"n_steps": 256, "batch_size": 512, "n_epochs": 5, "learning_rate": 3e-4},
+    ("maintenance", "ppo"): {"n_steps": 512, "batch_size": 512, "n_epochs": 5, "learning_rate": 3e-4,
+                             "ent_coef": 0.01},
+    ("maintenance", "recurrent_ppo"): {"n_steps": 512, "batch_size": 512, "n_epochs": 5, "learning_rate": 3e-4,
+                                       "ent_coef": 0.01},
+    ("maintenance", "dqn"): {"buffer_size": 200_000, "learning_starts": 10_000, "exploration_fraction": 0.1},
+}
+POLICY_KWARGS = {"ppo": {"net_arch": [128, 128]}, "recurrent_ppo": {"net_arch": [64], "lstm_hidden_size": 64},
+                 "dqn": {"net_arch": [128, 128]}}
 
 
-def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--timesteps", type=int, default=200_000)
-    parser.add_argument("--cache", default=None)
-    args = parser.parse_args(argv)
-    config = soh.BenchmarkConfig()
-    start = time.perf_counter()
-    train_by = {sc: soh._tools(sc, config.train_tools, soh.tool_seed(soh.TRAIN_SEED, sc), args.cache, True) for sc in soh.TRAIN_SCENARIOS}
-    train = ToolSet([t for ts in train_by.values() for t in ts])
-    tests = {sc: soh._tools(sc, config.test_tools, soh.tool_seed(soh.TEST_SEED, sc, 0), args.cache, True) for sc in soh.TRAIN_SCENARIOS}
-    out: dict = {"timesteps": args.timesteps, "machine": machine_info()}
-    t0 = time.perf_counter()
-    agent = rl.train(train, task="estimation", algo="ppo", total_timesteps=args.timesteps, seed=0, progress=True)
-    out["estimation"] = {"train_time_s": time.perf_counter() - t0, "learning_curve": agent.learning_curve, "test": {}}
-    for sc, tools in tests.items():
-        ctx = EstimatorContext.from_scenario(get_scenario(sc))
-        rows = [soh.tool_metrics(soh.track(agent, ctx, t), t) for t in tools]
-        out["estimation"]["test"][sc] = {k: float(np.mean([r[k] for r in rows])) for k in ("vb_rmse_um", "soh_mae")}
-        prior = [soh.tool_metrics(soh.track(soh.TaylorPrior(), ctx, t), t)["vb_rmse_um"] for t in tools]
-        out["estimation"]["test"][sc]["taylor_prior_vb_rmse_um"] = float(np.mean(prior))
-    t0 = time.perf_counter()
-    maint = rl.train(train, task="maintenance", algo="ppo", total_timesteps=args.timesteps, seed=0, progress=True)
-    out["maintenance"] = {"train_time_s": time.perf_counter() - t0, "learning_curve": maint.learning_curve, "test": {}}
-    for sc, tools in tests.items():
-        seeds = [soh.TEST_SEED + j for j in range(EVAL_SHIFT_SEEDS)]
-        oracle = [soh.run_shift(tools, soh.oracle_decider(), s, config.shift_passes) for s in seeds]
-        ppo = [soh.run_shift(tools, soh.rl_decider(maint), s, config.shift_passes) for s in seeds]
-        out["maintenance"]["test"][sc] = {"ppo": soh.shift_summary(ppo, oracle), "oracle": soh.shift_summary(oracle, oracle)}
-    out["wall_time_s"] = time.perf_counter() - start
-    write_json("rl_training.json", out)
-    figure(out)
-    print({k: out[k]["test"] for k in ("estimation", "maintenance")})
+@dataclass(frozen=True)
+class RunSpec:
+    task: str
+    algo: str
+    obs: str
+    n_stack: int
+
+    @property
+    def name(self) -> str:
+        return f"{self.task}-{self.algo}-{self.obs}"
+
+
+def model_dir(task: str, algo: str, obs: str) -> Path:
+    return MODELS / RunSpec(task, algo, obs, 1).name
+
+
+# --------------------------------------------------------------------------- data
+
+def pool(cache: str | None = None, belief: bool = False, progress: bool = True) -> dict:
+    """{scenario: ToolSet}: the training pool (with the EKF's belief appended if ``belief``),
+    from ``cache`` when it is there."""
+    from agents.belief import with_belief
+    from agents.episodes import ToolSet
+    from benchmarks import soh
+
+    out = {}
+    for sc, n in POOL.items():
+        seed = soh.tool_seed(POOL_SEED, sc)
+        tools = soh._tools(sc, n, seed, cache, progress, REALISM)
+        if belief:
+            path = None if cache is None else Path(cache) / f"belief_{REALISM}_{sc}_{n}_{seed}_v{soh.CACHE_VERSION}.npz"
+            if path is not None and path.exists():
+                tools = ToolSet.load(path)
+            else:
+                tools = with_belief(tools, REALISM)
+                if path is not None:
+                    tools.save(path)
+        out[sc] = tools
     return out
 
 
-def figure(out: dict, path: Path = FIGURE) -> Path:
+def make_env(task: str, pools: dict):
+    """A DummyVecEnv: ``N_ENVS_PER_SCENARIO`` replay envs per scenario (scenario order of POOL)."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from agents.episodes import ReplayEstimationEnv, ReplayMaintenanceEnv
+
+    def factory(tools):
+        if task == "estimation":
+            return lambda: ReplayEstimationEnv(tools, target="current")
+        return lambda: ReplayMaintenanceEnv(tools, SHIFT_PASSES)
+    return DummyVecEnv([factory(pools[sc]) for sc in POOL for _ in range(N_ENVS_PER_SCENARIO)])
+
+
+def references(task: str, pools: dict) -> dict:
+    """The horizontal references of the learning curves on the training pool: estimation --
+    the Taylor prior's and the EKF's mean |SOH error| per pass (the EKF's from the belief
+    columns); maintenance -- the mean shift return of the oracle, of the fixed interval and
+    of the threshold policy on the prior and on the EKF (thresholds ``soh.THRESHOLDS`` tuned
+    on these shifts: the references' best)."""
+    from agents.baselines import TaylorPrior
+    from agents.belief import context_for
+    from benchmarks import soh
+
+    if task == "estimation":
+        errors: dict[str, list] = {"taylor_prior": [], "ekf": []}
+        for sc, tools in pools.items():
+            ctx = context_for(sc, REALISM)
+            for life in tools:
+                truth = np.clip(life.soh[1:], 0.0, 1.0)
+                errors["taylor_prior"].append(np.abs(soh.track(TaylorPrior(), ctx, life).soh - truth))
+                errors["ekf"].append(np.abs(_belief_track(life).soh - truth))
+        return {k: float(np.mean(np.concatenate(v))) for k, v in errors.items()}
+    shifts = 2
+    out: dict[str, list] = {"oracle": [], "fixed_interval": [], "threshold_taylor_prior": [], "threshold_ekf": []}
+    for sc, tools in pools.items():
+        ctx = context_for(sc, REALISM)
+        seeds = [POOL_SEED + j for j in range(shifts)]
+        out["oracle"] += [soh.run_shift(tools, soh.oracle_decider(), s, SHIFT_PASSES)["return"] for s in seeds]
+        nominal = soh.nominal_life_passes(ctx, tools[0])
+        out["fixed_interval"].append(max(np.mean([soh.run_shift(tools, soh.interval_decider(share * nominal), s,
+                                                                SHIFT_PASSES)["return"] for s in seeds])
+                                         for share in soh.INTERVAL_SHARES))
+        for name in ("taylor_prior", "ekf"):
+            tracks = {k: (soh.track(TaylorPrior(), ctx, life) if name == "taylor_prior" else _belief_track(life))
+                      for k, life in enumerate(tools)}
+            out[f"threshold_{name}"].append(max(np.mean([soh.run_shift(tools, soh.threshold_decider(tracks, th), s,
+                                                                       SHIFT_PASSES)["return"] for s in seeds])
+                                                for th in soh.THRESHOLDS))
+    return {k: float(np.mean(v)) for k, v in out.items()}
+
+
+def _belief_track(life):
+    """The EKF's track of a belief-augmented life, read from its belief columns."""
+    from agents.belief import N_BELIEF
+    from benchmarks.soh import Track
+
+    soh_, std, rul = (life.observations[1:, -N_BELIEF + k].astype(float) for k in range(N_BELIEF))
+    return Track((1.0 - soh_) * life.vb_limit, soh_, std, rul)
+
+
+# --------------------------------------------------------------------------- outputs
+
+def curve_csv(task: str, curve) -> bytes:
+    """The learning curve as CSV text (module docstring)."""
+    handle = io.StringIO()
+    writer = csv.writer(handle, lineterminator="\n")
+    header = ["timesteps", "mean_episode_reward", "mean_episode_length"]
+    writer.writerow(header + (["mean_abs_soh_error"] if task == "estimation" else []))
+    for t, r, length in curve:
+        row = [int(t), f"{r:.6g}", f"{length:.6g}"]
+        writer.writerow(row + ([f"{-r / length:.6g}"] if task == "estimation" else []))
+    return handle.getvalue().encode()
+
+
+def read_curve(path: Path) -> dict[str, np.ndarray]:
+    with open(path, newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    return {k: np.array([float(r[k]) for r in rows]) for k in (rows[0] if rows else {})}
+
+
+def _load_results() -> dict:
+    path = RESULTS_DIR / RESULTS
+    if path.exists():
+        data = json.loads(path.read_text())
+        if "runs" in data:
+            return data
+    return {"runs": {}}
+
+
+def figure(results: dict | None = None, path: Path | None = None) -> Path:
+    """Every run's learning curve, the pool references as horizontal lines (``FIGURE``)."""
+    path = FIGURE if path is None else path
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-    for ax, task, ylabel in zip(axes, ("estimation", "maintenance"),
-                                ("mean episode reward (sum of -|SOH error|)", "mean shift return")):
-        curve = np.array(out[task]["learning_curve"], dtype=float)
-        if curve.size:
-            ax.plot(curve[:, 0], curve[:, 1], lw=1)
-        ax.set(title=f"PPO, {task} (replayed training tools)", xlabel="timesteps", ylabel=ylabel)
+    results = _load_results() if results is None else results
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    styles = {"taylor_prior": ("k", "--"), "ekf": ("tab:red", "--"), "oracle": ("k", ":"),
+              "fixed_interval": ("tab:gray", "-."), "threshold_taylor_prior": ("k", "--"),
+              "threshold_ekf": ("tab:red", "--")}
+    for ax, task in zip(axes, ("estimation", "maintenance")):
+        refs = {}
+        for name, run in sorted(results["runs"].items()):
+            if run["task"] != task:
+                continue
+            curve = read_curve(CURVES / f"{name}.csv")
+            if curve:
+                y = curve["mean_abs_soh_error"] if task == "estimation" else curve["mean_episode_reward"]
+                ax.plot(curve["timesteps"], y, lw=1, label=f"{run['algo']}, {run['obs']}"
+                        + (f", {run['n_stack']} stacked" if run["n_stack"] > 1 else ""))
+            refs = run.get("references", refs)
+        for ref, value in refs.items():
+            color, ls = styles.get(ref, ("tab:blue", ":"))
+            ax.axhline(value, color=color, ls=ls, lw=1, label=f"{ref} (same pool)")
+        if task == "estimation":
+            ax.set(yscale="log", ylabel="mean |SOH error| per pass")
+        else:
+            ax.set(ylabel=f"mean shift return ({SHIFT_PASSES} passes, part values)")
+        ax.set(title=f"{task}: training pool ({REALISM} track)", xlabel="environment steps")
         ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
     fig.tight_layout()
     atomic_write(path, lambda handle: fig.savefig(handle, format="png", dpi=110))
     plt.close(fig)
     return path
+
+
+# --------------------------------------------------------------------------- the command
+
+def parse(argv=None) -> argparse.Namespace:
+    from agents.rl import ALGOS, TASK_ALGOS, TASKS
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--task", choices=TASKS)
+    parser.add_argument("--algo", choices=tuple(ALGOS))
+    parser.add_argument("--obs", choices=OBS_KINDS, default="features")
+    parser.add_argument("--n-stack", type=int, default=None, help="frame stack (default 4; recurrent_ppo 1)")
+    parser.add_argument("--timesteps", type=int, default=DEFAULT_TIMESTEPS)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--checkpoint-every", type=int, default=10, help="rollouts between checkpoints")
+    parser.add_argument("--checkpoint-dir", default=None)
+    parser.add_argument("--cache", default=None, help="folder for the recorded pool (reused when present)")
+    parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--figure", action="store_true", help="only redraw the figure from the results")
+    args = parser.parse_args(argv)
+    if not args.figure:
+        if args.task is None or args.algo is None:
+            parser.error("--task and --algo are required (or --figure)")
+        if args.algo not in TASK_ALGOS[args.task]:
+            parser.error(f"--algo {args.algo} cannot train --task {args.task}; use one of {TASK_ALGOS[args.task]}")
+        if args.timesteps < 1:
+            parser.error(f"--timesteps must be a positive integer, got {args.timesteps}")
+        if args.n_stack is None:
+            args.n_stack = 1 if args.algo == "recurrent_ppo" else 4
+        if args.n_stack < 1:
+            parser.error(f"--n-stack must be a positive integer, got {args.n_stack}")
+    return args
+
+
+def main(argv=None) -> dict:
+    from agents import rl
+
+    args = parse(argv)
+    if args.figure:
+        figure()
+        return _load_results()
+    spec = RunSpec(args.task, args.algo, args.obs, args.n_stack)
+    t0 = time.perf_counter()
+    pools = pool(args.cache, belief=True, progress=not args.no_progress)
+    refs = references(args.task, pools)
+    if args.obs == "features":
+        from agents.episodes import ToolSet
+
+        n = next(iter(pools.values()))[0].observations.shape[1] - 3
+        pools = {sc: ToolSet([_strip(life, n) for life in tools]) for sc, tools in pools.items()}
+    data_s = time.perf_counter() - t0
+    env = make_env(args.task, pools)
+    checkpoint = Path(args.checkpoint_dir) if args.checkpoint_dir else CHECKPOINTS / spec.name
+    pool_id = f"{REALISM}-pool-{POOL_SEED}-" + "-".join(f"{sc}:{n}" for sc, n in POOL.items()) + f"-{args.obs}"
+    resumed_from = _checkpoint_steps(checkpoint)
+    t1 = time.perf_counter()
+    agent = rl.train(env, task=args.task, algo=args.algo, total_timesteps=args.timesteps, seed=args.seed,
+                     n_stack=args.n_stack, algo_kwargs=ALGO_KWARGS[(args.task, args.algo)],
+                     policy_kwargs=POLICY_KWARGS[args.algo], progress=not args.no_progress,
+                     checkpoint_dir=None if args.algo not in rl.RESUMABLE else checkpoint,
+                     checkpoint_every=args.checkpoint_every, env_id=pool_id)
+    train_s = time.perf_counter() - t1
+    agent.save(MODELS / spec.name)
+    CURVES.mkdir(parents=True, exist_ok=True)
+    text = curve_csv(args.task, agent.learning_curve)
+    atomic_write(CURVES / f"{spec.name}.csv", lambda handle: handle.write(text))
+    results = _load_results()
+    steps = args.timesteps - resumed_from
+    results["runs"][spec.name] = {
+        "task": args.task, "algo": args.algo, "obs": args.obs, "n_stack": args.n_stack, "seed": args.seed,
+        "timesteps": args.timesteps, "resumed_from_timesteps": resumed_from, "train_wall_s": train_s,
+        "steps_per_s": steps / train_s if train_s > 0 else None, "data_wall_s": data_s,
+        "hyperparameters": agent.hyperparameters, "policy_kwargs": agent.policy_kwargs,
+        "pool": {"realism": REALISM, "seed": POOL_SEED, "tools": POOL,
+                 "passes": {sc: int(sum(t.passes for t in tools)) for sc, tools in pools.items()}},
+        "n_envs": env.num_envs, "references": refs, "model": str((MODELS / spec.name).relative_to(ROOT)),
+        "target_wall_s": 45 * 60, "machine": machine_info()}
+    write_json(RESULTS, results, RESULTS_DIR)
+    figure(results)
+    print(json.dumps({k: results["runs"][spec.name][k] for k in ("train_wall_s", "steps_per_s", "references")}))
+    return results
+
+
+def _strip(life, n: int):
+    from dataclasses import replace
+
+    return replace(life, observations=np.ascontiguousarray(life.observations[:, :n]))
+
+
+def _checkpoint_steps(folder: Path) -> int:
+    """Timesteps of the checkpoint a run resumes from (0: none)."""
+    state = folder / "training.json"
+    return int(json.loads(state.read_text())["num_timesteps"]) if state.exists() else 0
 
 
 if __name__ == "__main__":

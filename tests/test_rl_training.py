@@ -178,3 +178,61 @@ def test_belief_estimator_replays_what_the_agent_was_trained_on(tools):
         wrapped.append(est.estimate().soh)
     np.testing.assert_allclose(wrapped, direct, rtol=0, atol=1e-6)
     del agent2
+
+
+@pytest.fixture
+def small_training(monkeypatch, tmp_path):
+    """benchmarks.rl_training on a 2-tool pool, writing into tmp_path."""
+    from benchmarks import _io, rl_training
+
+    monkeypatch.setattr(rl_training, "POOL", {"nasa-steel": 2})
+    monkeypatch.setattr(rl_training, "N_ENVS_PER_SCENARIO", 2)
+    monkeypatch.setattr(rl_training, "SHIFT_PASSES", 40)
+    monkeypatch.setattr(rl_training, "MODELS", tmp_path / "models")
+    monkeypatch.setattr(rl_training, "CURVES", tmp_path / "curves")
+    monkeypatch.setattr(rl_training, "RESULTS_DIR", tmp_path)
+    monkeypatch.setattr(_io, "RESULTS_DIR", tmp_path)
+    monkeypatch.setattr(rl_training, "FIGURE", tmp_path / "curves.png")
+    monkeypatch.setattr(rl_training, "CHECKPOINTS", tmp_path / "ckpt")
+    monkeypatch.setattr(rl_training, "ROOT", tmp_path)
+    small = {k: {**v, "n_steps": 16, "batch_size": 32, "n_epochs": 1} if "n_steps" in v else v
+             for k, v in rl_training.ALGO_KWARGS.items()}
+    monkeypatch.setattr(rl_training, "ALGO_KWARGS", small)
+    return rl_training, tmp_path
+
+
+def test_training_command_writes_model_curve_results_and_figure(small_training):
+    import json
+
+    rl_training, tmp = small_training
+    common = ["--timesteps", "192", "--cache", str(tmp / "cache"), "--no-progress"]
+    rl_training.main(["--task", "estimation", "--algo", "recurrent_ppo", *common])
+    rl_training.main(["--task", "maintenance", "--algo", "ppo", "--obs", "belief", *common])
+    results = json.loads((tmp / "rl_training.json").read_text())
+    assert set(results["runs"]) == {"estimation-recurrent_ppo-features", "maintenance-ppo-belief"}
+    run = results["runs"]["maintenance-ppo-belief"]
+    assert run["timesteps"] == 192 and run["steps_per_s"] > 0 and run["n_stack"] == 4
+    assert set(run["references"]) == {"oracle", "fixed_interval", "threshold_taylor_prior", "threshold_ekf"}
+    assert all(np.isfinite(v) for v in run["references"].values())
+    est = results["runs"]["estimation-recurrent_ppo-features"]
+    assert 0 < est["references"]["ekf"] < est["references"]["taylor_prior"]  # the EKF beats the open loop
+    agent = rl.load(tmp / "models" / "maintenance-ppo-belief")
+    assert agent.task == "maintenance" and agent.n_features == 28 + belief.N_BELIEF
+    assert rl.load(tmp / "models" / "estimation-recurrent_ppo-features").n_features == 28
+    curve = rl_training.read_curve(tmp / "curves" / "estimation-recurrent_ppo-features.csv")
+    np.testing.assert_allclose(curve["mean_abs_soh_error"],
+                               -curve["mean_episode_reward"] / curve["mean_episode_length"], rtol=1e-5)
+    assert (tmp / "curves.png").stat().st_size > 10_000
+    # a second run of the same command resumes from its last checkpoint (here: the end)
+    rl_training.main(["--task", "estimation", "--algo", "recurrent_ppo", *common])
+    again = json.loads((tmp / "rl_training.json").read_text())["runs"]["estimation-recurrent_ppo-features"]
+    assert again["resumed_from_timesteps"] > 0
+
+
+def test_training_command_rejects_bad_arguments(small_training):
+    rl_training, _ = small_training
+    for argv, message in ((["--task", "estimation", "--algo", "dqn"], "cannot train"),
+                          (["--task", "estimation"], "required"),
+                          (["--task", "maintenance", "--algo", "ppo", "--timesteps", "0"], "positive")):
+        with pytest.raises(SystemExit):
+            rl_training.parse(argv)
