@@ -81,6 +81,7 @@ raw episode rewards, the mean length and, for estimation, the SOH mean absolute 
 from __future__ import annotations
 
 import json
+import time
 import zipfile
 from collections import deque
 from collections.abc import Callable, Sequence
@@ -376,12 +377,15 @@ def train(env, task: str = "estimation", algo: str = "ppo", total_timesteps: int
     fingerprint = {"task": task, "algo": algo, "seed": seed, "total_timesteps": total_timesteps, "n_stack": n_stack,
                    "hyperparameters": hyper, "policy_kwargs": policy_kwargs, "env_id": env_id,
                    "num_envs": base.num_envs}
-    state = None
+    state, saver = None, None
     if checkpoint_dir is not None:
         checkpoint_dir = Path(checkpoint_dir)
         state = rl_checkpoint.read_state(checkpoint_dir, fingerprint)
-        callbacks.append(rl_checkpoint.Checkpoint(checkpoint_dir, checkpoint_every, curve, fingerprint,
-                                                  lambda model, path: _save_model(model, hyper, path)))
+        saver = rl_checkpoint.Checkpoint(checkpoint_dir, checkpoint_every, curve, fingerprint,
+                                         lambda model, path: _save_model(model, hyper, path),
+                                         0.0 if state is None else state.get("wall_s", 0.0))
+        callbacks.append(saver)
+    clock = time.perf_counter()
     try:
         with torch_threads(TORCH_THREADS):
             if state is None:
@@ -398,8 +402,12 @@ def train(env, task: str = "estimation", algo: str = "ppo", total_timesteps: int
     finally:
         if owned:
             venv.close()
-    return RLAgent(model, task, algo, n_stack, ObsNormalization.from_vec_normalize(venv), curve.curve, hyper,
-                   policy_kwargs, seed)
+    agent = RLAgent(model, task, algo, n_stack, ObsNormalization.from_vec_normalize(venv), curve.curve, hyper,
+                    policy_kwargs, seed)
+    #: training seconds of this model, a resumed run's earlier ones included (to its checkpoint)
+    agent.train_wall_s = saver.wall_s if saver is not None and remaining > 0 else (
+        state["wall_s"] if state is not None else time.perf_counter() - clock)
+    return agent
 
 
 def _space_arrays(venv: VecEnv) -> dict[str, np.ndarray]:

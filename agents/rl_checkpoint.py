@@ -13,7 +13,8 @@ into one folder:
   recurrent policy's LSTM states, the torch and numpy global RNG states;
 * ``training.json`` -- the run's identity (``fingerprint``: task, algo, seed, total timesteps,
   frame stack, hyperparameters, policy, env), the python RNG state, each replay env's state
-  (tool, pass, its generator's state: ``get_state``), the learning curve so far. Written last:
+  (tool, pass, its generator's state: ``get_state``), the learning curve so far, and the
+  training seconds up to the checkpoint (``wall_s``: a resumed run's steps/s counts them). Written last:
   a checkpoint without it is incomplete and is ignored.
 
 Each file is written atomically (``cnc_gym._atomic``); the previous checkpoint is replaced only
@@ -35,6 +36,7 @@ import json
 import os
 import random
 import shutil
+import time
 from pathlib import Path
 
 import numpy as np
@@ -75,7 +77,7 @@ def complete(folder: Path) -> bool:
     return (folder / STATE_FILE).exists() and (folder / MODEL_FILE).exists() and (folder / ARRAYS_FILE).exists()
 
 
-def save(folder: Path, model, venv, curve, fingerprint: dict, save_model) -> None:
+def save(folder: Path, model, venv, curve, fingerprint: dict, save_model, wall_s: float = 0.0) -> None:
     """Write a checkpoint of ``model`` training on ``venv`` (``_wrap``'s stack) to ``folder``."""
     folder = Path(folder)
     new = folder.with_name(folder.name + ".new")
@@ -99,7 +101,7 @@ def save(folder: Path, model, venv, curve, fingerprint: dict, save_model) -> Non
                 arrays[f"lstm_{part}_{k}"] = tensor.detach().cpu().numpy()
     version, internal, gauss = random.getstate()
     state = {"format": FORMAT, "version": VERSION, "fingerprint": fingerprint,
-             "num_timesteps": int(model.num_timesteps),
+             "num_timesteps": int(model.num_timesteps), "wall_s": float(wall_s),
              "numpy_rng": [np_state[0], int(np_state[2]), int(np_state[3]), float(np_state[4])],
              "python_rng": [version, list(internal), gauss], "monitor_episode_count": int(monitor.episode_count),
              "base_states": base_states(base), "curve": [list(p) for p in curve.curve],
@@ -182,25 +184,36 @@ def restore(folder: Path, state: dict, model, venv, curve, seed: int) -> None:
 class Checkpoint(BaseCallback):
     """Saves a checkpoint at the start of every ``every``-th rollout (module docstring)."""
 
-    def __init__(self, folder: Path, every: int, curve, fingerprint: dict, save_model) -> None:
+    def __init__(self, folder: Path, every: int, curve, fingerprint: dict, save_model, wall_s: float = 0.0) -> None:
         super().__init__()
         self.folder, self.every, self.curve = Path(folder), int(every), curve
         self.fingerprint, self.save_model = fingerprint, save_model
+        self.wall_before = float(wall_s)  # training seconds of the runs before this one (resumed)
         self._rollouts = 0
         self._start = None
+        self._clock = time.perf_counter()
+
+    @property
+    def wall_s(self) -> float:
+        """Training seconds so far, the interrupted runs' included (to their last checkpoint)."""
+        return self.wall_before + time.perf_counter() - self._clock
+
+    def _save(self) -> None:
+        save(self.folder, self.model, self.training_env, self.curve, self.fingerprint, self.save_model, self.wall_s)
 
     def _on_training_start(self) -> None:
         self._start = self.model.num_timesteps
+        self._clock = time.perf_counter()
 
     def _on_rollout_start(self) -> None:
         if self.model.num_timesteps > self._start:
             self._rollouts += 1
             if self._rollouts % self.every == 0:
-                save(self.folder, self.model, self.training_env, self.curve, self.fingerprint, self.save_model)
+                self._save()
 
     def _on_training_end(self) -> None:
         """The finished run's state too: running the command again returns its model at once."""
-        save(self.folder, self.model, self.training_env, self.curve, self.fingerprint, self.save_model)
+        self._save()
 
     def _on_step(self) -> bool:
         return True

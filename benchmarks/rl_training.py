@@ -47,6 +47,7 @@ import csv
 import io
 import json
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -69,16 +70,20 @@ POOL_SEED = 40_000
 N_ENVS_PER_SCENARIO = 4
 SHIFT_PASSES = 600
 DEFAULT_TIMESTEPS = 2_000_000
+#: The issue's target: each training run within 45 min on this 2-core machine.
+TARGET_WALL_S = 45 * 60
 OBS_KINDS = ("features", "belief")
 
 #: Hyperparameters of the published runs (``agents.rl`` defaults otherwise). Estimation is a
 #: contextual bandit (gamma 0): long rollouts, big batches. Maintenance: a 600-pass shift.
 ALGO_KWARGS = {
     ("estimation", "ppo"): {"n_steps": 256, "batch_size": 512, "n_epochs": 5, "learning_rate": 3e-4},
-    ("estimation", "recurrent_ppo"): {"n_steps": 256, "batch_size": 512, "n_epochs": 5, "learning_rate": 3e-4},
+    # RecurrentPPO: 3 epochs of 1024-step batches (~1000 steps/s here; 5 epochs of 512: ~650,
+    # 2 M steps in 51 min, over the 45 min target)
+    ("estimation", "recurrent_ppo"): {"n_steps": 256, "batch_size": 1024, "n_epochs": 3, "learning_rate": 3e-4},
     ("maintenance", "ppo"): {"n_steps": 512, "batch_size": 512, "n_epochs": 5, "learning_rate": 3e-4,
                              "ent_coef": 0.01},
-    ("maintenance", "recurrent_ppo"): {"n_steps": 512, "batch_size": 512, "n_epochs": 5, "learning_rate": 3e-4,
+    ("maintenance", "recurrent_ppo"): {"n_steps": 512, "batch_size": 1024, "n_epochs": 3, "learning_rate": 3e-4,
                                        "ent_coef": 0.01},
     ("maintenance", "dqn"): {"buffer_size": 200_000, "learning_starts": 10_000, "exploration_fraction": 0.1},
 }
@@ -309,32 +314,46 @@ def main(argv=None) -> dict:
     checkpoint = Path(args.checkpoint_dir) if args.checkpoint_dir else CHECKPOINTS / spec.name
     pool_id = f"{REALISM}-pool-{POOL_SEED}-" + "-".join(f"{sc}:{n}" for sc, n in POOL.items()) + f"-{args.obs}"
     resumed_from = _checkpoint_steps(checkpoint)
-    t1 = time.perf_counter()
     agent = rl.train(env, task=args.task, algo=args.algo, total_timesteps=args.timesteps, seed=args.seed,
                      n_stack=args.n_stack, algo_kwargs=ALGO_KWARGS[(args.task, args.algo)],
                      policy_kwargs=POLICY_KWARGS[args.algo], progress=not args.no_progress,
                      checkpoint_dir=None if args.algo not in rl.RESUMABLE else checkpoint,
                      checkpoint_every=args.checkpoint_every, env_id=pool_id)
-    train_s = time.perf_counter() - t1
+    train_s = agent.train_wall_s
     agent.save(MODELS / spec.name)
     CURVES.mkdir(parents=True, exist_ok=True)
     text = curve_csv(args.task, agent.learning_curve)
     atomic_write(CURVES / f"{spec.name}.csv", lambda handle: handle.write(text))
-    results = _load_results()
-    steps = args.timesteps - resumed_from
-    results["runs"][spec.name] = {
+    entry = {
         "task": args.task, "algo": args.algo, "obs": args.obs, "n_stack": args.n_stack, "seed": args.seed,
         "timesteps": args.timesteps, "resumed_from_timesteps": resumed_from, "train_wall_s": train_s,
-        "steps_per_s": steps / train_s if train_s > 0 else None, "data_wall_s": data_s,
+        "steps_per_s": args.timesteps / train_s if train_s > 0 else None, "data_wall_s": data_s,
         "hyperparameters": agent.hyperparameters, "policy_kwargs": agent.policy_kwargs,
         "pool": {"realism": REALISM, "seed": POOL_SEED, "tools": POOL,
                  "passes": {sc: int(sum(t.passes for t in tools)) for sc, tools in pools.items()}},
         "n_envs": env.num_envs, "references": refs, "model": str((MODELS / spec.name).relative_to(ROOT)),
-        "target_wall_s": 45 * 60, "machine": machine_info()}
-    write_json(RESULTS, results, RESULTS_DIR)
+        "target_wall_s": TARGET_WALL_S, "machine": machine_info()}
+    with _locked():  # runs in parallel processes update the same file
+        results = _load_results()
+        results["runs"][spec.name] = entry
+        write_json(RESULTS, results, RESULTS_DIR)
     figure(results)
     print(json.dumps({k: results["runs"][spec.name][k] for k in ("train_wall_s", "steps_per_s", "references")}))
     return results
+
+
+@contextmanager
+def _locked():
+    """An exclusive lock on the results file's lock file (read-modify-write across processes)."""
+    import fcntl
+
+    RESULTS_DIR.mkdir(parents=True, exist_ok=True)
+    with open(RESULTS_DIR / f".{RESULTS}.lock", "w") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 def _strip(life, n: int):
