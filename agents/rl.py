@@ -1,7 +1,9 @@
-"""Reinforcement-learning baselines with stable-baselines3: PPO for SOH estimation, PPO or DQN
-for tool maintenance.
+"""Reinforcement-learning baselines with stable-baselines3 and sb3-contrib: PPO or RecurrentPPO
+for SOH estimation, PPO, RecurrentPPO or DQN for tool maintenance.
 
-**What is trained.** ``train(env, task, algo)`` fits an SB3 ``MlpPolicy`` on
+**What is trained.** ``train(env, task, algo)`` fits an SB3 ``MlpPolicy`` (``algo="ppo"`` /
+``"dqn"``) or sb3-contrib's ``MlpLstmPolicy`` (``"recurrent_ppo"``: an LSTM carries the
+history, so ``n_stack`` 1 is the usual choice) on
 
 * ``task="estimation"`` -- ``CNCMill-v0``'s problem: observation the pass features (28 by default, see
   ``cnc_gym.env``), action Box(-1, 1, (1,)) read as SOH = (a + 1) / 2, reward -|SOH_est -
@@ -22,6 +24,11 @@ Whatever it is, it is wrapped ``VecMonitor`` (raw episode rewards for the learni
 side, oldest first; after a reset zeros with the reset observation in the last slot) ->
 ``VecNormalize`` (running mean / variance of the stacked observation; clip ``CLIP_OBS``,
 epsilon ``NORM_EPSILON``; its reward discount is the algorithm's gamma).
+
+**Checkpoints** (``checkpoint_dir``, on-policy algos): ``agents.rl_checkpoint`` saves the whole
+training state every ``checkpoint_every`` rollouts and at the end; calling ``train`` again
+with the same arguments resumes from it, bit-identically on replay envs (module docstring
+there). ``benchmarks.rl_training`` is the command that uses it.
 
 **Seeds.** ``seed`` seeds the model (python, numpy, torch, the action space) and the env (SB3
 passes ``seed + i`` to sub-env i at its first reset; a VecEnv that was given its own seed is
@@ -50,7 +57,10 @@ the baselines' interface (``agents.baselines``):
   VB_limit. **Lag:** the env scores the action taken on the observations up to pass t against
   the SOH *after pass t + 1* (the reward of the step that cuts it), so the estimate after
   ``update(obs_t)`` is the policy's SOH for the end of the next pass -- lower than SOH_t by about
-  one pass's wear. ``soh_std`` is ``nan``: a deterministic PPO policy gives no uncertainty. The
+  one pass's wear. An agent trained on ``ReplayEstimationEnv(target="current")`` (as
+  ``benchmarks.rl_training`` trains) has no lag: its action is scored against SOH_t.
+  A recurrent agent first runs its LSTM on the reset observation, then on each update, as
+  in training; its hidden state restarts at ``reset``. ``soh_std`` is ``nan``: a deterministic PPO policy gives no uncertainty. The
   RUL comes from the trend of the last ``RUL_WINDOW`` SOH estimates against the cumulative cut
   time (feature ``CUT_TIME_FEATURE``): least-squares slope s < 0, ``rul_seconds = SOH / -s``,
   ``rul_passes = rul_seconds`` / the mean cut time per pass over the window; ``nan`` with fewer
@@ -405,7 +415,7 @@ def train(env, task: str = "estimation", algo: str = "ppo", total_timesteps: int
     agent = RLAgent(model, task, algo, n_stack, ObsNormalization.from_vec_normalize(venv), curve.curve, hyper,
                     policy_kwargs, seed)
     #: training seconds of this model, a resumed run's earlier ones included (to its checkpoint)
-    agent.train_wall_s = saver.wall_s if saver is not None and remaining > 0 else (
+    agent.train_wall_s = saver.saved_wall_s if saver is not None and remaining > 0 else (
         state["wall_s"] if state is not None else time.perf_counter() - clock)
     return agent
 

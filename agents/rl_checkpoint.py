@@ -199,7 +199,9 @@ class Checkpoint(BaseCallback):
         return self.wall_before + time.perf_counter() - self._clock
 
     def _save(self) -> None:
-        save(self.folder, self.model, self.training_env, self.curve, self.fingerprint, self.save_model, self.wall_s)
+        self.saved_wall_s = self.wall_s  # what the checkpoint records (the end's: the run's training time)
+        save(self.folder, self.model, self.training_env, self.curve, self.fingerprint, self.save_model,
+             self.saved_wall_s)
 
     def _on_training_start(self) -> None:
         self._start = self.model.num_timesteps

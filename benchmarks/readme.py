@@ -111,10 +111,41 @@ def _soh(d):
 
 
 def _rl(d):
-    e = d["estimation"]["test"]
-    rows = ", ".join(f"{sc} {v['vb_rmse_um']:.1f} µm (prior {v['taylor_prior_vb_rmse_um']:.1f})" for sc, v in e.items())
-    return (f"`python -m benchmarks.rl_training`: PPO {d['timesteps']:.0f} steps per task",
-            f"estimation on the seed-0 test tools: {rows}; learning curves `docs/figures/rl_learning_curves.png`", "")
+    runs = d["runs"]
+    cells = []
+    for name, r in sorted(runs.items()):
+        cells.append(f"`{name}` {r['timesteps'] / 1e6:.1f} M steps in {r['train_wall_s'] / 60:.1f} min "
+                     f"({r['steps_per_s']:.0f} steps/s)")
+    steps_ok = all(r["timesteps"] >= 2_000_000 for r in runs.values())
+    wall_ok = all(r["train_wall_s"] <= r["target_wall_s"] for r in runs.values())
+    pool = next(iter(runs.values()))["pool"] if runs else {"tools": {}}
+    return (f"`python -m benchmarks.rl_training`: {len(runs)} runs on a pool of "
+            f"{sum(pool['tools'].values())} fresh `{pool.get('realism', '')}` lives",
+            "; ".join(cells) + "; learning curves `docs/figures/rl_learning_curves.png`",
+            f"≥ 2 M steps each: {'met' if steps_ok else 'missed'}; ≤ 45 min each: {'met' if wall_ok else 'missed'}")
+
+
+def _rl_targets(d):
+    T = d["targets"]
+    track = "shop"
+    scs = [k.rsplit("/", 1)[1] for k in T if k.startswith(f"{track}/rl_best_estimator_over_prior/")]
+    if not scs:
+        return ("RL targets (issue 15)", "no RL method in soh.json", "")
+    est = ", ".join(f"{sc} {T[f'{track}/rl_best_estimator_over_prior/{sc}']['ratio']:.2f} "
+                    f"(`{T[f'{track}/rl_best_estimator_over_prior/{sc}']['method']}`)" for sc in scs)
+    oracle = ", ".join(f"{sc} {T.get(f'{track}/rl_belief_maintenance_cost_over_oracle/{sc}', float('nan')):.2f}"
+                       for sc in scs)
+    interval = ", ".join(f"{sc} {T.get(f'{track}/rl_belief_maintenance_over_fixed_interval/{sc}', float('nan')):.2f}"
+                         for sc in scs)
+
+    def met(key):
+        value = T.get(f"{track}/{key}")
+        return "–" if value is None else ("met" if value else "missed")
+    return (f"RL targets (issue 15; `cnc-gym benchmark`, track `{track}`, models of `benchmarks.rl_training`)",
+            f"best RL estimator's VB RMSE / prior's: {est}; `rl_belief_maintenance` cost / oracle's: {oracle}; "
+            f"/ fixed interval's: {interval}",
+            f"≤ 0.5× prior on every scenario: {met('rl_estimator_target_met')}; ≤ 1.3× oracle and below the fixed "
+            f"interval on every scenario: {met('rl_maintenance_target_met')}")
 
 
 def _soak(d):
@@ -163,7 +194,8 @@ def _dataset_backends(d):
 
 ROWS = (("kinematics.json", _kinematics), ("cutting.json", _cutting), ("wear_calibration.json", _wear),
         ("simulator.json", _simulator), ("throughput.json", _throughput), ("realism.json", _realism),
-        ("maintenance.json", _maintenance), ("soh.json", _soh), ("rl_training.json", _rl), ("soak.json", _soak),
+        ("maintenance.json", _maintenance), ("soh.json", _soh), ("rl_training.json", _rl),
+        ("soh.json", _rl_targets), ("soak.json", _soak),
         ("profile.json", _profile), ("zoo.json", _zoo), ("dataset_backends.json", _dataset_backends))
 
 

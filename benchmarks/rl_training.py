@@ -48,16 +48,15 @@ import io
 import json
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from benchmarks._io import RESULTS_DIR, machine_info, write_json
+from benchmarks.rl_models import MODELS, RunSpec
 from cnc_gym._atomic import atomic_write
 
 ROOT = Path(__file__).resolve().parents[1]
-MODELS = ROOT / "benchmarks" / "models"
 CURVES = RESULTS_DIR / "rl_curves"
 RESULTS = "rl_training.json"
 FIGURE = ROOT / "docs" / "figures" / "rl_learning_curves.png"
@@ -89,18 +88,6 @@ ALGO_KWARGS = {
 }
 POLICY_KWARGS = {"ppo": {"net_arch": [128, 128]}, "recurrent_ppo": {"net_arch": [64], "lstm_hidden_size": 64},
                  "dqn": {"net_arch": [128, 128]}}
-
-
-@dataclass(frozen=True)
-class RunSpec:
-    task: str
-    algo: str
-    obs: str
-    n_stack: int
-
-    @property
-    def name(self) -> str:
-        return f"{self.task}-{self.algo}-{self.obs}"
 
 
 def model_dir(task: str, algo: str, obs: str) -> Path:
@@ -239,7 +226,8 @@ def figure(results: dict | None = None, path: Path | None = None) -> Path:
         for name, run in sorted(results["runs"].items()):
             if run["task"] != task:
                 continue
-            curve = read_curve(CURVES / f"{name}.csv")
+            csv_path = CURVES / f"{name}.csv"
+            curve = read_curve(csv_path) if csv_path.exists() else {}
             if curve:
                 y = curve["mean_abs_soh_error"] if task == "estimation" else curve["mean_episode_reward"]
                 ax.plot(curve["timesteps"], y, lw=1, label=f"{run['algo']}, {run['obs']}"

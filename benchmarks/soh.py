@@ -27,8 +27,11 @@ each job's program, the *published spreads* of the nuisances) and, after each pa
 filter family told every draw of the tool, part and sensor chain -- the floor of what any
 filter can do with these sensors), ``ekf_v1`` (cnc-gym 0.1's EKF, ``WearEKF.v1()``), ``ekf``
 (the shipped, honest ``WearEKF()``), ``supervised`` (``agents.supervised``, trained per seed
-and track on the training tools), ``ppo`` (``agents.rl``, PPO with a 4-pass history, trained
-per seed and track on the training tools).
+and track on the training tools), and the RL estimators ``rl_lstm`` (RecurrentPPO on the
+features), ``rl_stack`` (PPO on the last 4 passes' features) and ``rl_belief`` (PPO on the
+features and the EKF's belief) -- models trained once, on a pool of 400 fresh ``shop`` lives,
+by ``benchmarks.rl_training`` and loaded from ``benchmarks/models`` (``benchmarks.rl_models``);
+the same models on both tracks and every seed.
 
 **Metrics** (``cnc_gym.metrics``) per tool, averaged over a seed's tools, then mean and std
 over the seeds: ``vb_rmse_um``, ``vb_mae_um``, ``soh_mae``, ``coverage_90`` (share of passes
@@ -48,8 +51,9 @@ is not told which nuisance is present nor that it doubled): VB RMSE and 90 % cov
 ``shifts`` shifts of ``shift_passes`` passes per seed and test scenario. Policies: ``oracle``
 (perfect VB), ``fixed_interval`` (replace after a share of the nominal life, tuned on the
 training tools), ``threshold_<method>`` (replace when the predicted SOH after the next pass,
-less its 90 % half-interval, is at or below a threshold tuned on the training tools) and
-``ppo_maintenance``. Reported: ``cost`` (tool, scrap and breakage cost per good part, in part
+less its 90 % half-interval, is at or below a threshold tuned on the training tools) and the
+RL policies ``rl_belief_maintenance`` (PPO on the features and the EKF's SOH, std and RUL)
+and ``rl_maintenance`` (PPO on the features), loaded like the RL estimators. Reported: ``cost`` (tool, scrap and breakage cost per good part, in part
 values), ``breaks``, ``scrap``, ``unused_life``. The learned estimators' thresholds are tuned
 on their own training tools (in-sample: optimistic).
 
@@ -79,6 +83,7 @@ import numpy as np
 from agents.baselines import EstimatorContext, OraclePolicy, TaylorPrior
 from agents.ekf import ClairvoyantEKF, ToolTruth, WearEKF
 from agents.episodes import ReplayMaintenanceEnv, ToolLife, ToolSet, record_tools
+from benchmarks import rl_models
 from benchmarks._io import RESULTS_DIR, machine_info, replace_between_markers, write_json
 from cnc_gym import metrics
 from cnc_gym._atomic import atomic_write
@@ -105,7 +110,9 @@ THRESHOLDS = (0.0, 0.01, 0.02, 0.03, 0.05, 0.08, 0.12, 0.2)
 INTERVAL_SHARES = (0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
 #: The robustness profile's factor on one nuisance's spread.
 ROBUSTNESS_FACTOR = 2.0
-METHODS = ("taylor_prior", "clairvoyant", "ekf_v1", "ekf", "supervised", "ppo")
+METHODS = ("taylor_prior", "clairvoyant", "ekf_v1", "ekf", "supervised") + tuple(rl_models.ESTIMATORS)
+#: The RL maintenance policies (``benchmarks.rl_models.POLICIES``).
+RL_POLICIES = tuple(rl_models.POLICIES)
 FIGURES = Path(__file__).resolve().parents[1] / "docs" / "figures"
 
 
@@ -151,20 +158,19 @@ class BenchmarkConfig:
     test_tools: int = 1  # per seed and test scenario
     shifts: int = 4  # maintenance shifts per seed and test scenario
     shift_passes: int = 600
-    ppo_timesteps: int = 30_000
-    ppo_maintenance_timesteps: int = 30_000
     supervised_epochs: int = 100
     supervised_calibration_tools: int = 3  # whole training lives held out to calibrate its variance
     robustness_tools: int = 2  # per nuisance
     robustness_scenario: str = "steel-slot"
     methods: tuple[str, ...] = METHODS
+    policies: tuple[str, ...] = RL_POLICIES  # the RL maintenance policies evaluated
     tracks: tuple[TrackSpec, ...] = TRACKS
     time_budget: float | None = None  # s: seeds whose training did not start within it are skipped (reported)
     cache: str | None = None  # folder for recorded tool lives (reused when present)
 
     def __post_init__(self) -> None:
-        for name in ("seeds", "train_tools", "test_tools", "shifts", "shift_passes", "ppo_timesteps",
-                     "ppo_maintenance_timesteps", "supervised_epochs", "robustness_tools"):
+        for name in ("seeds", "train_tools", "test_tools", "shifts", "shift_passes", "supervised_epochs",
+                     "robustness_tools"):
             value = getattr(self, name)
             if isinstance(value, bool) or int(value) != value or value < 1:
                 raise ValueError(f"{name} must be a positive integer, got {value!r}")
@@ -175,6 +181,9 @@ class BenchmarkConfig:
         unknown = set(self.methods) - set(METHODS)
         if unknown:
             raise ValueError(f"methods must be among {', '.join(METHODS)}; got {sorted(unknown)}")
+        unknown = set(self.policies) - set(RL_POLICIES)
+        if unknown:
+            raise ValueError(f"policies must be among {', '.join(RL_POLICIES)}; got {sorted(unknown)}")
         if not self.tracks or not all(isinstance(t, TrackSpec) for t in self.tracks):
             raise ValueError(f"tracks must be one or more TrackSpec, got {self.tracks!r}")
         if len({t.name for t in self.tracks}) != len(self.tracks):
@@ -184,8 +193,8 @@ class BenchmarkConfig:
             raise ValueError(f"time_budget must be a positive number of seconds, got {self.time_budget!r}")
 
 
-QUICK = BenchmarkConfig(seeds=2, train_tools=2, test_tools=1, shifts=1, shift_passes=200, ppo_timesteps=2000,
-                        ppo_maintenance_timesteps=2000, supervised_epochs=30, supervised_calibration_tools=1,
+QUICK = BenchmarkConfig(seeds=2, train_tools=2, test_tools=1, shifts=1, shift_passes=200,
+                        supervised_epochs=30, supervised_calibration_tools=1,
                         robustness_tools=1, robustness_scenario="nasa-steel")
 
 
@@ -360,8 +369,9 @@ def oracle_decider():
 
 # --------------------------------------------------------------------------- methods
 
-#: Methods trained per seed on the training tools; the others are the same for every seed.
-LEARNED = ("supervised", "ppo")
+#: Methods trained per seed on the training tools; the others are the same for every seed
+#: (the RL ones are trained once, by benchmarks.rl_training).
+LEARNED = ("supervised",)
 
 
 def make_estimator(name: str, config: BenchmarkConfig, train: ToolSet | None = None, seed: int = 0):
@@ -379,10 +389,8 @@ def make_estimator(name: str, config: BenchmarkConfig, train: ToolSet | None = N
 
         return fit(train, seed=seed, epochs=config.supervised_epochs,
                    calibration_tools=config.supervised_calibration_tools)
-    if name == "ppo":
-        from agents.rl import train as train_rl
-
-        return train_rl(train, task="estimation", algo="ppo", total_timesteps=config.ppo_timesteps, seed=seed)
+    if name in rl_models.ESTIMATORS:
+        return rl_models.estimator(name)
     raise ValueError(f"method must be one of {', '.join(METHODS)}, got {name!r}")
 
 
@@ -398,6 +406,17 @@ def rl_decider(agent):
             agent.start_history(info["observation"])
             return int(agent.act_first())
         return int(agent.act(info["observation"]))
+    return decide
+
+
+def belief_decider(policy):
+    """A belief-state maintenance agent (``agents.belief.BeliefPolicy``) on the replayed shift:
+    its filter restarts at every new tool (a replacement or a breakage)."""
+    def decide(env, info):
+        if info["first"]:
+            policy.start_history(info["observation"])
+            return int(policy.act_first())
+        return int(policy.act(info["observation"], new_tool=bool(info["new_tool"])))
     return decide
 
 
@@ -494,19 +513,14 @@ class SeedModels:
 def train_seed(config: BenchmarkConfig, realism: Realism, train_by_scenario: dict, fixed_tracks: dict, seed: int,
                deadline: float | None = None) -> SeedModels | None:
     """Seed ``seed``'s training: its estimators (the learned ones trained on the training
-    tools), the PPO maintenance agent, and the thresholds and the interval tuned on the
+    tools), the RL maintenance agents (loaded), and the thresholds and the interval tuned on the
     training tools (``fixed_tracks``: the untrained estimators' tracks of them, the same for
     every seed). ``None`` (skipped) if it starts after ``deadline`` (a ``time.time()``)."""
     if deadline is not None and time.time() > deadline:
         return None
     train = ToolSet([t for ts in train_by_scenario.values() for t in ts])
     estimators = make_estimators(config, train, seed)
-    agents = {}
-    if "ppo" in config.methods:
-        from agents.rl import train as train_rl
-
-        agents["ppo_maintenance"] = train_rl(train, task="maintenance", algo="ppo",
-                                             total_timesteps=config.ppo_maintenance_timesteps, seed=seed)
+    agents = {name: rl_models.policy(name) for name in config.policies}
     thresholds = {}
     for name, est in estimators.items():
         if name == "clairvoyant":
@@ -532,7 +546,8 @@ class Evaluation:
 def _decider_factory(kind: str, value, tracks: dict | None, tools: ToolSet, context: EstimatorContext):
     """A maker of a fresh ``decide`` per shift for ``evaluate``'s ``policy`` = (kind, value):
     ``("oracle", None)``, ``("interval", share of the nominal life)``, ``("threshold", SOH
-    threshold)`` (on the piece's estimator's tracks) or ``("agent", trained maintenance agent)``."""
+    threshold)`` (on the piece's estimator's tracks) or ``("agent", (trained maintenance agent,
+    its observation kind))`` -- a ``"belief"`` agent gets its filter with ``context``."""
     if kind == "oracle":
         return oracle_decider
     if kind == "interval":
@@ -541,7 +556,12 @@ def _decider_factory(kind: str, value, tracks: dict | None, tools: ToolSet, cont
     if kind == "threshold":
         return lambda: threshold_decider(tracks, value)
     if kind == "agent":
-        return lambda: rl_decider(value)
+        agent, obs = value
+        if obs == "belief":
+            from agents.belief import BeliefPolicy
+
+            return lambda: belief_decider(BeliefPolicy(agent, context))
+        return lambda: rl_decider(agent)
     raise ValueError(f"policy kind must be one of 'oracle', 'interval', 'threshold', 'agent', got {kind!r}")
 
 
@@ -730,7 +750,8 @@ def targets(results: dict) -> dict:
             clair, v1 = cell("clairvoyant", "vb_rmse_um"), cell("ekf_v1", "vb_rmse_um")
             if clair and v1:
                 out[f"{name}/ekf_v1_over_clairvoyant/{sc}"] = v1 / clair
-            gaps = {m: cell(m, "gap_closed") for m in ("ekf", "supervised", "ppo") if cell(m, "gap_closed") is not None}
+            gaps = {m: cell(m, "gap_closed") for m in ("ekf", "supervised", *rl_models.ESTIMATORS)
+                    if cell(m, "gap_closed") is not None}
             if gaps:
                 best = max(gaps, key=gaps.get)
                 out[f"{name}/best_gap_closed/{sc}"] = {"method": best, "gap_closed": gaps[best]}
@@ -745,8 +766,46 @@ def targets(results: dict) -> dict:
             for policy, per in maint.items():
                 if policy != "oracle" and oracle and per.get(sc):
                     out[f"{name}/{policy}_cost_over_oracle/{sc}"] = per[sc]["cost"]["mean"] / oracle
+        out.update(rl_targets(name, T))
         out[f"{name}/wall_time_s"] = T["wall_time_s"]
     out["wall_time_s"] = results["wall_time_s"]
+    return out
+
+
+#: Issue 15's targets: the best RL estimator's VB RMSE at most this share of the Taylor prior's,
+#: the belief-state maintenance agent's cost per good part at most this many times the
+#: oracle's (and below the fixed interval's), on every scenario of the track.
+RL_ESTIMATOR_OVER_PRIOR_MAX = 0.5
+RL_MAINTENANCE_OVER_ORACLE_MAX = 1.3
+
+
+def rl_targets(name: str, T: dict) -> dict:
+    """Issue 15's targets on track ``name``, measured: per scenario the best RL estimator
+    (least VB RMSE) over the prior, the belief agent's cost over the oracle's and the fixed
+    interval's, and whether each target is met on every scenario."""
+    est, maint, splits = T["estimation"], T["maintenance"], T["splits"]
+    scs = splits["train_scenarios"] + splits["held_out_scenarios"]
+    mean = lambda per, sc, k: (((per or {}).get(sc) or {}).get(k) or {}).get("mean")  # noqa: E731
+    out: dict = {}
+    est_ok, maint_ok = [], []
+    for sc in scs:
+        prior = mean(est.get("taylor_prior"), sc, "vb_rmse_um")
+        rmse = {m: mean(est.get(m), sc, "vb_rmse_um") for m in rl_models.ESTIMATORS}
+        rmse = {m: v for m, v in rmse.items() if v is not None}
+        if prior and rmse:
+            best = min(rmse, key=rmse.get)
+            ratio = rmse[best] / prior
+            out[f"{name}/rl_best_estimator_over_prior/{sc}"] = {"method": best, "ratio": ratio}
+            est_ok.append(ratio <= RL_ESTIMATOR_OVER_PRIOR_MAX)
+        cost = mean(maint.get("rl_belief_maintenance"), sc, "cost")
+        oracle, interval = mean(maint.get("oracle"), sc, "cost"), mean(maint.get("fixed_interval"), sc, "cost")
+        if cost is not None and oracle and interval:
+            out[f"{name}/rl_belief_maintenance_over_fixed_interval/{sc}"] = cost / interval
+            maint_ok.append(cost / oracle <= RL_MAINTENANCE_OVER_ORACLE_MAX and cost < interval)
+    if est_ok:
+        out[f"{name}/rl_estimator_target_met"] = all(est_ok)
+    if maint_ok:
+        out[f"{name}/rl_maintenance_target_met"] = all(maint_ok)
     return out
 
 

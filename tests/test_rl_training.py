@@ -226,7 +226,19 @@ def test_training_command_writes_model_curve_results_and_figure(small_training):
     # a second run of the same command resumes from its last checkpoint (here: the end)
     rl_training.main(["--task", "estimation", "--algo", "recurrent_ppo", *common])
     again = json.loads((tmp / "rl_training.json").read_text())["runs"]["estimation-recurrent_ppo-features"]
-    assert again["resumed_from_timesteps"] > 0
+    assert again["resumed_from_timesteps"] == 192
+    assert again["train_wall_s"] == pytest.approx(est["train_wall_s"], rel=0.05)  # the first run's time, kept
+    for name in results["runs"]:  # the figure wrote only its own file
+        assert rl_training.read_curve(tmp / "curves" / f"{name}.csv")["timesteps"][-1] <= 192
+
+
+def test_benchmark_models_are_named_runs_and_missing_ones_say_how_to_train(tmp_path):
+    from benchmarks import rl_models
+
+    spec = rl_models.ESTIMATORS["rl_belief"]
+    assert spec.name == "estimation-ppo-belief" and "--obs belief" in spec.command
+    with pytest.raises(FileNotFoundError, match="python -m benchmarks.rl_training --task maintenance --algo ppo"):
+        rl_models.policy("rl_maintenance", models=tmp_path)
 
 
 def test_training_command_rejects_bad_arguments(small_training):

@@ -93,7 +93,9 @@ def test_the_tracks_are_the_issue_s():
     for t in soh.TRACKS:  # one held-out scenario per track, never trained on
         assert len(t.held_out_scenarios) == 1 and not set(t.held_out_scenarios) & set(t.train_scenarios)
     assert soh.BenchmarkConfig().seeds == 5
-    assert soh.METHODS == ("taylor_prior", "clairvoyant", "ekf_v1", "ekf", "supervised", "ppo")
+    assert soh.METHODS == ("taylor_prior", "clairvoyant", "ekf_v1", "ekf", "supervised", "rl_lstm", "rl_stack",
+                           "rl_belief")
+    assert soh.RL_POLICIES == ("rl_belief_maintenance", "rl_maintenance")
 
 
 def test_gap_closed_by_hand():
@@ -105,8 +107,8 @@ def test_gap_closed_by_hand():
 
 SMALL_TRACKS = (soh.TrackSpec("clean", "clean", ("nasa-steel",), ("nasa-cast-iron",)),
                 soh.TrackSpec("shop", "shop", ("nasa-steel",), ()))
-SMALL = dict(seeds=2, train_tools=2, test_tools=1, shifts=1, shift_passes=60, ppo_timesteps=1024,
-             ppo_maintenance_timesteps=1024, supervised_epochs=20, supervised_calibration_tools=1,
+SMALL = dict(seeds=2, train_tools=2, test_tools=1, shifts=1, shift_passes=60, supervised_epochs=20,
+             supervised_calibration_tools=1,
              robustness_tools=1, robustness_scenario="nasa-steel", tracks=SMALL_TRACKS)
 
 
@@ -131,12 +133,13 @@ def test_the_benchmark_end_to_end_on_a_small_split(small_results):
     ekf = clean["estimation"]["ekf"]
     assert ekf["nasa-steel"]["vb_rmse_um"]["mean"] < 3.0  # um; the physics transfers to the held-out material too
     assert ekf["nasa-cast-iron"]["vb_rmse_um"]["mean"] < 5.0
-    assert 0 <= ekf["nasa-steel"]["coverage_90"]["mean"] <= 1 and clean["estimation"]["ppo"]["nasa-steel"]["coverage_90"] is None
+    assert 0 <= ekf["nasa-steel"]["coverage_90"]["mean"] <= 1 and clean["estimation"]["rl_stack"]["nasa-steel"]["coverage_90"] is None
     # gap_closed: the prior 0 and the clairvoyant 1 by construction
     for T in (clean, shop):
         assert T["estimation"]["taylor_prior"]["nasa-steel"]["gap_closed"]["mean"] == pytest.approx(0.0)
         assert T["estimation"]["clairvoyant"]["nasa-steel"]["gap_closed"]["mean"] == pytest.approx(1.0)
-    for policy in ("oracle", "fixed_interval", "threshold_ekf", "threshold_ekf_v1", "ppo_maintenance"):
+    for policy in ("oracle", "fixed_interval", "threshold_ekf", "threshold_ekf_v1", "rl_belief_maintenance",
+                   "rl_maintenance", "threshold_rl_belief"):
         assert results["tracks"]["clean"]["maintenance"][policy]["nasa-steel"]["cost"]["mean"] > 0
     import json
 
@@ -147,6 +150,10 @@ def test_the_benchmark_end_to_end_on_a_small_split(small_results):
     for name in ("clean", "shop"):
         assert (out / f"soh_{name}.png").stat().st_size > 10_000
     assert "shop/ekf_coverage_90/nasa-steel" in results["targets"]
+    best = results["targets"]["shop/rl_best_estimator_over_prior/nasa-steel"]
+    prior = shop["estimation"]["taylor_prior"]["nasa-steel"]["vb_rmse_um"]["mean"]
+    assert best["ratio"] == pytest.approx(shop["estimation"][best["method"]]["nasa-steel"]["vb_rmse_um"]["mean"] / prior)
+    assert isinstance(results["targets"]["shop/rl_maintenance_target_met"], bool)
 
 
 def test_the_time_budget_skips_seeds(tmp_path):

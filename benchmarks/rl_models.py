@@ -1,0 +1,79 @@
+"""The RL baselines the SOH benchmark evaluates: models trained by ``benchmarks.rl_training``.
+
+A run is named ``<task>-<algo>-<obs>`` (``RunSpec.name``) and its model lives in
+``benchmarks/models/<name>/`` (``agents.rl.RLAgent.save``: no pickle). The benchmark's methods
+and policies map to runs:
+
+| benchmark name | run | what it is |
+|---|---|---|
+| ``rl_lstm`` | ``estimation-recurrent_ppo-features`` | sb3-contrib RecurrentPPO (LSTM) on the pass features |
+| ``rl_stack`` | ``estimation-ppo-features`` | PPO on the last 4 passes' features |
+| ``rl_belief`` | ``estimation-ppo-belief`` | PPO on the last 4 passes' features + the EKF's belief |
+| ``rl_belief_maintenance`` | ``maintenance-ppo-belief`` | PPO maintenance on features + the EKF's SOH, std, RUL |
+| ``rl_maintenance`` | ``maintenance-ppo-features`` | PPO maintenance on the features alone |
+
+``estimator(name)`` / ``policy(name)`` load them for the benchmark: a belief run comes wrapped
+(``agents.belief``) so that it takes the raw observations the benchmark replays.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+MODELS = Path(__file__).resolve().parent / "models"
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One training run of ``benchmarks.rl_training``."""
+
+    task: str
+    algo: str
+    obs: str  # "features" or "belief"
+    n_stack: int
+
+    @property
+    def name(self) -> str:
+        return f"{self.task}-{self.algo}-{self.obs}"
+
+    @property
+    def command(self) -> str:
+        extra = "" if self.obs == "features" else f" --obs {self.obs}"
+        return f"python -m benchmarks.rl_training --task {self.task} --algo {self.algo}{extra}"
+
+
+ESTIMATORS = {
+    "rl_lstm": RunSpec("estimation", "recurrent_ppo", "features", 1),
+    "rl_stack": RunSpec("estimation", "ppo", "features", 4),
+    "rl_belief": RunSpec("estimation", "ppo", "belief", 4),
+}
+POLICIES = {
+    "rl_belief_maintenance": RunSpec("maintenance", "ppo", "belief", 4),
+    "rl_maintenance": RunSpec("maintenance", "ppo", "features", 4),
+}
+
+
+def load(spec: RunSpec, models: Path | None = None):
+    """The run's saved ``RLAgent``; ``FileNotFoundError`` naming the command that trains it."""
+    from agents import rl
+
+    folder = (MODELS if models is None else Path(models)) / spec.name
+    if not (folder / rl.META_FILE).exists():
+        raise FileNotFoundError(f"no trained model in {folder}: train it with `{spec.command}`")
+    return rl.load(folder)
+
+
+def estimator(name: str, models: Path | None = None):
+    """The benchmark's RL estimator ``name`` (``ESTIMATORS``), ready for raw observations."""
+    from agents.belief import BeliefEstimator
+
+    spec = ESTIMATORS[name]
+    agent = load(spec, models)
+    return BeliefEstimator(agent) if spec.obs == "belief" else agent
+
+
+def policy(name: str, models: Path | None = None) -> tuple:
+    """(agent, obs kind) of the benchmark's RL maintenance policy ``name`` (``POLICIES``)."""
+    spec = POLICIES[name]
+    return load(spec, models), spec.obs
