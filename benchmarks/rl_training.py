@@ -69,6 +69,10 @@ POOL_SEED = 40_000
 N_ENVS_PER_SCENARIO = 4
 SHIFT_PASSES = 600
 DEFAULT_TIMESTEPS = 2_000_000
+#: Longer defaults where a run is cheap and still learning at 2 M steps: PPO estimation runs
+#: ~7000 steps/s here, and its |SOH error| still falls at 2 M (``rl_curves``), so 10 M steps
+#: (~25 min) fit the 45-min budget.
+TIMESTEPS = {("estimation", "ppo"): 10_000_000}
 #: The issue's target: each training run within 45 min on this 2-core machine.
 TARGET_WALL_S = 45 * 60
 OBS_KINDS = ("features", "belief")
@@ -240,9 +244,15 @@ def figure(results: dict | None = None, path: Path | None = None) -> Path:
             ax.set(yscale="log", ylabel="mean |SOH error| per pass")
         else:
             ax.set(ylabel=f"mean shift return ({SHIFT_PASSES} passes, part values)")
-        ax.set(title=f"{task}: training pool ({REALISM} track)", xlabel="environment steps")
+            if refs:  # the first rollouts' returns (thousands of parts' penalties) would hide the references
+                top = max(refs.values())
+                ax.set_ylim(min(refs.values()) - 0.5 * top, top + 0.1 * top)
+                ax.set_xlabel("environment steps (y axis cut: the first returns reach far below)")
+        ax.set_title(f"{task}: training pool ({REALISM} track)")
+        if not ax.get_xlabel():
+            ax.set_xlabel("environment steps")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=7, loc="upper right" if task == "estimation" else "lower right", framealpha=0.9)
     fig.tight_layout()
     atomic_write(path, lambda handle: fig.savefig(handle, format="png", dpi=110))
     plt.close(fig)
@@ -259,7 +269,8 @@ def parse(argv=None) -> argparse.Namespace:
     parser.add_argument("--algo", choices=tuple(ALGOS))
     parser.add_argument("--obs", choices=OBS_KINDS, default="features")
     parser.add_argument("--n-stack", type=int, default=None, help="frame stack (default 4; recurrent_ppo 1)")
-    parser.add_argument("--timesteps", type=int, default=DEFAULT_TIMESTEPS)
+    parser.add_argument("--timesteps", type=int, default=None,
+                        help=f"environment steps (default {DEFAULT_TIMESTEPS}; PPO estimation 10 M: TIMESTEPS)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--checkpoint-every", type=int, default=10, help="rollouts between checkpoints")
     parser.add_argument("--checkpoint-dir", default=None)
@@ -272,6 +283,8 @@ def parse(argv=None) -> argparse.Namespace:
             parser.error("--task and --algo are required (or --figure)")
         if args.algo not in TASK_ALGOS[args.task]:
             parser.error(f"--algo {args.algo} cannot train --task {args.task}; use one of {TASK_ALGOS[args.task]}")
+        if args.timesteps is None:
+            args.timesteps = TIMESTEPS.get((args.task, args.algo), DEFAULT_TIMESTEPS)
         if args.timesteps < 1:
             parser.error(f"--timesteps must be a positive integer, got {args.timesteps}")
         if args.n_stack is None:
