@@ -57,11 +57,14 @@ def belief_vector(estimate: Estimate) -> np.ndarray:
 
 class BeliefFeatures:
     """The running filter of one tool: ``reset(context)`` -> the belief before the first pass;
-    ``__call__(observation)`` updates the filter and returns the augmented observation."""
+    ``__call__(observation)`` updates the filter and returns the augmented observation (with
+    ``keep_features=False`` the belief entries alone: an observation that does not depend on
+    the material's magnitudes)."""
 
-    def __init__(self, make_filter=WearEKF) -> None:
+    def __init__(self, make_filter=WearEKF, keep_features: bool = True) -> None:
         self.make_filter = make_filter
         self.filter = make_filter()
+        self.keep_features = bool(keep_features)
 
     def reset(self, context: EstimatorContext, first_observation) -> np.ndarray:
         self.filter.reset(context)
@@ -72,8 +75,10 @@ class BeliefFeatures:
         return self._augment(observation)
 
     def _augment(self, observation) -> np.ndarray:
-        obs = np.asarray(observation, dtype=np.float32)
-        return np.concatenate([obs, belief_vector(self.filter.estimate())])
+        belief = belief_vector(self.filter.estimate())
+        if not self.keep_features:
+            return belief
+        return np.concatenate([np.asarray(observation, dtype=np.float32), belief])
 
 
 def context_for(scenario: str, realism) -> EstimatorContext:
@@ -100,16 +105,23 @@ def with_belief(tools: ToolSet, realism="shop", make_filter=WearEKF) -> ToolSet:
     return ToolSet(out)
 
 
+def _keeps_features(agent) -> bool:
+    """Whether ``agent`` was trained on features + belief (else on the belief alone)."""
+    return agent.n_features != N_BELIEF
+
+
 class BeliefEstimator:
     """A belief-trained estimation agent (``agents.rl.RLAgent``) as an SOH estimator on raw
-    observations: it runs the filter and passes the agent the augmented observation. Its
-    ``estimate`` is the agent's (SOH, VB, RUL from its SOH trend; ``soh_std`` nan)."""
+    observations: it runs the filter and passes the agent the augmented observation (or the
+    belief alone, for an agent trained on it). Its ``estimate`` is the agent's (SOH, VB, RUL
+    from its SOH trend against the cut time; ``soh_std`` nan); a belief-only agent, which does
+    not see the cut time, reports the filter's RUL."""
 
     wants_first_observation = True
 
     def __init__(self, agent, make_filter=WearEKF) -> None:
         self.agent = agent
-        self.belief = BeliefFeatures(make_filter)
+        self.belief = BeliefFeatures(make_filter, _keeps_features(agent))
 
     def reset(self, context: EstimatorContext, first_observation=None) -> None:
         if first_observation is None:
@@ -120,7 +132,11 @@ class BeliefEstimator:
         self.agent.update(self.belief(observation))
 
     def estimate(self) -> Estimate:
-        return self.agent.estimate()
+        e = self.agent.estimate()
+        if self.belief.keep_features:
+            return e
+        f = self.belief.filter.estimate()
+        return Estimate(e.soh, e.soh_std, e.vb, f.rul_passes, f.rul_seconds)
 
 
 class BeliefPolicy:
@@ -131,7 +147,7 @@ class BeliefPolicy:
     def __init__(self, agent, context: EstimatorContext, make_filter=WearEKF) -> None:
         self.agent = agent
         self.context = context
-        self.belief = BeliefFeatures(make_filter)
+        self.belief = BeliefFeatures(make_filter, _keeps_features(agent))
 
     def new_tool(self, first_observation) -> np.ndarray:
         """A fresh filter for the tool just put in: the augmented reset observation."""

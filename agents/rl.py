@@ -593,7 +593,9 @@ class RLAgent:
         self._consume_reset()
         self._stacked, _ = self._stack.update(obs[None], np.zeros(1, dtype=bool), [{}])
         self._soh.append(soh_from_action(self._history_step()))
-        self._time.append(float(obs[CUT_TIME_FEATURE]))
+        # an agent on other observations than the env's features (agents.belief's belief alone)
+        # has no cut time: its RUL is nan
+        self._time.append(float(obs[CUT_TIME_FEATURE]) if obs.size > CUT_TIME_FEATURE else NAN)
 
     def estimate(self) -> Estimate:
         c = self.context
@@ -608,7 +610,7 @@ class RLAgent:
     def _rul(self, soh: float) -> tuple[float, float]:
         """(seconds, passes) to SOH 0 by the least-squares SOH trend against cut time."""
         sohs, times = np.array(self._soh), np.array(self._time)
-        if sohs.size < RUL_MIN_POINTS or np.ptp(times) <= 0:
+        if sohs.size < RUL_MIN_POINTS or not np.all(np.isfinite(times)) or np.ptp(times) <= 0:
             return NAN, NAN
         if soh <= 0:
             return 0.0, 0.0

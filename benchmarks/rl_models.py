@@ -9,7 +9,9 @@ and policies map to runs:
 | ``rl_lstm`` | ``estimation-recurrent_ppo-features`` | sb3-contrib RecurrentPPO (LSTM) on the pass features |
 | ``rl_stack`` | ``estimation-ppo-features`` | PPO on the last 4 passes' features |
 | ``rl_belief`` | ``estimation-ppo-belief`` | PPO on the last 4 passes' features + the EKF's belief |
+| ``rl_belief_only`` | ``estimation-ppo-belief_only`` | PPO on the last 4 passes' EKF belief alone |
 | ``rl_belief_maintenance`` | ``maintenance-ppo-belief`` | PPO maintenance on features + the EKF's SOH, std, RUL |
+| ``rl_belief_only_maintenance`` | ``maintenance-ppo-belief_only`` | PPO maintenance on the EKF's SOH, std, RUL alone |
 | ``rl_maintenance`` | ``maintenance-ppo-features`` | PPO maintenance on the features alone |
 
 ``estimator(name)`` / ``policy(name)`` load them for the benchmark: a belief run comes wrapped
@@ -22,6 +24,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 MODELS = Path(__file__).resolve().parent / "models"
+#: Observation kinds that run the EKF beside the agent (``agents.belief``).
+BELIEF_KINDS = ("belief", "belief_only")
 
 
 @dataclass(frozen=True)
@@ -40,6 +44,8 @@ class RunSpec:
     @property
     def command(self) -> str:
         extra = "" if self.obs == "features" else f" --obs {self.obs}"
+        if self.task == "estimation" and self.algo == "ppo" and self.obs == "belief_only":
+            extra += " --timesteps 2000000"
         return f"python -m benchmarks.rl_training --task {self.task} --algo {self.algo}{extra}"
 
 
@@ -47,9 +53,11 @@ ESTIMATORS = {
     "rl_lstm": RunSpec("estimation", "recurrent_ppo", "features", 1),
     "rl_stack": RunSpec("estimation", "ppo", "features", 4),
     "rl_belief": RunSpec("estimation", "ppo", "belief", 4),
+    "rl_belief_only": RunSpec("estimation", "ppo", "belief_only", 4),
 }
 POLICIES = {
     "rl_belief_maintenance": RunSpec("maintenance", "ppo", "belief", 4),
+    "rl_belief_only_maintenance": RunSpec("maintenance", "ppo", "belief_only", 4),
     "rl_maintenance": RunSpec("maintenance", "ppo", "features", 4),
 }
 
@@ -70,7 +78,7 @@ def estimator(name: str, models: Path | None = None):
 
     spec = ESTIMATORS[name]
     agent = load(spec, models)
-    return BeliefEstimator(agent) if spec.obs == "belief" else agent
+    return BeliefEstimator(agent) if spec.obs in BELIEF_KINDS else agent
 
 
 def policy(name: str, models: Path | None = None) -> tuple:

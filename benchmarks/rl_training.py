@@ -23,7 +23,9 @@ lags one pass, ~10 µm on the short nasa-steel lives). ``maintenance``: ``Replay
 
 **Observations** (normalised by ``VecNormalize``): ``features`` -- the env's 28 pass features;
 ``belief`` -- the features and the shipped EKF's SOH, its standard deviation and RUL
-(``agents.belief``: the filter runs beside the policy, nominal knowledge only).
+(``agents.belief``: the filter runs beside the policy, nominal knowledge only);
+``belief_only`` -- the EKF's three entries alone (nothing in them scales with the material:
+what a policy needs to carry over to a material it never saw).
 **Algorithms**: ``ppo`` (an MLP on the last ``--n-stack`` observations), ``recurrent_ppo``
 (sb3-contrib's LSTM policy; ``--n-stack`` 1), ``dqn`` (maintenance; no checkpoints).
 
@@ -75,7 +77,7 @@ DEFAULT_TIMESTEPS = 2_000_000
 TIMESTEPS = {("estimation", "ppo"): 10_000_000}
 #: The issue's target: each training run within 45 min on this 2-core machine.
 TARGET_WALL_S = 45 * 60
-OBS_KINDS = ("features", "belief")
+OBS_KINDS = ("features", "belief", "belief_only")
 
 #: Hyperparameters of the published runs (``agents.rl`` defaults otherwise). Estimation is a
 #: contextual bandit (gamma 0): long rollouts, big batches. Maintenance: a 600-pass shift.
@@ -222,9 +224,10 @@ def figure(results: dict | None = None, path: Path | None = None) -> Path:
 
     results = _load_results() if results is None else results
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
-    styles = {"taylor_prior": ("k", "--"), "ekf": ("tab:red", "--"), "oracle": ("k", ":"),
+    # references in black / gray, the runs in colour
+    styles = {"taylor_prior": ("k", "--"), "ekf": ("k", ":"), "oracle": ("tab:gray", ":"),
               "fixed_interval": ("tab:gray", "-."), "threshold_taylor_prior": ("k", "--"),
-              "threshold_ekf": ("tab:red", "--")}
+              "threshold_ekf": ("k", ":")}
     for ax, task in zip(axes, ("estimation", "maintenance")):
         refs = {}
         for name, run in sorted(results["runs"].items()):
@@ -239,7 +242,7 @@ def figure(results: dict | None = None, path: Path | None = None) -> Path:
             refs = run.get("references", refs)
         for ref, value in refs.items():
             color, ls = styles.get(ref, ("tab:blue", ":"))
-            ax.axhline(value, color=color, ls=ls, lw=1, label=f"{ref} (same pool)")
+            ax.axhline(value, color=color, ls=ls, lw=1.4, label=f"{ref} (same pool)")
         if task == "estimation":
             ax.set(yscale="log", ylabel="mean |SOH error| per pass")
         else:
@@ -305,11 +308,13 @@ def main(argv=None) -> dict:
     t0 = time.perf_counter()
     pools = pool(args.cache, belief=True, progress=not args.no_progress)
     refs = references(args.task, pools)
-    if args.obs == "features":
+    if args.obs != "belief":
+        from agents.belief import N_BELIEF
         from agents.episodes import ToolSet
 
-        n = next(iter(pools.values()))[0].observations.shape[1] - 3
-        pools = {sc: ToolSet([_strip(life, n) for life in tools]) for sc, tools in pools.items()}
+        n = next(iter(pools.values()))[0].observations.shape[1] - N_BELIEF
+        columns = slice(0, n) if args.obs == "features" else slice(n, None)
+        pools = {sc: ToolSet([_columns(life, columns) for life in tools]) for sc, tools in pools.items()}
     data_s = time.perf_counter() - t0
     env = make_env(args.task, pools)
     checkpoint = Path(args.checkpoint_dir) if args.checkpoint_dir else CHECKPOINTS / spec.name
@@ -357,10 +362,10 @@ def _locked():
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
-def _strip(life, n: int):
+def _columns(life, columns: slice):
     from dataclasses import replace
 
-    return replace(life, observations=np.ascontiguousarray(life.observations[:, :n]))
+    return replace(life, observations=np.ascontiguousarray(life.observations[:, columns]))
 
 
 def _checkpoint_steps(folder: Path) -> int:

@@ -557,7 +557,7 @@ def _decider_factory(kind: str, value, tracks: dict | None, tools: ToolSet, cont
         return lambda: threshold_decider(tracks, value)
     if kind == "agent":
         agent, obs = value
-        if obs == "belief":
+        if obs in rl_models.BELIEF_KINDS:
             from agents.belief import BeliefPolicy
 
             return lambda: belief_decider(BeliefPolicy(agent, context))

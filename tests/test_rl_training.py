@@ -13,6 +13,7 @@ from agents import belief, rl  # noqa: E402
 from agents.baselines import EstimatorContext  # noqa: E402
 from agents.ekf import WearEKF  # noqa: E402
 from agents.episodes import ReplayEstimationEnv, ReplayMaintenanceEnv, ToolSet, record_tools  # noqa: E402
+from dataclasses import replace  # noqa: E402
 from cnc_gym.scenarios import get_scenario  # noqa: E402
 
 SCENARIO = "nasa-steel"
@@ -248,3 +249,25 @@ def test_training_command_rejects_bad_arguments(small_training):
                           (["--task", "maintenance", "--algo", "ppo", "--timesteps", "0"], "positive")):
         with pytest.raises(SystemExit):
             rl_training.parse(argv)
+
+
+def test_a_belief_only_agent_sees_the_filter_alone_and_reports_its_rul(tools):
+    aug = belief.with_belief(tools, "shop")
+    only = ToolSet([replace(life, observations=life.observations[:, -belief.N_BELIEF:]) for life in aug])
+    agent = rl.train(only, total_timesteps=128, seed=0, n_envs=4, algo_kwargs=SMALL, env_kwargs={"target": "current"})
+    assert agent.n_features == belief.N_BELIEF
+    est = belief.BeliefEstimator(agent)
+    context = belief.context_for(SCENARIO, "shop")
+    ekf = WearEKF()
+    ekf.reset(context)
+    life = tools[0]
+    est.reset(context, first_observation=life.observations[0])
+    for obs in life.observations[1:]:
+        est.update(obs)
+        ekf.update(obs)
+    e, f = est.estimate(), ekf.estimate()
+    assert e.rul_passes == f.rul_passes and e.rul_seconds == f.rul_seconds  # the filter's RUL
+    agent.reset(context, first_observation=only[0].observations[0])
+    for obs in only[0].observations[1:]:
+        agent.update(obs)
+    assert e.soh == pytest.approx(agent.estimate().soh, abs=1e-6)  # the precomputed columns, replayed

@@ -94,8 +94,8 @@ def test_the_tracks_are_the_issue_s():
         assert len(t.held_out_scenarios) == 1 and not set(t.held_out_scenarios) & set(t.train_scenarios)
     assert soh.BenchmarkConfig().seeds == 5
     assert soh.METHODS == ("taylor_prior", "clairvoyant", "ekf_v1", "ekf", "supervised", "rl_lstm", "rl_stack",
-                           "rl_belief")
-    assert soh.RL_POLICIES == ("rl_belief_maintenance", "rl_maintenance")
+                           "rl_belief", "rl_belief_only")
+    assert soh.RL_POLICIES == ("rl_belief_maintenance", "rl_belief_only_maintenance", "rl_maintenance")
 
 
 def test_gap_closed_by_hand():
@@ -139,7 +139,7 @@ def test_the_benchmark_end_to_end_on_a_small_split(small_results):
         assert T["estimation"]["taylor_prior"]["nasa-steel"]["gap_closed"]["mean"] == pytest.approx(0.0)
         assert T["estimation"]["clairvoyant"]["nasa-steel"]["gap_closed"]["mean"] == pytest.approx(1.0)
     for policy in ("oracle", "fixed_interval", "threshold_ekf", "threshold_ekf_v1", "rl_belief_maintenance",
-                   "rl_maintenance", "threshold_rl_belief"):
+                   "rl_belief_only_maintenance", "rl_maintenance", "threshold_rl_belief"):
         assert results["tracks"]["clean"]["maintenance"][policy]["nasa-steel"]["cost"]["mean"] > 0
     import json
 
