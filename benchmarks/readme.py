@@ -133,19 +133,20 @@ def _rl_targets(d):
         return ("RL targets (issue 15)", "no RL method in soh.json", "")
     est = ", ".join(f"{sc} {T[f'{track}/rl_best_estimator_over_prior/{sc}']['ratio']:.2f} "
                     f"(`{T[f'{track}/rl_best_estimator_over_prior/{sc}']['method']}`)" for sc in scs)
-    oracle = ", ".join(f"{sc} {T.get(f'{track}/rl_belief_maintenance_cost_over_oracle/{sc}', float('nan')):.2f}"
-                       for sc in scs)
-    interval = ", ".join(f"{sc} {T.get(f'{track}/rl_belief_maintenance_over_fixed_interval/{sc}', float('nan')):.2f}"
-                         for sc in scs)
+    policies = []
+    for policy in ("rl_belief_maintenance", "rl_belief_only_maintenance"):
+        if f"{track}/{policy}_target_met" in T:
+            oracle = ", ".join(f"{sc} {T[f'{track}/{policy}_cost_over_oracle/{sc}']:.2f}" for sc in scs)
+            interval = ", ".join(f"{sc} {T[f'{track}/{policy}_over_fixed_interval/{sc}']:.2f}" for sc in scs)
+            policies.append(f"`{policy}` cost / oracle's: {oracle}; / fixed interval's: {interval}")
 
     def met(key):
         value = T.get(f"{track}/{key}")
         return "–" if value is None else ("met" if value else "missed")
     return (f"RL targets (issue 15; `cnc-gym benchmark`, track `{track}`, models of `benchmarks.rl_training`)",
-            f"best RL estimator's VB RMSE / prior's: {est}; `rl_belief_maintenance` cost / oracle's: {oracle}; "
-            f"/ fixed interval's: {interval}",
-            f"≤ 0.5× prior on every scenario: {met('rl_estimator_target_met')}; ≤ 1.3× oracle and below the fixed "
-            f"interval on every scenario: {met('rl_maintenance_target_met')}")
+            f"best RL estimator's VB RMSE / prior's: {est}; " + "; ".join(policies),
+            f"≤ 0.5× prior on every scenario: {met('rl_estimator_target_met')}; a belief agent ≤ 1.3× oracle and "
+            f"below the fixed interval on every scenario: {met('rl_maintenance_target_met')}")
 
 
 def _soak(d):
