@@ -255,7 +255,8 @@ def figure(results: dict | None = None, path: Path | None = None) -> Path:
         if not ax.get_xlabel():
             ax.set_xlabel("environment steps")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="upper right" if task == "estimation" else "lower right", framealpha=0.9)
+        if ax.get_legend_handles_labels()[0]:  # a task with no run yet has an empty panel
+            ax.legend(fontsize=7, loc="upper right" if task == "estimation" else "lower right", framealpha=0.9)
     fig.tight_layout()
     atomic_write(path, lambda handle: fig.savefig(handle, format="png", dpi=110))
     plt.close(fig)

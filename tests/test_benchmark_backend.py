@@ -10,7 +10,8 @@ import pytest
 from benchmarks import soh
 
 # one small shop track (no robustness profile: 7 more lives), the untrained methods and every
-# maintenance policy but the PPO agent's: oracle, fixed_interval, threshold_<method>
+# maintenance policy: oracle, fixed_interval, threshold_<method> and the trained RL agents (loaded
+# models, sent to the Ray workers in their save format)
 TINY = soh.BenchmarkConfig(seeds=2, train_tools=1, test_tools=1, shifts=1, shift_passes=30,
                            methods=("taylor_prior", "clairvoyant"), robustness_tools=1,
                            robustness_scenario="nasa-steel",
@@ -66,7 +67,7 @@ def test_ray_gives_the_local_results(ray_cluster):
     assert (local["backend"], on_ray["backend"]) == ("local", "ray")
     T = on_ray["tracks"]["shop"]
     assert T["seeds_completed"] == [0, 1]
-    assert set(T["maintenance"]) == {"oracle", "fixed_interval", "threshold_taylor_prior"}
+    assert set(T["maintenance"]) == {"oracle", "fixed_interval", "threshold_taylor_prior", *soh.RL_POLICIES}
     _assert_same(_numbers(local), _numbers(on_ray))
 
 
