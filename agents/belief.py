@@ -65,14 +65,23 @@ class BeliefFeatures:
         self.make_filter = make_filter
         self.filter = make_filter()
         self.keep_features = bool(keep_features)
+        self._last: np.ndarray | None = None
 
-    def reset(self, context: EstimatorContext, first_observation) -> np.ndarray:
+    def reset(self, context: EstimatorContext, first_observation=None) -> np.ndarray | None:
+        """A new tool; the augmented ``first_observation`` (its reset observation), if given."""
         self.filter.reset(context)
-        return self._augment(first_observation)
+        self._last = None
+        return None if first_observation is None else self._augment(first_observation)
 
     def __call__(self, observation) -> np.ndarray:
-        self.filter.update(observation)
-        return self._augment(observation)
+        """Update with the observation after a pass. An observation identical to the last one
+        (no pass was cut: a replayed tool kept past its recorded end repeats its last row) does
+        not update the filter again, as the recorded lives' belief columns do not."""
+        obs = np.asarray(observation, dtype=np.float32)
+        if self._last is None or not np.array_equal(obs, self._last):
+            self.filter.update(obs)
+        self._last = obs.copy()
+        return self._augment(obs)
 
     def _augment(self, observation) -> np.ndarray:
         belief = belief_vector(self.filter.estimate())
@@ -141,25 +150,34 @@ class BeliefEstimator:
 
 class BeliefPolicy:
     """A belief-trained maintenance agent on raw observations (``start_history`` / ``act`` /
-    ``act_first`` as ``RLAgent``'s): a new filter at every new tool, the agent's history of
-    augmented observations. ``context`` is the nominal knowledge of the scenario it runs on."""
+    ``act_first`` as ``RLAgent``'s), fed what the recorded lives' belief columns hold: the
+    agent's history of augmented observations, a fresh filter for every tool. ``context`` is
+    the nominal knowledge of the scenario it runs on.
+
+    The maintenance envs never show a new tool's reset observation after the shift's first:
+    after a replacement the next observation is the new tool's first pass (the filter restarts,
+    then takes it), and the observation of a pass on which the tool broke is the broken tool's
+    (its filter takes it; the next pass is a new tool's first). ``act(observation, replaced,
+    broke)`` is told which: ``replaced`` -- the last action replaced the tool; ``broke`` -- the
+    env reported a breakage on this pass (the event, not the wear)."""
 
     def __init__(self, agent, context: EstimatorContext, make_filter=WearEKF) -> None:
         self.agent = agent
         self.context = context
         self.belief = BeliefFeatures(make_filter, _keeps_features(agent))
-
-    def new_tool(self, first_observation) -> np.ndarray:
-        """A fresh filter for the tool just put in: the augmented reset observation."""
-        return self.belief.reset(self.context, first_observation)
+        self._broken = False
 
     def start_history(self, first_observation) -> None:
-        self.agent.start_history(self.new_tool(first_observation))
+        """The shift's first tool and its reset observation."""
+        self._broken = False
+        self.agent.start_history(self.belief.reset(self.context, first_observation))
 
     def act_first(self):
         return self.agent.act_first()
 
-    def act(self, observation, new_tool: bool = False):
-        """The action after ``observation``; ``new_tool``: it is a new tool's reset observation."""
-        augmented = self.new_tool(observation) if new_tool else self.belief(observation)
-        return self.agent.act(augmented)
+    def act(self, observation, replaced: bool = False, broke: bool = False):
+        """The action after ``observation`` (class docstring for ``replaced`` and ``broke``)."""
+        if replaced or self._broken:
+            self.belief.reset(self.context)
+        self._broken = bool(broke)
+        return self.agent.act(self.belief(observation))

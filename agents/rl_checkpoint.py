@@ -2,8 +2,8 @@
 exactly as if it had not stopped.
 
 A checkpoint is taken at the start of a rollout (after the previous rollout's update, before
-any random number of the next one is drawn) every ``every`` rollouts, and when training ends,
-into one folder:
+any random number of the next one is drawn) every ``every`` rollouts, and when training
+reaches its total (not when a callback stops it), into one folder:
 
 * ``model.zip`` -- the SB3 model (``agents.rl``'s no-pickle save: parameters, the Adam state,
   ``num_timesteps`` and the update count);
@@ -20,7 +20,8 @@ into one folder:
 Each file is written atomically (``cnc_gym._atomic``); the previous checkpoint is replaced only
 by a complete new one (the new one goes to ``<folder>.new`` and is renamed over it).
 
-**Exactness.** A run resumed from a checkpoint draws the same random numbers, sees the same
+**Exactness.** A run resumed from a checkpoint -- after the process was killed, an exception
+or a callback's stop -- draws the same random numbers, sees the same
 observations and makes the same updates as the uninterrupted run with the same arguments:
 its final parameters are bit-identical on the same machine and torch build
 (``tests/test_rl_training.py``). That needs base envs whose whole state can be read back
@@ -63,14 +64,15 @@ def _layers(venv):
 
 def exact(base: VecEnv) -> bool:
     """Whether a run on ``base`` resumes exactly (module docstring): a DummyVecEnv of envs
-    with ``get_state`` / ``set_state``."""
-    return isinstance(base, DummyVecEnv) and all(hasattr(env.unwrapped, "get_state") and
-                                                 hasattr(env.unwrapped, "set_state") for env in base.envs)
+    that have ``get_state`` / ``set_state`` themselves (a wrapper's own state -- a time limit's
+    step count, a monitor's sums -- would not be saved)."""
+    return isinstance(base, DummyVecEnv) and all(hasattr(type(env), "get_state") and
+                                                 hasattr(type(env), "set_state") for env in base.envs)
 
 
 def base_states(base: VecEnv) -> list | None:
     """Each sub-env's ``get_state()`` where the run resumes exactly, else None."""
-    return [env.unwrapped.get_state() for env in base.envs] if exact(base) else None
+    return [env.get_state() for env in base.envs] if exact(base) else None
 
 
 def complete(folder: Path) -> bool:
@@ -121,19 +123,32 @@ def save(folder: Path, model, venv, curve, fingerprint: dict, save_model, wall_s
         os.replace(new, folder)
 
 
+def _recover(folder: Path) -> bool:
+    """Whether ``folder`` holds a complete checkpoint, after finishing a replacement that was
+    interrupted between its two renames (``save``)."""
+    if complete(folder):
+        return True
+    old = folder.with_name(folder.name + ".old")
+    new = folder.with_name(folder.name + ".new")
+    for candidate in (new, old):
+        if not folder.exists() and complete(candidate):
+            os.replace(candidate, folder)
+            return True
+    return False
+
+
+def timesteps(folder: Path) -> int:
+    """Timesteps of the checkpoint in ``folder`` (0: none)."""
+    folder = Path(folder)
+    return int(json.loads((folder / STATE_FILE).read_text())["num_timesteps"]) if _recover(folder) else 0
+
+
 def read_state(folder: Path, fingerprint: dict) -> dict | None:
     """The checkpoint's JSON state, or None if ``folder`` holds no complete checkpoint;
     ``ValueError`` when it is of another run (its fingerprint differs)."""
     folder = Path(folder)
-    if not complete(folder):
-        old = folder.with_name(folder.name + ".old")  # interrupted between the two renames
-        new = folder.with_name(folder.name + ".new")
-        if not folder.exists() and complete(new):
-            os.replace(new, folder)
-        elif not folder.exists() and complete(old):
-            os.replace(old, folder)
-        else:
-            return None
+    if not _recover(folder):
+        return None
     state = json.loads((folder / STATE_FILE).read_text())
     if state.get("format") != FORMAT or state.get("version") != VERSION:
         raise ValueError(f"{folder}: not a {FORMAT} version {VERSION} checkpoint")
@@ -161,7 +176,7 @@ def restore(folder: Path, state: dict, model, venv, curve, seed: int) -> None:
     curve._rewards = list(state["curve_pending"])
     if state["base_states"] is not None and exact(base):
         for env, env_state in zip(base.envs, state["base_states"]):
-            env.unwrapped.set_state(env_state)
+            env.set_state(env_state)
         stack.stacked_obs.stacked_obs = arrays["stacked_obs"]
         model._last_obs = arrays["last_obs"]
         model._last_episode_starts = arrays["last_episode_starts"]
@@ -214,8 +229,11 @@ class Checkpoint(BaseCallback):
                 self._save()
 
     def _on_training_end(self) -> None:
-        """The finished run's state too: running the command again returns its model at once."""
-        self._save()
+        """The finished run's state too: running the command again returns its model at once.
+        Not when a callback stopped the run: SB3 stops mid-step (the env stepped, the last
+        observation not yet stored), so the last rollout-start checkpoint is kept."""
+        if self.model.num_timesteps >= self.model._total_timesteps:
+            self._save()
 
     def _on_step(self) -> bool:
         return True

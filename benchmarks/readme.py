@@ -122,7 +122,8 @@ def _rl(d):
     return (f"`python -m benchmarks.rl_training`: {len(runs)} runs on a pool of "
             f"{sum(pool['tools'].values())} fresh `{pool.get('realism', '')}` lives",
             "; ".join(cells) + "; learning curves `docs/figures/rl_learning_curves.png`",
-            f"≥ 2 M steps each: {'met' if steps_ok else 'missed'}; ≤ 45 min each: {'met' if wall_ok else 'missed'}")
+            f"≥ 2 M steps each: {'met' if steps_ok else 'missed'}; ≤ 45 min of training each: "
+            f"{'met' if wall_ok else 'missed'} (the pool's one simulation, shared and cached, not counted)")
 
 
 def _rl_targets(d):

@@ -371,8 +371,9 @@ def _columns(life, columns: slice):
 
 def _checkpoint_steps(folder: Path) -> int:
     """Timesteps of the checkpoint a run resumes from (0: none)."""
-    state = folder / "training.json"
-    return int(json.loads(state.read_text())["num_timesteps"]) if state.exists() else 0
+    from agents import rl_checkpoint
+
+    return rl_checkpoint.timesteps(folder)
 
 
 if __name__ == "__main__":

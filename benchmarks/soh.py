@@ -411,13 +411,19 @@ def rl_decider(agent):
 
 
 def belief_decider(policy):
-    """A belief-state maintenance agent (``agents.belief.BeliefPolicy``) on the replayed shift:
-    its filter restarts at every new tool (a replacement or a breakage)."""
+    """A belief-state maintenance agent (``agents.belief.BeliefPolicy``) on the replayed shift,
+    told when its last action replaced the tool and when the env reported a breakage, so that
+    its filter restarts with each new tool's first pass (``BeliefPolicy``)."""
+    last = {"action": 0}
+
     def decide(env, info):
         if info["first"]:
             policy.start_history(info["observation"])
-            return int(policy.act_first())
-        return int(policy.act(info["observation"], new_tool=bool(info["new_tool"])))
+            action = int(policy.act_first())
+        else:
+            action = int(policy.act(info["observation"], replaced=last["action"] == 1, broke=bool(info["broke"])))
+        last["action"] = action
+        return action
     return decide
 
 
@@ -812,10 +818,10 @@ def rl_targets(name: str, T: dict) -> dict:
                 out[f"{name}/{policy}_over_fixed_interval/{sc}"] = cost / interval
                 ok.append(cost / oracle <= RL_MAINTENANCE_OVER_ORACLE_MAX and cost < interval)
         if ok:
-            met[policy] = all(ok)
+            met[policy] = len(ok) == len(scs) and all(ok)  # a scenario without a result is not met
             out[f"{name}/{policy}_target_met"] = met[policy]
     if est_ok:
-        out[f"{name}/rl_estimator_target_met"] = all(est_ok)
+        out[f"{name}/rl_estimator_target_met"] = len(est_ok) == len(scs) and all(est_ok)
     if met:
         out[f"{name}/rl_maintenance_target_met"] = any(met.values())
     return out

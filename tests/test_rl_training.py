@@ -49,7 +49,7 @@ def test_resume_after_interruption_is_bit_identical(tools, tmp_path, algo, task)
                   policy_kwargs={"net_arch": [16]} | ({"lstm_hidden_size": 8} if algo == "recurrent_ppo" else {}))
     whole = rl.train(tools, **kwargs)
     folder = tmp_path / "ckpt"
-    # interrupted in the 5th rollout: the last checkpoint is the one at the start of the 4th
+    # interrupted 3 steps into the 5th rollout: the last checkpoint is the one at its start
     with pytest.raises(KeyboardInterrupt):
         class Interrupt(StopAfter):
             def _on_step(self):
@@ -166,8 +166,7 @@ def test_belief_estimator_replays_what_the_agent_was_trained_on(tools):
     est = belief.BeliefEstimator(agent)
     life, alife = tools[1], aug[1]
     est.reset(context, first_observation=life.observations[0])
-    agent2 = rl.load  # the same agent fed the precomputed rows directly
-    direct = []
+    direct = []  # the same agent fed the precomputed rows directly
     agent.reset(context, first_observation=alife.observations[0])
     for obs in alife.observations[1:]:
         agent.update(obs)
@@ -178,7 +177,6 @@ def test_belief_estimator_replays_what_the_agent_was_trained_on(tools):
         est.update(obs)
         wrapped.append(est.estimate().soh)
     np.testing.assert_allclose(wrapped, direct, rtol=0, atol=1e-6)
-    del agent2
 
 
 @pytest.fixture
@@ -242,13 +240,15 @@ def test_benchmark_models_are_named_runs_and_missing_ones_say_how_to_train(tmp_p
         rl_models.policy("rl_maintenance", models=tmp_path)
 
 
-def test_training_command_rejects_bad_arguments(small_training):
+def test_training_command_rejects_bad_arguments(small_training, capsys):
     rl_training, _ = small_training
-    for argv, message in ((["--task", "estimation", "--algo", "dqn"], "cannot train"),
-                          (["--task", "estimation"], "required"),
-                          (["--task", "maintenance", "--algo", "ppo", "--timesteps", "0"], "positive")):
+    for argv, message in ((["--task", "estimation", "--algo", "dqn"], "cannot train --task estimation"),
+                          (["--task", "estimation"], "--task and --algo are required"),
+                          (["--task", "maintenance", "--algo", "ppo", "--timesteps", "0"],
+                           "--timesteps must be a positive integer, got 0")):
         with pytest.raises(SystemExit):
             rl_training.parse(argv)
+        assert message in capsys.readouterr().err
 
 
 def test_a_belief_only_agent_sees_the_filter_alone_and_reports_its_rul(tools):
@@ -271,3 +271,73 @@ def test_a_belief_only_agent_sees_the_filter_alone_and_reports_its_rul(tools):
     for obs in only[0].observations[1:]:
         agent.update(obs)
     assert e.soh == pytest.approx(agent.estimate().soh, abs=1e-6)  # the precomputed columns, replayed
+
+
+def test_a_callback_stop_resumes_exactly_too(tools, tmp_path):
+    """SB3 stops mid-step when a callback returns False: the end-of-training checkpoint is not
+    written then, and the resume from the last rollout-start checkpoint is exact."""
+    kwargs = dict(total_timesteps=4 * 16 * 5, seed=2, n_envs=4, algo_kwargs=SMALL, env_id="stop",
+                  policy_kwargs={"net_arch": [16]})
+    whole = rl.train(tools, **kwargs)
+    folder = tmp_path / "ckpt"
+    rl.train(tools, **kwargs, checkpoint_dir=folder, checkpoint_every=1, callback=StopAfter(2 * 16 + 5))
+    from agents import rl_checkpoint
+    assert rl_checkpoint.timesteps(folder) == 2 * 64  # the start of the 3rd rollout, not the stop
+    resumed = rl.train(tools, **kwargs, checkpoint_dir=folder, checkpoint_every=1)
+    for a, b in zip(_params(whole), _params(resumed)):
+        np.testing.assert_array_equal(a, b)
+
+
+class _Recorder:
+    """A stand-in agent that records the observations a BeliefPolicy feeds it and plays the
+    actions of ``schedule``."""
+
+    n_features = 28 + belief.N_BELIEF
+
+    def __init__(self, schedule):
+        self.seen, self.actions = [], iter(schedule)
+
+    def start_history(self, obs):
+        self.seen.append(np.array(obs))
+
+    def act_first(self):
+        return next(self.actions)
+
+    def act(self, obs):
+        self.seen.append(np.array(obs))
+        return next(self.actions, 0)
+
+
+def test_belief_policy_feeds_the_rows_the_agent_was_trained_on(tools):
+    """Across replacements, breakages and a tool kept past its recorded end, BeliefPolicy on
+    the raw replay sees exactly the precomputed belief rows of the training pool's replay."""
+    from benchmarks import soh
+    from cnc_gym.env import MaintenanceCosts
+    from cnc_gym.realism import EdgeHazard
+
+    costs = MaintenanceCosts(breakage=EdgeHazard(0.05, 10.0))  # frequent breakages
+    aug = belief.with_belief(tools, "shop")
+    raw_env, aug_env = ReplayMaintenanceEnv(tools, 120, costs), ReplayMaintenanceEnv(aug, 120, costs)
+    obs, _ = raw_env.reset(seed=4)
+    aug_obs, _ = aug_env.reset(seed=4)
+    schedule = [1 if k in (5, 20) else 0 for k in range(120)]  # two replacements, the rest: keep
+    recorder = _Recorder(schedule)
+    decide = soh.belief_decider(belief.BeliefPolicy(recorder, belief.context_for(SCENARIO, "shop")))
+    expected = [aug_obs]
+    info = {"first": True, "observation": obs, "new_tool": True}
+    events = {"broke": 0, "past_end": 0}
+    for k, action in enumerate(schedule):
+        assert decide(raw_env, info) == action
+        obs, _, _, truncated, info = raw_env.step(action)
+        aug_obs, *_ = aug_env.step(action)
+        expected.append(aug_obs)
+        events["broke"] += info["broke"]
+        events["past_end"] += raw_env.pass_index > raw_env._tool.passes
+        info = dict(info, observation=obs, first=False)
+        if truncated:
+            break
+    decide(raw_env, info)
+    assert events["broke"] >= 1 and events["past_end"] >= 1  # the test covers both cases
+    assert len(recorder.seen) == len(expected)
+    for k, (seen, want) in enumerate(zip(recorder.seen, expected)):
+        np.testing.assert_allclose(seen, want, rtol=1e-6, atol=1e-7, err_msg=f"step {k}")
