@@ -402,7 +402,8 @@ def train(env, task: str = "estimation", algo: str = "ppo", total_timesteps: int
                 model = ALGOS[algo](POLICIES[algo], venv, seed=seed, device=DEVICE, verbose=0,
                                     policy_kwargs=policy_kwargs, **hyper)
             else:
-                model = _load_model(algo, hyper, checkpoint_dir / MODEL_FILE, _space_arrays(venv), env=venv)
+                model = _load_model(algo, hyper, checkpoint_dir / rl_checkpoint.MODEL_FILE, _space_arrays(venv),
+                                    env=venv)
                 rl_checkpoint.restore(checkpoint_dir, state, model, venv, curve, seed)
             # a logger with no outputs: SB3's default (verbose=0) creates a folder in the temp dir per run
             model.set_logger(Logger(folder=None, output_formats=[]))
@@ -415,8 +416,14 @@ def train(env, task: str = "estimation", algo: str = "ppo", total_timesteps: int
     agent = RLAgent(model, task, algo, n_stack, ObsNormalization.from_vec_normalize(venv), curve.curve, hyper,
                     policy_kwargs, seed)
     #: training seconds of this model, a resumed run's earlier ones included (to its checkpoint)
-    agent.train_wall_s = saver.saved_wall_s if saver is not None and remaining > 0 else (
-        state["wall_s"] if state is not None else time.perf_counter() - clock)
+    if saver is None:
+        agent.train_wall_s = time.perf_counter() - clock
+    elif remaining <= 0:  # nothing left to train: the finished run's own time
+        agent.train_wall_s = state["wall_s"]
+    elif model.num_timesteps >= total_timesteps:  # finished: what its end checkpoint records
+        agent.train_wall_s = saver.saved_wall_s
+    else:  # a callback stopped it
+        agent.train_wall_s = saver.wall_s
     return agent
 
 

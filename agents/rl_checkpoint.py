@@ -204,6 +204,7 @@ class Checkpoint(BaseCallback):
         self.folder, self.every, self.curve = Path(folder), int(every), curve
         self.fingerprint, self.save_model = fingerprint, save_model
         self.wall_before = float(wall_s)  # training seconds of the runs before this one (resumed)
+        self.saved_wall_s: float | None = None  # what the last checkpoint written recorded
         self._rollouts = 0
         self._start = None
         self._clock = time.perf_counter()

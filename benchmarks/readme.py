@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from benchmarks import rl_models
 from benchmarks._io import RESULTS_DIR, replace_between_markers
 
 README = Path(__file__).resolve().parents[1] / "README.md"
@@ -135,7 +136,7 @@ def _rl_targets(d):
     est = ", ".join(f"{sc} {T[f'{track}/rl_best_estimator_over_prior/{sc}']['ratio']:.2f} "
                     f"(`{T[f'{track}/rl_best_estimator_over_prior/{sc}']['method']}`)" for sc in scs)
     policies = []
-    for policy in ("rl_belief_maintenance", "rl_belief_only_maintenance"):
+    for policy in rl_models.BELIEF_POLICIES:
         if f"{track}/{policy}_target_met" in T:
             oracle = ", ".join(f"{sc} {T[f'{track}/{policy}_cost_over_oracle/{sc}']:.2f}" for sc in scs)
             interval = ", ".join(f"{sc} {T[f'{track}/{policy}_over_fixed_interval/{sc}']:.2f}" for sc in scs)

@@ -34,8 +34,9 @@ class RunSpec:
 
     task: str
     algo: str
-    obs: str  # "features" or "belief"
+    obs: str  # "features", "belief" or "belief_only"
     n_stack: int
+    timesteps: int | None = None  # None: the command's default for the task and algo
 
     @property
     def name(self) -> str:
@@ -44,8 +45,8 @@ class RunSpec:
     @property
     def command(self) -> str:
         extra = "" if self.obs == "features" else f" --obs {self.obs}"
-        if self.task == "estimation" and self.algo == "ppo" and self.obs == "belief_only":
-            extra += " --timesteps 2000000"
+        if self.timesteps is not None:
+            extra += f" --timesteps {self.timesteps}"
         return f"python -m benchmarks.rl_training --task {self.task} --algo {self.algo}{extra}"
 
 
@@ -53,13 +54,15 @@ ESTIMATORS = {
     "rl_lstm": RunSpec("estimation", "recurrent_ppo", "features", 1),
     "rl_stack": RunSpec("estimation", "ppo", "features", 4),
     "rl_belief": RunSpec("estimation", "ppo", "belief", 4),
-    "rl_belief_only": RunSpec("estimation", "ppo", "belief_only", 4),
+    "rl_belief_only": RunSpec("estimation", "ppo", "belief_only", 4, timesteps=2_000_000),
 }
 POLICIES = {
     "rl_belief_maintenance": RunSpec("maintenance", "ppo", "belief", 4),
     "rl_belief_only_maintenance": RunSpec("maintenance", "ppo", "belief_only", 4),
     "rl_maintenance": RunSpec("maintenance", "ppo", "features", 4),
 }
+#: The belief-state maintenance agents (issue 15's maintenance target is theirs).
+BELIEF_POLICIES = tuple(name for name, spec in POLICIES.items() if spec.obs in BELIEF_KINDS)
 
 
 def load(spec: RunSpec, models: Path | None = None):

@@ -96,10 +96,6 @@ POLICY_KWARGS = {"ppo": {"net_arch": [128, 128]}, "recurrent_ppo": {"net_arch": 
                  "dqn": {"net_arch": [128, 128]}}
 
 
-def model_dir(task: str, algo: str, obs: str) -> Path:
-    return MODELS / RunSpec(task, algo, obs, 1).name
-
-
 # --------------------------------------------------------------------------- data
 
 def pool(cache: str | None = None, belief: bool = False, progress: bool = True) -> dict:

@@ -493,7 +493,9 @@ def gap_closed(prior: float, method: float, clairvoyant: float) -> float | None:
 # task with the same result; _gather puts the results back in index order.
 
 def _context(scenario: str, realism: Realism) -> EstimatorContext:
-    return EstimatorContext.from_scenario(get_scenario(scenario), realism)
+    from agents.belief import context_for
+
+    return context_for(scenario, realism)
 
 
 def training_tracks(estimator, train_by_scenario: dict, realism: Realism) -> dict:
@@ -784,8 +786,6 @@ def targets(results: dict) -> dict:
 #: (and below the fixed interval's), on every scenario of the track.
 RL_ESTIMATOR_OVER_PRIOR_MAX = 0.5
 RL_MAINTENANCE_OVER_ORACLE_MAX = 1.3
-#: The belief-state maintenance agents (``benchmarks.rl_models``): features + belief, belief alone.
-BELIEF_POLICIES = ("rl_belief_maintenance", "rl_belief_only_maintenance")
 
 
 def rl_targets(name: str, T: dict) -> dict:
@@ -809,7 +809,7 @@ def rl_targets(name: str, T: dict) -> dict:
             out[f"{name}/rl_best_estimator_over_prior/{sc}"] = {"method": best, "ratio": ratio}
             est_ok.append(ratio <= RL_ESTIMATOR_OVER_PRIOR_MAX)
     met = {}
-    for policy in BELIEF_POLICIES:
+    for policy in rl_models.BELIEF_POLICIES:
         ok = []
         for sc in scs:
             cost = mean(maint.get(policy), sc, "cost")

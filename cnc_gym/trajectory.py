@@ -221,8 +221,20 @@ class LinearPath:
         return np.zeros(s.shape + (self.dim,))
 
 
+class _CurveEnds:
+    """``start`` and ``end`` of a curve that starts at ``p_start`` and is ``length`` long."""
+
+    @property
+    def start(self) -> np.ndarray:
+        return self.p_start.copy()
+
+    @property
+    def end(self) -> np.ndarray:
+        return self.point(self.length)
+
+
 @dataclass(frozen=True, eq=False)
-class CircularPath:
+class CircularPath(_CurveEnds):
     """Circle (or arc) through ``p_start`` about an axis (eq. 4.22-4.27).
 
     Parameters
@@ -299,14 +311,6 @@ class CircularPath:
     def length(self) -> float:
         return self.radius * self.sweep
 
-    @property
-    def start(self) -> np.ndarray:
-        return self.p_start.copy()
-
-    @property
-    def end(self) -> np.ndarray:
-        return self.point(self.length)
-
     def _local(self, s, order: int) -> np.ndarray:
         s = _arc_lengths(self.length, s)
         ang = s / self.radius
@@ -335,7 +339,7 @@ class CircularPath:
 
 
 @dataclass(frozen=True)
-class HelicalPath:
+class HelicalPath(_CurveEnds):
     """A helix: the circle of ``CircularPath(axis, axis_point, p_start, sweep)`` while the
     point rises ``rise`` [m] along ``axis``, uniformly in the angle (3-D; a G-code G2/G3 with
     a move along the axis normal to its plane). p(s) = c + R [rho cos a, rho sin a, h a /
@@ -373,14 +377,6 @@ class HelicalPath:
     @property
     def length(self) -> float:
         return float(np.hypot(self.radius * self.sweep, self.rise))
-
-    @property
-    def start(self) -> np.ndarray:
-        return self.p_start.copy()
-
-    @property
-    def end(self) -> np.ndarray:
-        return self.point(self.length)
 
     def _arc(self, s) -> np.ndarray:
         """The circle's arc length at helix arc length s (both uniform in the angle)."""
