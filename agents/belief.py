@@ -2,8 +2,8 @@
 
 A real machine controller does not hand a policy raw sensor statistics alone: a state
 estimator runs beside it and the policy reads the estimator's belief. ``BeliefFeatures``
-is that combination for the RL baselines (``agents.rl``): after every pass the shipped,
-honest ``agents.ekf.WearEKF`` (nominal knowledge only, ``EstimatorContext``) is updated
+is that combination for the RL baselines (``cnc_gym.agents.rl``): after every pass the shipped,
+honest ``cnc_gym.agents.ekf.WearEKF`` (nominal knowledge only, ``EstimatorContext``) is updated
 with the observation, and its belief is appended to the observation:
 
 | index | entry | unit |
@@ -18,7 +18,7 @@ its prior spread, the nominal life). The cap keeps the RUL finite for ``VecNorma
 policy only needs to tell "far" from "near", and the benchmark's longest nominal life is well
 under it.
 
-``with_belief(tools, realism)`` augments recorded lives (``agents.episodes.ToolSet``) once, so
+``with_belief(tools, realism)`` augments recorded lives (``cnc_gym.agents.episodes.ToolSet``) once, so
 that training replays them at no filter cost; ``BeliefEstimator`` and ``BeliefPolicy`` wrap a
 trained agent so that it can be run on raw observations (the benchmark's replay, a live env):
 they run the filter themselves and feed the agent what it was trained on. The filter only
@@ -31,9 +31,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from agents.baselines import Estimate, EstimatorContext
-from agents.episodes import ToolLife, ToolSet
-from agents.ekf import WearEKF
+from cnc_gym.agents.baselines import Estimate, EstimatorContext
+from cnc_gym.agents.episodes import ToolLife, ToolSet
+from cnc_gym.agents.ekf import WearEKF
 from cnc_gym.realism import get_realism
 from cnc_gym.scenarios import get_scenario
 
@@ -120,7 +120,7 @@ def _keeps_features(agent) -> bool:
 
 
 class BeliefEstimator:
-    """A belief-trained estimation agent (``agents.rl.RLAgent``) as an SOH estimator on raw
+    """A belief-trained estimation agent (``cnc_gym.agents.rl.RLAgent``) as an SOH estimator on raw
     observations: it runs the filter and passes the agent the augmented observation (or the
     belief alone, for an agent trained on it). Its ``estimate`` is the agent's (SOH, VB, RUL
     from its SOH trend against the cut time; ``soh_std`` nan); a belief-only agent, which does

@@ -45,7 +45,7 @@ from functools import lru_cache
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
-from agents.baselines import CUT_TIME_FEATURE, Estimate, EstimatorContext
+from cnc_gym.agents.baselines import CUT_TIME_FEATURE, Estimate, EstimatorContext
 from cnc_gym.features import DEFAULT_LAYOUT, pass_features
 from cnc_gym.realism import EdgeHazard, ToolDraws
 from cnc_gym.scenarios import Scenario, build_simulator, episode
@@ -394,7 +394,7 @@ class ToolTruth:
 
     @classmethod
     def from_draws(cls, draws: dict, context: EstimatorContext) -> "ToolTruth":
-        """From a recorded life's draws (``agents.episodes.ToolLife.draws``: the env's
+        """From a recorded life's draws (``cnc_gym.agents.episodes.ToolLife.draws``: the env's
         ``info["scenario"]`` over the life) and the context's published k_t drift."""
         gain = draws["sensor_gain"]
         torque_gain = 1.0 if gain is None or np.size(gain) == 0 else float(np.ravel(gain)[0])

@@ -15,7 +15,7 @@ history, so ``n_stack`` 1 is the usual choice) on
 * ``task="maintenance"`` -- ``CNCMillMaintenance-v0``'s: Discrete(2), 0 = continue, 1 = replace
   the tool; PPO or DQN, ``MAINTENANCE_GAMMA``, reward normalised by ``VecNormalize``.
 
-``env`` is an SB3 ``VecEnv`` (e.g. ``agents.sb3_vec.SB3VecEnv``, the native batched simulator),
+``env`` is an SB3 ``VecEnv`` (e.g. ``cnc_gym.agents.sb3_vec.SB3VecEnv``, the native batched simulator),
 a ``ToolSet`` of recorded tool lives (``n_envs`` replay envs -- ``ReplayEstimationEnv`` or
 ``ReplayMaintenanceEnv`` with ``env_kwargs`` -- in a ``DummyVecEnv``, sub-env i seeded
 ``seed + i``), a callable returning a ``gym.Env`` (``n_envs`` copies), or a registered env id.
@@ -25,10 +25,10 @@ side, oldest first; after a reset zeros with the reset observation in the last s
 ``VecNormalize`` (running mean / variance of the stacked observation; clip ``CLIP_OBS``,
 epsilon ``NORM_EPSILON``; its reward discount is the algorithm's gamma).
 
-**Checkpoints** (``checkpoint_dir``, on-policy algos): ``agents.rl_checkpoint`` saves the whole
+**Checkpoints** (``checkpoint_dir``, on-policy algos): ``cnc_gym.agents.rl_checkpoint`` saves the whole
 training state every ``checkpoint_every`` rollouts and at the end; calling ``train`` again
 with the same arguments resumes from it, bit-identically on replay envs (module docstring
-there). ``benchmarks.rl_training`` is the command that uses it.
+there). ``cnc_gym.benchmarks.rl_training`` is the command that uses it.
 
 **Seeds.** ``seed`` seeds the model (python, numpy, torch, the action space) and the env (SB3
 passes ``seed + i`` to sub-env i at its first reset; a VecEnv that was given its own seed is
@@ -44,7 +44,7 @@ strictly increasing.
 ``predict(stacked_observations)`` normalises exactly as ``VecNormalize.normalize_obs`` does --
 ``clip((obs - mean) / sqrt(var + epsilon), -clip_obs, clip_obs)`` in float64, then float32 --
 and returns the deterministic action. For the estimation task it is also an SOH estimator with
-the baselines' interface (``agents.baselines``):
+the baselines' interface (``cnc_gym.agents.baselines``):
 
 * ``reset(context, first_observation=None)`` -- the frame stack as ``VecFrameStack`` builds it
   at a reset: zeros with the env's reset observation (``ToolLife.observations[0]``) in the last
@@ -58,7 +58,7 @@ the baselines' interface (``agents.baselines``):
   the SOH *after pass t + 1* (the reward of the step that cuts it), so the estimate after
   ``update(obs_t)`` is the policy's SOH for the end of the next pass -- lower than SOH_t by about
   one pass's wear. An agent trained on ``ReplayEstimationEnv(target="current")`` (as
-  ``benchmarks.rl_training`` trains) has no lag: its action is scored against SOH_t.
+  ``cnc_gym.benchmarks.rl_training`` trains) has no lag: its action is scored against SOH_t.
   A recurrent agent first runs its LSTM on the reset observation, then on each update, as
   in training; its hidden state restarts at ``reset``. ``soh_std`` is ``nan``: a deterministic PPO policy gives no uncertainty. The
   RUL comes from the trend of the last ``RUL_WINDOW`` SOH estimates against the cumulative cut
@@ -110,10 +110,10 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecFrameStack, VecMonitor, VecNormalize
 from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
 
-from agents._torch import torch_threads
-from agents.baselines import CUT_TIME_FEATURE, Estimate, EstimatorContext
+from cnc_gym.agents._torch import torch_threads
+from cnc_gym.agents.baselines import CUT_TIME_FEATURE, Estimate, EstimatorContext
 from cnc_gym.features import DEFAULT_LAYOUT, PROGRAMMED
-from agents.episodes import ReplayEstimationEnv, ReplayMaintenanceEnv, ToolSet
+from cnc_gym.agents.episodes import ReplayEstimationEnv, ReplayMaintenanceEnv, ToolSet
 from cnc_gym._atomic import atomic_write
 from cnc_gym._validation import positive_int
 from cnc_gym.env import soh_from_action
@@ -127,7 +127,7 @@ TASK_ALGOS = {"estimation": ("ppo", "recurrent_ppo"), "maintenance": ("ppo", "dq
 POLICIES = {"ppo": "MlpPolicy", "dqn": "MlpPolicy", "recurrent_ppo": "MlpLstmPolicy"}
 #: Algorithms whose policy carries a hidden state (no frame stack needed: ``n_stack`` 1).
 RECURRENT = ("recurrent_ppo",)
-#: Algorithms whose training resumes exactly from a checkpoint (``agents.rl_checkpoint``): the
+#: Algorithms whose training resumes exactly from a checkpoint (``cnc_gym.agents.rl_checkpoint``): the
 #: on-policy ones (DQN's replay buffer is not checkpointed: ``ValueError``).
 RESUMABLE = ("ppo", "recurrent_ppo")
 #: Models are trained and loaded on the CPU (reproducible parameters).
@@ -357,13 +357,13 @@ def train(env, task: str = "estimation", algo: str = "ppo", total_timesteps: int
     (``PPO_DEFAULTS`` / ``DQN_DEFAULTS``, gamma by task); ``env_kwargs`` go to the replay env,
     the callable or ``gym.make``; ``callback`` runs besides the learning-curve recorder.
 
-    ``checkpoint_dir``: a folder for training checkpoints (``agents.rl_checkpoint``), one every
+    ``checkpoint_dir``: a folder for training checkpoints (``cnc_gym.agents.rl_checkpoint``), one every
     ``checkpoint_every`` rollouts. If it holds a checkpoint of the same run (the same task,
     algo, seed, timesteps, stack, hyperparameters, policy and ``env_id`` -- a name the caller
     gives the training data; a checkpoint of another run is a ``ValueError``), training goes on
     from there: on replay envs the result is bit-identical to an uninterrupted run.
     """
-    from agents import rl_checkpoint
+    from cnc_gym.agents import rl_checkpoint
 
     task = _check_choice("task", task, TASKS)
     algo = _check_choice("algo", algo, tuple(ALGOS))
@@ -600,7 +600,7 @@ class RLAgent:
         self._consume_reset()
         self._stacked, _ = self._stack.update(obs[None], np.zeros(1, dtype=bool), [{}])
         self._soh.append(soh_from_action(self._history_step()))
-        # an agent on other observations than the env's features (agents.belief's belief alone)
+        # an agent on other observations than the env's features (cnc_gym.agents.belief's belief alone)
         # has no cut time: its RUL is nan
         self._time.append(float(obs[CUT_TIME_FEATURE]) if obs.size > CUT_TIME_FEATURE else NAN)
 

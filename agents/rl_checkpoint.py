@@ -1,11 +1,11 @@
-"""Training checkpoints of ``agents.rl.train``: everything an on-policy run needs to go on
+"""Training checkpoints of ``cnc_gym.agents.rl.train``: everything an on-policy run needs to go on
 exactly as if it had not stopped.
 
 A checkpoint is taken at the start of a rollout (after the previous rollout's update, before
 any random number of the next one is drawn) every ``every`` rollouts, and when training
 reaches its total (not when a callback stops it), into one folder:
 
-* ``model.zip`` -- the SB3 model (``agents.rl``'s no-pickle save: parameters, the Adam state,
+* ``model.zip`` -- the SB3 model (``cnc_gym.agents.rl``'s no-pickle save: parameters, the Adam state,
   ``num_timesteps`` and the update count);
 * ``training.npz`` -- numeric arrays only (read with ``allow_pickle=False``): the last
   observation and episode starts, ``VecNormalize``'s observation and return statistics and
@@ -25,7 +25,7 @@ or a callback's stop -- draws the same random numbers, sees the same
 observations and makes the same updates as the uninterrupted run with the same arguments:
 its final parameters are bit-identical on the same machine and torch build
 (``tests/test_rl_training.py``). That needs base envs whose whole state can be read back
-(``get_state`` / ``set_state``: the replay envs of ``agents.episodes``). Any other base env
+(``get_state`` / ``set_state``: the replay envs of ``cnc_gym.agents.episodes``). Any other base env
 (the native vector env: a simulator's state is not saved) resumes from a fresh reset,
 seeded ``seed + num_timesteps``: the parameters and statistics are restored, the episodes in
 flight are lost, so the result differs from an uninterrupted run from there on.
@@ -55,7 +55,7 @@ VERSION = 1
 
 
 def _layers(venv):
-    """(VecNormalize, VecFrameStack, VecMonitor, base) of ``agents.rl._wrap``'s stack."""
+    """(VecNormalize, VecFrameStack, VecMonitor, base) of ``cnc_gym.agents.rl._wrap``'s stack."""
     normalize = venv
     stack = normalize.venv
     monitor = stack.venv

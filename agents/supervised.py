@@ -1,7 +1,7 @@
 """Supervised VB regressor: a small torch MLP from a pass's features to the flank wear VB.
 
 The way most tool-wear papers work on real data (e.g. NASA milling, PHM 2010): recorded tool
-lives with measured VB train a regressor; here the lives are simulated (``agents.episodes``).
+lives with measured VB train a regressor; here the lives are simulated (``cnc_gym.agents.episodes``).
 
 **Inputs.** The features of a pass (``cnc_gym.features.DEFAULT_LAYOUT``, 28) (``CNCMill-v0``, ``obs_mode="features"``; see
 ``cnc_gym.env``), post-pass rows only (``observations[t]``, t >= 1: row 0, the reset
@@ -70,10 +70,10 @@ import numpy as np
 import torch
 from torch import nn
 
-from agents._torch import torch_threads
-from agents.baselines import CUT_TIME_FEATURE, Estimate, EstimatorContext
+from cnc_gym.agents._torch import torch_threads
+from cnc_gym.agents.baselines import CUT_TIME_FEATURE, Estimate, EstimatorContext
 from cnc_gym.features import DEFAULT_LAYOUT
-from agents.episodes import ToolLife, ToolSet
+from cnc_gym.agents.episodes import ToolLife, ToolSet
 from cnc_gym._atomic import atomic_write
 from cnc_gym._validation import finite_scalar, positive_int
 

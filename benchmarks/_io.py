@@ -11,7 +11,28 @@ import numpy as np
 
 from cnc_gym._atomic import atomic_write, atomic_write_json
 
-RESULTS_DIR = Path(__file__).resolve().parent / "results"
+_HERE = Path(__file__).resolve().parents[1]
+#: The source checkout this runs from (the folder holding pyproject.toml, benchmarks/ and
+#: docs/), or None when cnc-gym is installed from its wheel.
+CHECKOUT: Path | None = _HERE if (_HERE / "pyproject.toml").is_file() and (_HERE / "benchmarks").is_dir() else None
+#: Published results: the checkout's benchmarks/results/ (README's tables are generated from
+#: them); installed, ``cnc-gym-results`` under the working directory.
+RESULTS_DIR = CHECKOUT / "benchmarks" / "results" if CHECKOUT else Path("cnc-gym-results")
+#: Published figures: the checkout's docs/figures/; installed, the results folder.
+FIGURES_DIR = CHECKOUT / "docs" / "figures" if CHECKOUT else RESULTS_DIR
+#: The checkout's README.md (its generated tables); None when installed.
+README: Path | None = CHECKOUT / "README.md" if CHECKOUT else None
+
+
+def shown(path: Path) -> str:
+    """``path`` as results files name it: relative to the checkout where it lies inside it."""
+    path = Path(path).resolve()
+    return str(path.relative_to(CHECKOUT)) if CHECKOUT and path.is_relative_to(CHECKOUT) else str(path)
+
+
+def is_published(directory: Path) -> bool:
+    """Whether ``directory`` is the checkout's published results folder."""
+    return CHECKOUT is not None and Path(directory).resolve() == RESULTS_DIR.resolve()
 
 
 def machine_info() -> dict:

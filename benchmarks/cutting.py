@@ -1,6 +1,6 @@
 """Engagement + cutting-force throughput (issue: contact, cutting forces and wear).
 
-    python -m benchmarks.cutting [--samples 400000] [--repeats 5]
+    python -m cnc_gym.benchmarks.cutting [--samples 400000] [--repeats 5]
 
 A Ø20 mm 4-flute carbide end mill, 10 axial slices, slotting C45 on a 0.1 mm Z-map at
 5 kHz (f_z = 0.08 mm, 1910 rpm: the tool advances 2 um per sample). Measured:
@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from benchmarks._io import best_of, machine_info, write_json
+from cnc_gym.benchmarks._io import best_of, machine_info, write_json
 from cnc_gym.contact import ZMap, edge_cloud, engage_points, engagement_profile
 from cnc_gym.cutting import EdgeCoefficients, mechanistic_forces
 from cnc_gym.materials import get_material, get_tool

@@ -1,7 +1,7 @@
 """Wall time of ``cnc-gym dataset`` on the local backend (one process) and on Ray (a local
 cluster of ``--workers`` CPUs, started here): the same release, 32 tool lives by default.
 
-    python -m benchmarks.dataset_backends [--tools 16] [--scenarios steel-slot,job-shop] [--workers 2]
+    python -m cnc_gym.benchmarks.dataset_backends [--tools 16] [--scenarios steel-slot,job-shop] [--workers 2]
 
 Writes ``benchmarks/results/dataset_backends.json``: the wall time of each backend (Ray's
 with and without starting the cluster), tool lives per second, the speed-up, and whether the
@@ -16,7 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks._io import machine_info, write_json
+from cnc_gym.benchmarks._io import machine_info, write_json
 
 
 def _files(root: Path) -> dict:
@@ -24,7 +24,7 @@ def _files(root: Path) -> dict:
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.dataset_backends", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m cnc_gym.benchmarks.dataset_backends", description=__doc__.split("\n")[0])
     parser.add_argument("--tools", type=int, default=16, help="lives per scenario")
     parser.add_argument("--scenarios", default="steel-slot,job-shop")
     parser.add_argument("--track", default="shop")

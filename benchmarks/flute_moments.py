@@ -1,6 +1,6 @@
 """Cost of the per-flute engagement terms (runout, chipped flute) against the plain path.
 
-    python -m benchmarks.flute_moments [--samples 31000] [--repeats 5]
+    python -m cnc_gym.benchmarks.flute_moments [--samples 31000] [--repeats 5]
 
 A steel-slot-sized call: the Ø20 mm 4-flute carbide end mill, 10 axial slices over 5 mm,
 slotting C45 at 5 kHz and 1910 rpm, ``--samples`` samples over 12 positions of a steady slot
@@ -17,7 +17,7 @@ import argparse
 
 import numpy as np
 
-from benchmarks._io import best_of
+from cnc_gym.benchmarks._io import best_of
 from cnc_gym.contact import ZMap, edge_cloud, engagement_moments, engagement_profile, runout_chip_load
 from cnc_gym.cutting import EdgeCoefficients, mechanistic_forces
 from cnc_gym.materials import get_material, get_tool

@@ -1,6 +1,6 @@
 """Batched forward kinematics and Jacobian throughput (issue: kinematics foundation).
 
-    python -m benchmarks.kinematics [--configs 100000] [--repeats 7]
+    python -m cnc_gym.benchmarks.kinematics [--configs 100000] [--repeats 7]
 
 Target: >= 1e6 configurations/s for the 5-joint workpiece chain (fkine and jacobian
 each) on the 2-core project machine. Results -> benchmarks/results/kinematics.json.
@@ -12,7 +12,7 @@ import argparse
 
 import numpy as np
 
-from benchmarks._io import best_of, machine_info, write_json
+from cnc_gym.benchmarks._io import best_of, machine_info, write_json
 from cnc_gym.kinematics import DHChain, DHLink, tool_chain, workpiece_chain
 
 TARGET_CONFIGS_PER_S = 1e6

@@ -1,6 +1,6 @@
 """Scores of simple policies on CNCMillMaintenance-v0 (issue: the Gymnasium environments).
 
-    python -m benchmarks.maintenance [--seeds 2]
+    python -m cnc_gym.benchmarks.maintenance [--seeds 2]
 
 Default settings (steel-slot, a shift of 600 passes). Policies: the oracle (perfect knowledge
 of VB: replace when the next pass would end past the limit, from the last pass's wear
@@ -16,7 +16,7 @@ import gymnasium as gym
 import numpy as np
 
 import cnc_gym  # noqa: F401
-from benchmarks._io import machine_info, write_json
+from cnc_gym.benchmarks._io import machine_info, write_json
 
 FIXED_INTERVAL = 250
 

@@ -1,6 +1,6 @@
 """Where a ``CNCMill-v0`` step spends its time, stage by stage: compiled core and numpy oracle.
 
-    python -m benchmarks.profile [--steps 20] [--no-oracle]
+    python -m cnc_gym.benchmarks.profile [--steps 20] [--no-oracle]
 
 One single env (features mode) per scenario and realism, ``--steps`` steps after a warm-up;
 the step's wall time (best of the per-step times and their median), then the share of each
@@ -36,7 +36,7 @@ import gymnasium as gym
 import numpy as np
 
 import cnc_gym  # noqa: F401  (registers the envs)
-from benchmarks._io import machine_info, write_json
+from cnc_gym.benchmarks._io import machine_info, write_json
 
 #: (stage, module file suffixes, function name) whose cumulative time is the stage's.
 STAGES = (
@@ -95,7 +95,7 @@ def main(argv=None) -> dict:
     for scenario, realism in CASES:
         runs = {"compiled": profile_case(scenario, realism, args.steps)}
         if not args.no_oracle:
-            from benchmarks._oracle import numpy_oracle
+            from cnc_gym.benchmarks._oracle import numpy_oracle
 
             with numpy_oracle():
                 runs["numpy_oracle"] = profile_case(scenario, realism, args.steps)

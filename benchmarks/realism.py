@@ -1,6 +1,6 @@
 """Shop-floor realism: what it costs per step, and how much it spreads tool lives.
 
-    python -m benchmarks.realism [--tools 16] [--steps 40]
+    python -m cnc_gym.benchmarks.realism [--tools 16] [--steps 40]
 
 1. Step cost: ``CNCMill-v0`` single-env steps (features, default settings) with
    ``realism="clean"`` and ``"shop"`` in the same run, steel-slot and nasa-cast-iron: the
@@ -26,8 +26,8 @@ import gymnasium as gym
 import numpy as np
 
 import cnc_gym  # noqa: F401
-from agents.episodes import record_tools
-from benchmarks._io import RESULTS_DIR, machine_info, write_json
+from cnc_gym.agents.episodes import record_tools
+from cnc_gym.benchmarks._io import RESULTS_DIR, machine_info, write_json
 
 RESULTS = "realism.json"
 NASA_REPEAT_SPREAD = 0.148  # docs/model.md §5: |T1 - T2| / mean over the 7 repeated NASA cases

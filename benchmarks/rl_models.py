@@ -1,7 +1,7 @@
-"""The RL baselines the SOH benchmark evaluates: models trained by ``benchmarks.rl_training``.
+"""The RL baselines the SOH benchmark evaluates: models trained by ``cnc_gym.benchmarks.rl_training``.
 
 A run is named ``<task>-<algo>-<obs>`` (``RunSpec.name``) and its model lives in
-``benchmarks/models/<name>/`` (``agents.rl.RLAgent.save``: no pickle). The benchmark's methods
+``benchmarks/models/<name>/`` (``cnc_gym.agents.rl.RLAgent.save``: no pickle). The benchmark's methods
 and policies map to runs:
 
 | benchmark name | run | what it is |
@@ -15,7 +15,7 @@ and policies map to runs:
 | ``rl_maintenance`` | ``maintenance-ppo-features`` | PPO maintenance on the features alone |
 
 ``estimator(name)`` / ``policy(name)`` load them for the benchmark: a belief run comes wrapped
-(``agents.belief``) so that it takes the raw observations the benchmark replays.
+(``cnc_gym.agents.belief``) so that it takes the raw observations the benchmark replays.
 """
 
 from __future__ import annotations
@@ -24,13 +24,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 MODELS = Path(__file__).resolve().parent / "models"
-#: Observation kinds that run the EKF beside the agent (``agents.belief``).
+#: Observation kinds that run the EKF beside the agent (``cnc_gym.agents.belief``).
 BELIEF_KINDS = ("belief", "belief_only")
 
 
 @dataclass(frozen=True)
 class RunSpec:
-    """One training run of ``benchmarks.rl_training``."""
+    """One training run of ``cnc_gym.benchmarks.rl_training``."""
 
     task: str
     algo: str
@@ -47,7 +47,7 @@ class RunSpec:
         extra = "" if self.obs == "features" else f" --obs {self.obs}"
         if self.timesteps is not None:
             extra += f" --timesteps {self.timesteps}"
-        return f"python -m benchmarks.rl_training --task {self.task} --algo {self.algo}{extra}"
+        return f"python -m cnc_gym.benchmarks.rl_training --task {self.task} --algo {self.algo}{extra}"
 
 
 ESTIMATORS = {
@@ -67,7 +67,7 @@ BELIEF_POLICIES = tuple(name for name, spec in POLICIES.items() if spec.obs in B
 
 def load(spec: RunSpec, models: Path | None = None):
     """The run's saved ``RLAgent``; ``FileNotFoundError`` naming the command that trains it."""
-    from agents import rl
+    from cnc_gym.agents import rl
 
     folder = (MODELS if models is None else Path(models)) / spec.name
     if not (folder / rl.META_FILE).exists():
@@ -77,7 +77,7 @@ def load(spec: RunSpec, models: Path | None = None):
 
 def estimator(name: str, models: Path | None = None):
     """The benchmark's RL estimator ``name`` (``ESTIMATORS``), ready for raw observations."""
-    from agents.belief import BeliefEstimator
+    from cnc_gym.agents.belief import BeliefEstimator
 
     spec = ESTIMATORS[name]
     agent = load(spec, models)

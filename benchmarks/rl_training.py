@@ -1,14 +1,14 @@
 """Long training runs of the RL baselines: the models the SOH benchmark uses.
 
-    python -m benchmarks.rl_training --task estimation|maintenance --algo ppo|recurrent_ppo|dqn
+    python -m cnc_gym.benchmarks.rl_training --task estimation|maintenance --algo ppo|recurrent_ppo|dqn
         [--obs features|belief] [--n-stack 4] [--timesteps 2000000] [--seed 0]
         [--checkpoint-every 10] [--checkpoint-dir DIR] [--cache DIR] [--no-progress]
-    python -m benchmarks.rl_training --figure     (redraw the learning-curve figure only)
+    python -m cnc_gym.benchmarks.rl_training --figure     (redraw the learning-curve figure only)
 
 **Training data** (``shop`` track, ``cnc_gym.realism``'s every nuisance): a pool of fresh,
 randomized tool lives of the track's three training scenarios -- ``POOL`` lives each
 (seeds ``soh.tool_seed(POOL_SEED, scenario)``: none is a benchmark training, test or
-robustness tool), simulated once by the native vector env (``agents.episodes.record_tools``)
+robustness tool), simulated once by the native vector env (``cnc_gym.agents.episodes.record_tools``)
 and replayed. Replay, not the live env, because a live step machines a whole part: the
 native vector env runs ~100 parts/s on this 2-core machine (``benchmarks/results/
 throughput.json``), so 2 M live steps would take ~5.5 h per run against the 45 min target.
@@ -23,14 +23,14 @@ lags one pass, ~10 µm on the short nasa-steel lives). ``maintenance``: ``Replay
 
 **Observations** (normalised by ``VecNormalize``): ``features`` -- the env's 28 pass features;
 ``belief`` -- the features and the shipped EKF's SOH, its standard deviation and RUL
-(``agents.belief``: the filter runs beside the policy, nominal knowledge only);
+(``cnc_gym.agents.belief``: the filter runs beside the policy, nominal knowledge only);
 ``belief_only`` -- the EKF's three entries alone (nothing in them scales with the material:
 what a policy needs to carry over to a material it never saw).
 **Algorithms**: ``ppo`` (an MLP on the last ``--n-stack`` observations), ``recurrent_ppo``
 (sb3-contrib's LSTM policy; ``--n-stack`` 1), ``dqn`` (maintenance; no checkpoints).
 
 **Outputs** (run name ``<task>-<algo>-<obs>``): the model in ``benchmarks/models/<name>/``
-(``RLAgent.save``, no pickle; ``agents.rl.load`` reads it; the SOH benchmark evaluates it),
+(``RLAgent.save``, no pickle; ``cnc_gym.agents.rl.load`` reads it; the SOH benchmark evaluates it),
 the learning curve ``benchmarks/results/rl_curves/<name>.csv`` (timesteps, mean episode
 reward, mean episode length, and for estimation the mean |SOH error| per pass), the run's
 entry in ``benchmarks/results/rl_training.json`` (wall time, steps/s, the configuration, the
@@ -39,7 +39,7 @@ Taylor prior and the EKF on the same pool as horizontal references).
 
 **Checkpoints** every ``--checkpoint-every`` rollouts in ``--checkpoint-dir`` (default
 ``.rl_checkpoints/<name>``): run the same command again after an interruption and it goes on
-from the last one, with the same final model as an uninterrupted run (``agents.rl_checkpoint``).
+from the last one, with the same final model as an uninterrupted run (``cnc_gym.agents.rl_checkpoint``).
 """
 
 from __future__ import annotations
@@ -54,15 +54,14 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks._io import RESULTS_DIR, machine_info, write_json
-from benchmarks.rl_models import MODELS, RunSpec
+from cnc_gym.benchmarks._io import CHECKOUT, FIGURES_DIR, RESULTS_DIR, machine_info, shown, write_json
+from cnc_gym.benchmarks.rl_models import MODELS, RunSpec
 from cnc_gym._atomic import atomic_write
 
-ROOT = Path(__file__).resolve().parents[1]
 CURVES = RESULTS_DIR / "rl_curves"
 RESULTS = "rl_training.json"
-FIGURE = ROOT / "docs" / "figures" / "rl_learning_curves.png"
-CHECKPOINTS = ROOT / ".rl_checkpoints"
+FIGURE = FIGURES_DIR / "rl_learning_curves.png"
+CHECKPOINTS = (CHECKOUT or Path(".")) / ".rl_checkpoints"
 
 REALISM = "shop"
 #: Fresh training lives per scenario (the shop track's training scenarios).
@@ -79,7 +78,7 @@ TIMESTEPS = {("estimation", "ppo"): 10_000_000}
 TARGET_WALL_S = 45 * 60
 OBS_KINDS = ("features", "belief", "belief_only")
 
-#: Hyperparameters of the published runs (``agents.rl`` defaults otherwise). Estimation is a
+#: Hyperparameters of the published runs (``cnc_gym.agents.rl`` defaults otherwise). Estimation is a
 #: contextual bandit (gamma 0): long rollouts, big batches. Maintenance: a 600-pass shift.
 ALGO_KWARGS = {
     ("estimation", "ppo"): {"n_steps": 256, "batch_size": 512, "n_epochs": 5, "learning_rate": 3e-4},
@@ -101,9 +100,9 @@ POLICY_KWARGS = {"ppo": {"net_arch": [128, 128]}, "recurrent_ppo": {"net_arch": 
 def pool(cache: str | None = None, belief: bool = False, progress: bool = True) -> dict:
     """{scenario: ToolSet}: the training pool (with the EKF's belief appended if ``belief``),
     from ``cache`` when it is there."""
-    from agents.belief import with_belief
-    from agents.episodes import ToolSet
-    from benchmarks import soh
+    from cnc_gym.agents.belief import with_belief
+    from cnc_gym.agents.episodes import ToolSet
+    from cnc_gym.benchmarks import soh
 
     out = {}
     for sc, n in POOL.items():
@@ -125,7 +124,7 @@ def make_env(task: str, pools: dict):
     """A DummyVecEnv: ``N_ENVS_PER_SCENARIO`` replay envs per scenario (scenario order of POOL)."""
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from agents.episodes import ReplayEstimationEnv, ReplayMaintenanceEnv
+    from cnc_gym.agents.episodes import ReplayEstimationEnv, ReplayMaintenanceEnv
 
     def factory(tools):
         if task == "estimation":
@@ -140,9 +139,9 @@ def references(task: str, pools: dict) -> dict:
     columns); maintenance -- the mean shift return of the oracle, of the fixed interval and
     of the threshold policy on the prior and on the EKF (thresholds ``soh.THRESHOLDS`` tuned
     on these shifts: the references' best)."""
-    from agents.baselines import TaylorPrior
-    from agents.belief import context_for
-    from benchmarks import soh
+    from cnc_gym.agents.baselines import TaylorPrior
+    from cnc_gym.agents.belief import context_for
+    from cnc_gym.benchmarks import soh
 
     if task == "estimation":
         errors: dict[str, list] = {"taylor_prior": [], "ekf": []}
@@ -174,8 +173,8 @@ def references(task: str, pools: dict) -> dict:
 
 def _belief_track(life):
     """The EKF's track of a belief-augmented life, read from its belief columns."""
-    from agents.belief import N_BELIEF
-    from benchmarks.soh import Track
+    from cnc_gym.agents.belief import N_BELIEF
+    from cnc_gym.benchmarks.soh import Track
 
     soh_, std, rul = (life.observations[1:, -N_BELIEF + k].astype(float) for k in range(N_BELIEF))
     return Track((1.0 - soh_) * life.vb_limit, soh_, std, rul)
@@ -262,7 +261,7 @@ def figure(results: dict | None = None, path: Path | None = None) -> Path:
 # --------------------------------------------------------------------------- the command
 
 def parse(argv=None) -> argparse.Namespace:
-    from agents.rl import ALGOS, TASK_ALGOS, TASKS
+    from cnc_gym.agents.rl import ALGOS, TASK_ALGOS, TASKS
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--task", choices=TASKS)
@@ -295,7 +294,7 @@ def parse(argv=None) -> argparse.Namespace:
 
 
 def main(argv=None) -> dict:
-    from agents import rl
+    from cnc_gym.agents import rl
 
     args = parse(argv)
     if args.figure:
@@ -306,8 +305,8 @@ def main(argv=None) -> dict:
     pools = pool(args.cache, belief=True, progress=not args.no_progress)
     refs = references(args.task, pools)
     if args.obs != "belief":
-        from agents.belief import N_BELIEF
-        from agents.episodes import ToolSet
+        from cnc_gym.agents.belief import N_BELIEF
+        from cnc_gym.agents.episodes import ToolSet
 
         n = next(iter(pools.values()))[0].observations.shape[1] - N_BELIEF
         columns = slice(0, n) if args.obs == "features" else slice(n, None)
@@ -334,7 +333,7 @@ def main(argv=None) -> dict:
         "hyperparameters": agent.hyperparameters, "policy_kwargs": agent.policy_kwargs,
         "pool": {"realism": REALISM, "seed": POOL_SEED, "tools": POOL,
                  "passes": {sc: int(sum(t.passes for t in tools)) for sc, tools in pools.items()}},
-        "n_envs": env.num_envs, "references": refs, "model": str((MODELS / spec.name).relative_to(ROOT)),
+        "n_envs": env.num_envs, "references": refs, "model": shown(MODELS / spec.name),
         "target_wall_s": TARGET_WALL_S, "machine": machine_info()}
     with _locked():  # runs in parallel processes update the same file
         results = _load_results()
@@ -367,7 +366,7 @@ def _columns(life, columns: slice):
 
 def _checkpoint_steps(folder: Path) -> int:
     """Timesteps of the checkpoint a run resumes from (0: none)."""
-    from agents import rl_checkpoint
+    from cnc_gym.agents import rl_checkpoint
 
     return rl_checkpoint.timesteps(folder)
 

@@ -1,6 +1,6 @@
 """Real-time factor of a full tool life, compiled core and numpy oracle side by side.
 
-    python -m benchmarks.simulator [--machines 8] [--no-oracle]
+    python -m cnc_gym.benchmarks.simulator [--machines 8] [--no-oracle]
 
 Run to failure (VB = 0.3 mm) of the realistic preset: Ø20 mm carbide 4-flute end mill cutting
 Table 4.1's line in C45 at a_p = 3 mm, f_z = 0.08 mm, 200 rad/s, every physics sample at
@@ -21,7 +21,7 @@ import io
 import pstats
 import time
 
-from benchmarks._io import machine_info, write_json
+from cnc_gym.benchmarks._io import machine_info, write_json
 from cnc_gym.figures import physical_machine_run
 
 TARGET = 5000.0
@@ -84,7 +84,7 @@ def main(argv=None) -> dict:
     rtf_batch = args.machines * simulated_n / wall_n
     oracle = None
     if not args.no_oracle:
-        from benchmarks._oracle import numpy_oracle
+        from cnc_gym.benchmarks._oracle import numpy_oracle
 
         with numpy_oracle():
             _timed(1)  # the oracle's own warm-up (its tables)

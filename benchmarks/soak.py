@@ -1,6 +1,6 @@
 """Soak test: random actions on every scenario under ``realism="shop"`` (issue 12).
 
-    python -m benchmarks.soak [--steps 1000000] [--envs 8] [--max-wall-s 3600]
+    python -m cnc_gym.benchmarks.soak [--steps 1000000] [--envs 8] [--max-wall-s 3600]
 
 The native vector env (``--envs`` sub-envs, 2 worker threads) of ``CNCMill-v0`` with
 ``realism="shop"`` and randomized episodes runs each scenario in turn, ``--block`` steps at a
@@ -23,7 +23,7 @@ import gymnasium as gym
 import numpy as np
 
 import cnc_gym  # noqa: F401
-from benchmarks._io import machine_info, write_json
+from cnc_gym.benchmarks._io import machine_info, write_json
 from cnc_gym.scenarios import SCENARIOS
 
 

@@ -3,7 +3,7 @@ on two tracks.
 
     cnc-gym benchmark [--quick] [--time-budget SECONDS] [--seeds 5] [--tracks clean,shop]
                       [--backend local|ray [--address ADDRESS] [--workers N]]
-    python -m benchmarks.soh   (the same)
+    python -m cnc_gym.benchmarks.soh   (the same)
 
 **Tracks** (``TRACKS``): ``clean`` -- cnc-gym 0.1's physics (``realism="clean"``: tools differ
 by wear rate, strength, initial wear and noise level only), training scenarios ``steel-slot``
@@ -18,19 +18,19 @@ scenario)``. Test tools per benchmark seed k (k = 0..4): ``test_tools`` new tool
 scenario, seeds ``tool_seed(TEST_SEED, scenario, k)`` (no two tools of a track share a seed).
 
 **Rules of the game** (docs/model.md sec. 9): an estimator gets nominal knowledge only --
-``agents.baselines.EstimatorContext`` (the catalogue, the nominal wear law, the job mix and
+``cnc_gym.agents.baselines.EstimatorContext`` (the catalogue, the nominal wear law, the job mix and
 each job's program, the *published spreads* of the nuisances) and, after each pass, what
 ``CNCMill-v0`` shows (the replayed observation). Never a tool's draws, never ``info``
 (``tests/test_soh_benchmark.py`` proves it). The one exception is the reference:
 
-**Methods**: ``taylor_prior`` (open loop), ``clairvoyant`` (``agents.ekf.ClairvoyantEKF``: the
+**Methods**: ``taylor_prior`` (open loop), ``clairvoyant`` (``cnc_gym.agents.ekf.ClairvoyantEKF``: the
 filter family told every draw of the tool, part and sensor chain -- the floor of what any
 filter can do with these sensors), ``ekf_v1`` (cnc-gym 0.1's EKF, ``WearEKF.v1()``), ``ekf``
-(the shipped, honest ``WearEKF()``), ``supervised`` (``agents.supervised``, trained per seed
+(the shipped, honest ``WearEKF()``), ``supervised`` (``cnc_gym.agents.supervised``, trained per seed
 and track on the training tools), and the RL estimators ``rl_lstm`` (RecurrentPPO on the
 features), ``rl_stack`` (PPO on the last 4 passes' features), ``rl_belief`` (PPO on the
 features and the EKF's belief) and ``rl_belief_only`` (PPO on the EKF's belief alone) -- models trained once, on a pool of 400 fresh ``shop`` lives,
-by ``benchmarks.rl_training`` and loaded from ``benchmarks/models`` (``benchmarks.rl_models``);
+by ``cnc_gym.benchmarks.rl_training`` and loaded from ``benchmarks/models`` (``cnc_gym.benchmarks.rl_models``);
 the same models on both tracks and every seed.
 
 **Metrics** (``cnc_gym.metrics``) per tool, averaged over a seed's tools, then mean and std
@@ -81,11 +81,12 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.baselines import EstimatorContext, OraclePolicy, TaylorPrior
-from agents.ekf import ClairvoyantEKF, ToolTruth, WearEKF
-from agents.episodes import ReplayMaintenanceEnv, ToolLife, ToolSet, record_tools
-from benchmarks import rl_models
-from benchmarks._io import RESULTS_DIR, machine_info, replace_between_markers, write_json
+from cnc_gym.agents.baselines import EstimatorContext, OraclePolicy, TaylorPrior
+from cnc_gym.agents.ekf import ClairvoyantEKF, ToolTruth, WearEKF
+from cnc_gym.agents.episodes import ReplayMaintenanceEnv, ToolLife, ToolSet, record_tools
+from cnc_gym.benchmarks import rl_models
+from cnc_gym.benchmarks._io import (FIGURES_DIR, README, RESULTS_DIR, is_published, machine_info, replace_between_markers,
+                                    write_json)
 from cnc_gym import metrics
 from cnc_gym._atomic import atomic_write
 from cnc_gym.backends import BACKENDS, LocalBackend, get_backend
@@ -112,9 +113,9 @@ INTERVAL_SHARES = (0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
 #: The robustness profile's factor on one nuisance's spread.
 ROBUSTNESS_FACTOR = 2.0
 METHODS = ("taylor_prior", "clairvoyant", "ekf_v1", "ekf", "supervised") + tuple(rl_models.ESTIMATORS)
-#: The RL maintenance policies (``benchmarks.rl_models.POLICIES``).
+#: The RL maintenance policies (``cnc_gym.benchmarks.rl_models.POLICIES``).
 RL_POLICIES = tuple(rl_models.POLICIES)
-FIGURES = Path(__file__).resolve().parents[1] / "docs" / "figures"
+FIGURES = FIGURES_DIR
 
 
 @dataclass(frozen=True)
@@ -371,7 +372,7 @@ def oracle_decider():
 # --------------------------------------------------------------------------- methods
 
 #: Methods trained per seed on the training tools; the others are the same for every seed
-#: (the RL ones are trained once, by benchmarks.rl_training).
+#: (the RL ones are trained once, by cnc_gym.benchmarks.rl_training).
 LEARNED = ("supervised",)
 
 
@@ -386,7 +387,7 @@ def make_estimator(name: str, config: BenchmarkConfig, train: ToolSet | None = N
     if name == "ekf":
         return WearEKF()
     if name == "supervised":
-        from agents.supervised import fit
+        from cnc_gym.agents.supervised import fit
 
         return fit(train, seed=seed, epochs=config.supervised_epochs,
                    calibration_tools=config.supervised_calibration_tools)
@@ -411,7 +412,7 @@ def rl_decider(agent):
 
 
 def belief_decider(policy):
-    """A belief-state maintenance agent (``agents.belief.BeliefPolicy``) on the replayed shift,
+    """A belief-state maintenance agent (``cnc_gym.agents.belief.BeliefPolicy``) on the replayed shift,
     told when its last action replaced the tool and when the env reported a breakage, so that
     its filter restarts with each new tool's first pass (``BeliefPolicy``)."""
     last = {"action": 0}
@@ -493,7 +494,7 @@ def gap_closed(prior: float, method: float, clairvoyant: float) -> float | None:
 # task with the same result; _gather puts the results back in index order.
 
 def _context(scenario: str, realism: Realism) -> EstimatorContext:
-    from agents.belief import context_for
+    from cnc_gym.agents.belief import context_for
 
     return context_for(scenario, realism)
 
@@ -567,7 +568,7 @@ def _decider_factory(kind: str, value, tracks: dict | None, tools: ToolSet, cont
     if kind == "agent":
         agent, obs = value
         if obs in rl_models.BELIEF_KINDS:
-            from agents.belief import BeliefPolicy
+            from cnc_gym.agents.belief import BeliefPolicy
 
             return lambda: belief_decider(BeliefPolicy(agent, context))
         return lambda: rl_decider(agent)
@@ -878,7 +879,6 @@ def robustness_table(profile: dict, scenario: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-README = Path(__file__).resolve().parents[1] / "README.md"
 README_MARKERS = ("<!-- soh-table: generated by benchmarks/soh.py; do not edit -->", "<!-- /soh-table -->")
 
 
@@ -933,10 +933,10 @@ def readme_table(results: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def update_readme(results: dict, path: Path = README) -> bool:
+def update_readme(results: dict, path: Path | None = README) -> bool:
     """Replace the tables between ``README_MARKERS`` in README.md (atomically); False if the
-    markers are missing."""
-    return replace_between_markers(path, README_MARKERS, readme_table(results))
+    markers are missing or there is no README (an installed cnc-gym)."""
+    return path is not None and replace_between_markers(path, README_MARKERS, readme_table(results))
 
 
 def figure(examples: dict, path: Path, held_out=(), title: str = "") -> Path:
@@ -978,7 +978,7 @@ def write(results: dict, directory: Path = RESULTS_DIR, figure_dir: Path | None 
     write_json("soh.json", results, directory)
     text = markdown(results)
     atomic_write(Path(directory) / "soh.md", lambda handle: handle.write(text.encode()))
-    published = Path(directory).resolve() == RESULTS_DIR.resolve()
+    published = is_published(directory)
     if figure_dir is None:
         figure_dir = FIGURES if published else Path(directory)
     for name, ex in examples.items():
@@ -998,7 +998,7 @@ def main(argv=None) -> dict:
     parser.add_argument("--methods", default=None, help=f"comma-separated subset of {','.join(METHODS)}")
     parser.add_argument("--tracks", default=None, help="comma-separated subset of " + ",".join(t.name for t in TRACKS))
     parser.add_argument("--cache", default=None, help="folder to keep recorded tool lives in")
-    parser.add_argument("--out", default=str(RESULTS_DIR), help="results folder")
+    parser.add_argument("--out", default=str(RESULTS_DIR), help=f"results folder (default {RESULTS_DIR})")
     parser.add_argument("--no-progress", action="store_true")
     parser.add_argument("--backend", choices=BACKENDS, default="local",
                         help="where the pieces run: this process, or Ray tasks (pip install \"cnc-gym[ray]\")")

@@ -1,6 +1,6 @@
 """Environment throughput, compiled core and numpy oracle side by side (issue 12).
 
-    python -m benchmarks.throughput [--envs 8,64] [--steps 6] [--ppo-steps 2048] [--no-oracle]
+    python -m cnc_gym.benchmarks.throughput [--envs 8,64] [--steps 6] [--ppo-steps 2048] [--no-oracle]
 
 Records in benchmarks/results/throughput.json:
 * ``single_env``: CNCMill-v0 (default scenario and realism, features, 5 kHz) step time (best
@@ -25,7 +25,7 @@ import gymnasium as gym
 import numpy as np
 
 import cnc_gym  # noqa: F401
-from benchmarks._io import machine_info, write_json
+from cnc_gym.benchmarks._io import machine_info, write_json
 
 
 class StepTimer(gym.Wrapper):
@@ -116,7 +116,7 @@ def main(argv=None) -> dict:
         parser.error(f"--envs must be positive integers, got {args.envs!r}")
     oracle = None
     if not args.no_oracle:
-        from benchmarks._oracle import numpy_oracle
+        from cnc_gym.benchmarks._oracle import numpy_oracle
 
         oracle = numpy_oracle
     single = {"compiled": single_env(args.single_steps)}

@@ -1,6 +1,6 @@
 """Calibrate the wear presets on NASA milling cases 1-8 and validate on cases 9-16.
 
-    python -m benchmarks.wear_calibration [--figure docs/figures/wear_nasa.png]
+    python -m cnc_gym.benchmarks.wear_calibration [--figure docs/figures/wear_nasa.png]
 
 Steps (all from the training cases only, until the last):
 1. Model selection by leave-one-condition-out cross-validation on cases 1-8: the feed/depth
@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks._io import machine_info, write_json
+from cnc_gym.benchmarks._io import FIGURES_DIR, machine_info, write_json
 from cnc_gym import wear
 from cnc_gym.datasets import (
     NASA_CUTTING_SPEED,
@@ -40,7 +40,7 @@ from cnc_gym.wear import TaylorLaw, WearLaw, fit_wear_law
 MINUTE = 60.0
 MM = 1e-3
 UM = 1e-6
-FIGURE = Path(__file__).resolve().parent.parent / "docs" / "figures" / "wear_nasa.png"
+FIGURE = FIGURES_DIR / "wear_nasa.png"
 
 #: The first release's presets (4-parameter shape, A_b = 0; calibrated 2026-12-12 with
 #: GAIN_MAX = 20 for g_b and no shape prior), kept to report "before" numbers.

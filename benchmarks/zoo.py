@@ -1,6 +1,6 @@
 """rl-zoo3 on the shipped hyper-parameter files (cnc_gym/hyperparams, issue 13 s3).
 
-    python -m benchmarks.zoo [--timesteps 8192] [--baseline-timesteps 2048] [--logs DIR]
+    python -m cnc_gym.benchmarks.zoo [--timesteps 8192] [--baseline-timesteps 2048] [--logs DIR]
 
 For every (algo, env id) of the shipped files, one ``python -m rl_zoo3.train --algo ALGO --env
 ENV --gym-packages cnc_gym --conf-file FILE -n TIMESTEPS --eval-freq -1 --seed 0 --num-threads
@@ -36,9 +36,9 @@ from pathlib import Path
 import yaml
 
 import cnc_gym.hyperparams as hp
-from benchmarks._io import machine_info, write_json
+from cnc_gym.benchmarks._io import CHECKOUT, machine_info, write_json
+from cnc_gym.benchmarks._io import shown as shown_path
 
-ROOT = Path(__file__).resolve().parents[1]
 FPS = re.compile(r"^\|\s+fps\s+\|\s+([0-9.eE+-]+)\s+\|", re.M)
 LEARN = re.compile(r"^ZOO_LEARN ([0-9.eE+-]+) ([0-9]+)$", re.M)
 #: ``python -m rl_zoo3.train ARGS`` with ``ExperimentManager.learn`` timed: the same run, one
@@ -103,7 +103,7 @@ def train(algo: str, env_id: str, timesteps: int, logs: Path, conf_file: Path | 
     if threads:
         command += ["--num-threads", "1"]
     start = time.perf_counter()
-    out = subprocess.run([sys.executable, "-c", CHILD, *command], cwd=ROOT, capture_output=True, text=True)
+    out = subprocess.run([sys.executable, "-c", CHILD, *command], cwd=CHECKOUT, capture_output=True, text=True)
     wall = time.perf_counter() - start
     if out.returncode != 0:
         raise RuntimeError(f"{' '.join(command)} failed ({out.returncode}):\n{out.stdout[-2000:]}\n{out.stderr[-2000:]}")
@@ -114,7 +114,7 @@ def train(algo: str, env_id: str, timesteps: int, logs: Path, conf_file: Path | 
     assert (run_dir / f"{env_id}.zip").is_file(), f"no model saved in {run_dir}"
     shown = " ".join(["python -m rl_zoo3.train"] + command).replace(str(folder), "LOGS")
     if conf_file is not None:
-        shown = shown.replace(str(conf_file), str(conf_file.relative_to(ROOT)))
+        shown = shown.replace(str(conf_file), shown_path(conf_file))
     return {"algo": algo, "env": env_id, "command": shown,
             "timesteps": steps, "fps": steps / learn_s, "learn_s": learn_s, "sb3_logged_fps": fps[-1] if fps else None,
             "wall_s": wall, "steps_per_wall_s": steps / wall, **_summary(_episodes(run_dir), window)}

@@ -479,6 +479,31 @@ class CNCMillingEnv(gym.Env):
         cut it instead of the scenario's program (``cnc_gym.gcode``, ``scenarios.gcode_scenario``)
     stock : (length, width, height) [m] of the block the program cuts (its corner at the
         program's origin, its top at z = height); default the scenario's block
+
+    Version History
+    ---------------
+    The id stays ``CNCMill-v0``; the history is by package version (CHANGELOG.md).
+
+    * cnc-gym 0.3.0 (CNCMill-v0): the features observation has 28 entries with the default
+      channels (0.1.0: 20). Entries 0-19 are unchanged; appended are ``torque.air_mean``,
+      ``torque.rev_energy``, ``speed.air_mean``, ``speed.rev_energy``, ``current.air_mean``,
+      ``current.rev_energy`` (20-25), ``radial_depth`` (26) and ``path_id`` (27). Read them
+      by name, ``env.unwrapped.feature_layout.index("torque.air_mean")``: positions depend
+      on ``channels``. Default ``realism="shop"`` (0.1.0 had no such option and ran what is
+      now ``"clean"``). The wear presets are recalibrated (a break-in amplitude in the
+      three-stage law), so tool lives and wear curves differ from 0.1.0 under either
+      realism. VB (``info["vb"]`` and the termination test) is the most worn flute's. The
+      observation bounds are the scenario's own (0.1.0: one bound for every scenario), and
+      ``reset(options={"scenario": ...})`` switches only to scenarios named in
+      ``scenarios=(...)``. New arguments ``realism``, ``channels``, ``scenarios``,
+      ``program``, ``stock``; new scenario ``job-shop``. Action, reward, termination at
+      VB_limit and truncation at the pass budget are unchanged.
+    * cnc-gym 0.1.0 (CNCMill-v0): initial release. 20 features (per torque, speed and
+      current: mean, std, rms, peak, tooth_energy; then spindle_speed, feed, depth,
+      material_id, cutting_time) or (3, window) signals; action Box(-1, 1, (1,)), the SOH
+      estimate; reward -|SOH_est - SOH_true|; terminated at VB_limit, truncated at the
+      scenario's pass budget; scenarios steel-slot, aluminium-side, nasa-cast-iron,
+      nasa-steel, thesis.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 2}
@@ -685,6 +710,23 @@ class CNCMillMaintenanceEnv(CNCMillingEnv):
     replaced); ``info`` adds ``broke``, ``scrap`` and ``tools_used`` (tools of the shift so
     far, the new one included; 1 after ``reset``). ``CNCMillMaintenanceVectorEnv`` runs the
     same rule for N sub-envs.
+
+    Version History
+    ---------------
+    The id stays ``CNCMillMaintenance-v0``; the history is by package version (CHANGELOG.md).
+
+    * cnc-gym 0.3.0 (CNCMillMaintenance-v0): the observation is CNCMill-v0's of 0.3.0 (28
+      features with the default channels, ``realism="shop"`` by default, the recalibrated
+      wear law; see :class:`CNCMillingEnv`), so scores differ from 0.1.0's. The reward
+      weights and the breakage hazard are constructor arguments with 0.1.0's values as
+      defaults (``env.costs``, a :class:`MaintenanceCosts`); ``pass_outcome`` and the class
+      attributes ``hazard_base`` / ``hazard_growth`` moved there. A tool's wear ratio is its
+      most worn flute's VB over VB_limit. New native vector env
+      ``CNCMillMaintenanceVectorEnv``.
+    * cnc-gym 0.1.0 (CNCMillMaintenance-v0): initial release. Discrete(2), 0 = continue,
+      1 = replace; a shift of 600 passes, truncated at its end, never terminated; reward +1
+      per good pass, -10 per tool, -50 per pass past VB_limit, -200 - 10 on breakage
+      (per-pass hazard 0.002 exp(10 (VB / VB_limit - 1))).
     """
 
     def __init__(self, scenario: str = DEFAULT_SCENARIO, shift_passes: int = 600, *,
@@ -899,6 +941,11 @@ class CNCMillingVectorEnv(_NativeVectorEnv):
       sub-envs' frames, (H, W, 3) uint8 each (``cnc_gym.figures.render_machine``).
 
     ``last_infos``: the per-env info dicts of the last ``reset`` or ``step`` (unbatched).
+
+    ## Version History
+
+    That of :class:`CNCMillingEnv` (native since cnc-gym 0.1.0; ``autoreset_mode`` and
+    ``render_mode="rgb_array"`` since 0.3.0).
     """
 
     def _make_rule(self, max_episode_steps: int | None) -> _EstimationRule:
@@ -924,6 +971,10 @@ class CNCMillMaintenanceVectorEnv(_NativeVectorEnv):
     Those of :class:`CNCMillMaintenanceEnv` (``shift_passes`` and the cost weights) and of
     :class:`CNCMillingVectorEnv` (``num_envs``, ``workers``, ``autoreset_mode``,
     ``render_mode``); ``max_episode_steps`` caps the shift.
+
+    ## Version History
+
+    That of :class:`CNCMillMaintenanceEnv`; this native vector env is new in cnc-gym 0.3.0.
     """
 
     def __init__(self, num_envs: int = 8, scenario: str = DEFAULT_SCENARIO, shift_passes: int = 600, *,

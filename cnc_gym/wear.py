@@ -700,7 +700,7 @@ def fit_wear_conditions(
 
 #: NASA milling data (cases 1-8), KC710 coated carbide, 200 m/min, feed/depth exponents
 #: shared by both materials (chosen by cross-validation), 5-parameter shape with the weak
-#: shape prior (SHAPE_PRIOR_WEIGHT). Produced by ``python -m benchmarks.wear_calibration``
+#: shape prior (SHAPE_PRIOR_WEIGHT). Produced by ``python -m cnc_gym.benchmarks.wear_calibration``
 #: (see docs/model.md, section 5); the literals keep the package usable without the data
 #: folder. SI: times in s, lengths in m. The reference conditions are the geometric means of
 #: the training conditions (feed per tooth = feed per rev / 6 inserts). No parameter is on a

@@ -7,7 +7,7 @@ import pytest
 from cnc_gym.features import DEFAULT_LAYOUT
 
 import cnc_gym  # noqa: F401
-from agents.baselines import (
+from cnc_gym.agents.baselines import (
     CUT_TIME_FEATURE,
     EstimatorContext,
     FixedIntervalPolicy,

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from benchmarks import soh
+from cnc_gym.benchmarks import soh
 
 # one small shop track (no robustness profile: 7 more lives), the untrained methods and every
 # maintenance policy: oracle, fixed_interval, threshold_<method> and the trained RL agents (loaded
@@ -105,8 +105,8 @@ def test_a_trained_agent_travels_any_number_of_times():
     (an SB3 model pickled as it is fails the second time, on its training env's VecNormalize)."""
     import pickle
 
-    from agents.episodes import record_tools
-    from agents.rl import RLAgent, train
+    from cnc_gym.agents.episodes import record_tools
+    from cnc_gym.agents.rl import RLAgent, train
 
     tools = record_tools("nasa-steel", 1, 31_337, num_envs=1, realism="shop")
     agent = (train(tools, task="maintenance", total_timesteps=128, seed=0, n_envs=1,

@@ -286,7 +286,7 @@ def test_a_killed_generation_resumes_without_redoing_finished_tools(tmp_path):
 
 
 def test_cli_dataset_command(tmp_path, capsys):
-    from benchmarks.cli import main
+    from cnc_gym.cli import main
 
     out = tmp_path / "cli"
     assert main(["dataset", "--out", str(out), "--scenarios", "steel-slot", "--tools", "2", "--seed", "1",

@@ -7,8 +7,8 @@ import pytest
 from filterpy.kalman import ExtendedKalmanFilter, KalmanFilter
 
 import cnc_gym  # noqa: F401
-from agents.baselines import EstimatorContext, TaylorPrior
-from agents.ekf import FD_STEP, WearEKF, calibrate_pass_model, finite_difference_jacobian, predict_update
+from cnc_gym.agents.baselines import EstimatorContext, TaylorPrior
+from cnc_gym.agents.ekf import FD_STEP, WearEKF, calibrate_pass_model, finite_difference_jacobian, predict_update
 from cnc_gym.scenarios import get_scenario
 
 
@@ -137,7 +137,7 @@ def test_measurement_jacobian_at_zero_wear_is_not_halved():
 
 # --------------------------------------------------------------------------- the honest filter (issue 11)
 
-from agents.ekf import (EDGE_STEP, RELATIVE_NOISE, STATES, FilterSettings, edge_models,  # noqa: E402
+from cnc_gym.agents.ekf import (EDGE_STEP, RELATIVE_NOISE, STATES, FilterSettings, edge_models,  # noqa: E402
                         shape_modes)
 
 

@@ -144,7 +144,7 @@ def test_job_shop_parts_differ_and_vector_equals_sync():
 
 def test_sb3_adapter_semantics():
     pytest.importorskip("stable_baselines3")
-    from agents.sb3_vec import SB3VecEnv
+    from cnc_gym.agents.sb3_vec import SB3VecEnv
 
     venv = SB3VecEnv(2, seed=0, pass_budget=2)
     obs = venv.reset()

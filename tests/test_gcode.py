@@ -292,7 +292,7 @@ def test_the_env_runs_a_gcode_program_and_a_mix_of_them(tmp_path):
 
 def test_cnc_gym_plot_draws_the_part(tmp_path, capsys):
     pytest.importorskip("matplotlib")
-    from benchmarks.cli import main
+    from cnc_gym.cli import main
 
     out = tmp_path / "part.png"
     assert main(["plot", "pocket", "--out", str(out)]) == 0

@@ -2,7 +2,7 @@
 
 import json
 
-from benchmarks import readme
+from cnc_gym.benchmarks import readme
 
 
 def test_benchmark_table_from_the_results(tmp_path):

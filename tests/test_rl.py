@@ -1,4 +1,4 @@
-"""stable-baselines3 baselines (agents.rl): training on the live and replayed envs, the
+"""stable-baselines3 baselines (cnc_gym.agents.rl): training on the live and replayed envs, the
 estimator interface, save / load without pickle, determinism and argument checks."""
 
 import json
@@ -14,10 +14,10 @@ pytest.importorskip("stable_baselines3")
 
 from stable_baselines3.common.vec_env import DummyVecEnv, VecFrameStack, VecNormalize  # noqa: E402
 
-from agents import rl  # noqa: E402
-from agents.baselines import CUT_TIME_FEATURE, EstimatorContext  # noqa: E402
-from agents.episodes import ReplayEstimationEnv, ToolSet, record_tools  # noqa: E402
-from agents.sb3_vec import SB3VecEnv  # noqa: E402
+from cnc_gym.agents import rl  # noqa: E402
+from cnc_gym.agents.baselines import CUT_TIME_FEATURE, EstimatorContext  # noqa: E402
+from cnc_gym.agents.episodes import ReplayEstimationEnv, ToolSet, record_tools  # noqa: E402
+from cnc_gym.agents.sb3_vec import SB3VecEnv  # noqa: E402
 from cnc_gym.env import soh_from_action  # noqa: E402
 from cnc_gym.scenarios import get_scenario  # noqa: E402
 

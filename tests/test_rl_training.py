@@ -9,10 +9,10 @@ pytest.importorskip("sb3_contrib")
 
 from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
 
-from agents import belief, rl  # noqa: E402
-from agents.baselines import EstimatorContext  # noqa: E402
-from agents.ekf import WearEKF  # noqa: E402
-from agents.episodes import ReplayEstimationEnv, ReplayMaintenanceEnv, ToolSet, record_tools  # noqa: E402
+from cnc_gym.agents import belief, rl  # noqa: E402
+from cnc_gym.agents.baselines import EstimatorContext  # noqa: E402
+from cnc_gym.agents.ekf import WearEKF  # noqa: E402
+from cnc_gym.agents.episodes import ReplayEstimationEnv, ReplayMaintenanceEnv, ToolSet, record_tools  # noqa: E402
 from dataclasses import replace  # noqa: E402
 from cnc_gym.scenarios import get_scenario  # noqa: E402
 
@@ -152,7 +152,7 @@ def test_belief_features_are_the_ekf_on_the_observations_only(tools):
 
 
 def test_belief_values_are_checked():
-    from agents.baselines import Estimate
+    from cnc_gym.agents.baselines import Estimate
     assert belief.belief_vector(Estimate(0.5, 0.1, 0.0, float("inf"), 1.0))[2] == belief.RUL_CAP
     assert belief.belief_vector(Estimate(0.5, 0.1, 0.0, -3.0, 1.0))[2] == 0.0
     with pytest.raises(ValueError, match="belief must be finite"):
@@ -181,8 +181,8 @@ def test_belief_estimator_replays_what_the_agent_was_trained_on(tools):
 
 @pytest.fixture
 def small_training(monkeypatch, tmp_path):
-    """benchmarks.rl_training on a 2-tool pool, writing into tmp_path."""
-    from benchmarks import _io, rl_training
+    """cnc_gym.benchmarks.rl_training on a 2-tool pool, writing into tmp_path."""
+    from cnc_gym.benchmarks import _io, rl_training
 
     monkeypatch.setattr(rl_training, "POOL", {"nasa-steel": 2})
     monkeypatch.setattr(rl_training, "N_ENVS_PER_SCENARIO", 2)
@@ -193,7 +193,6 @@ def small_training(monkeypatch, tmp_path):
     monkeypatch.setattr(_io, "RESULTS_DIR", tmp_path)
     monkeypatch.setattr(rl_training, "FIGURE", tmp_path / "curves.png")
     monkeypatch.setattr(rl_training, "CHECKPOINTS", tmp_path / "ckpt")
-    monkeypatch.setattr(rl_training, "ROOT", tmp_path)
     small = {k: {**v, "n_steps": 16, "batch_size": 32, "n_epochs": 1} if "n_steps" in v else v
              for k, v in rl_training.ALGO_KWARGS.items()}
     monkeypatch.setattr(rl_training, "ALGO_KWARGS", small)
@@ -232,11 +231,11 @@ def test_training_command_writes_model_curve_results_and_figure(small_training):
 
 
 def test_benchmark_models_are_named_runs_and_missing_ones_say_how_to_train(tmp_path):
-    from benchmarks import rl_models
+    from cnc_gym.benchmarks import rl_models
 
     spec = rl_models.ESTIMATORS["rl_belief"]
     assert spec.name == "estimation-ppo-belief" and "--obs belief" in spec.command
-    with pytest.raises(FileNotFoundError, match="python -m benchmarks.rl_training --task maintenance --algo ppo"):
+    with pytest.raises(FileNotFoundError, match="python -m cnc_gym.benchmarks.rl_training --task maintenance --algo ppo"):
         rl_models.policy("rl_maintenance", models=tmp_path)
 
 
@@ -281,7 +280,7 @@ def test_a_callback_stop_resumes_exactly_too(tools, tmp_path):
     whole = rl.train(tools, **kwargs)
     folder = tmp_path / "ckpt"
     rl.train(tools, **kwargs, checkpoint_dir=folder, checkpoint_every=1, callback=StopAfter(2 * 16 + 5))
-    from agents import rl_checkpoint
+    from cnc_gym.agents import rl_checkpoint
     assert rl_checkpoint.timesteps(folder) == 2 * 64  # the start of the 3rd rollout, not the stop
     resumed = rl.train(tools, **kwargs, checkpoint_dir=folder, checkpoint_every=1)
     for a, b in zip(_params(whole), _params(resumed)):
@@ -311,7 +310,7 @@ class _Recorder:
 def test_belief_policy_feeds_the_rows_the_agent_was_trained_on(tools):
     """Across replacements, breakages and a tool kept past its recorded end, BeliefPolicy on
     the raw replay sees exactly the precomputed belief rows of the training pool's replay."""
-    from benchmarks import soh
+    from cnc_gym.benchmarks import soh
     from cnc_gym.env import MaintenanceCosts
     from cnc_gym.realism import EdgeHazard
 

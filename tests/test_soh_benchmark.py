@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from agents.episodes import ToolLife, ToolSet
-from benchmarks import soh
+from cnc_gym.agents.episodes import ToolLife, ToolSet
+from cnc_gym.benchmarks import soh
 from cnc_gym.env import DEFAULT_COSTS
 
 LIMIT = 0.3e-3
@@ -167,7 +167,7 @@ def test_the_time_budget_skips_seeds(tmp_path):
 
 
 def test_cli_passes_its_options_to_the_benchmark(monkeypatch, tmp_path):
-    from benchmarks import cli
+    from cnc_gym import cli
 
     seen = {}
 
@@ -233,7 +233,7 @@ def test_readme_table_is_generated_between_its_markers(tmp_path):
 @pytest.fixture(scope="module")
 def shop_life():
     """One recorded shop-floor life of nasa-steel (short: ~25 passes), with its draws."""
-    from agents.episodes import record_tools
+    from cnc_gym.agents.episodes import record_tools
 
     return record_tools("nasa-steel", 1, 31_337, num_envs=1, realism="shop")[0]
 
@@ -241,8 +241,8 @@ def shop_life():
 def test_an_estimator_sees_the_context_and_the_observations_only(shop_life):
     from dataclasses import fields
 
-    from agents.baselines import EstimatorContext, TaylorPrior
-    from agents.ekf import WearEKF
+    from cnc_gym.agents.baselines import EstimatorContext, TaylorPrior
+    from cnc_gym.agents.ekf import WearEKF
     from cnc_gym.realism import REALISMS, Realism, ToolDraws
     from cnc_gym.scenarios import EpisodeParams, Scenario, get_scenario
 
@@ -264,7 +264,7 @@ def test_an_estimator_sees_the_context_and_the_observations_only(shop_life):
             self.seen.append(("update", np.array(observation)))
 
         def estimate(self):
-            from agents.baselines import Estimate
+            from cnc_gym.agents.baselines import Estimate
 
             return Estimate(1.0, 0.1, 0.0, 1.0, 1.0)
 
@@ -284,8 +284,8 @@ def test_an_estimator_sees_the_context_and_the_observations_only(shop_life):
 
 
 def test_only_the_clairvoyant_is_told_the_draws(shop_life):
-    from agents.baselines import EstimatorContext
-    from agents.ekf import ClairvoyantEKF
+    from cnc_gym.agents.baselines import EstimatorContext
+    from cnc_gym.agents.ekf import ClairvoyantEKF
     from cnc_gym.scenarios import get_scenario
 
     ctx = EstimatorContext.from_scenario(get_scenario("nasa-steel"), "shop")
@@ -300,9 +300,9 @@ def test_only_the_clairvoyant_is_told_the_draws(shop_life):
 def test_the_clairvoyant_is_at_or_below_every_filter_on_a_noiseless_tool():
     """No sensor noise (the shop's other nuisances on): what is left is the model; the filter
     told every draw is the floor of the family."""
-    from agents.baselines import EstimatorContext, TaylorPrior
-    from agents.ekf import ClairvoyantEKF, WearEKF
-    from agents.episodes import record_tools
+    from cnc_gym.agents.baselines import EstimatorContext, TaylorPrior
+    from cnc_gym.agents.ekf import ClairvoyantEKF, WearEKF
+    from cnc_gym.agents.episodes import record_tools
     from cnc_gym.scenarios import get_scenario
 
     ctx = EstimatorContext.from_scenario(get_scenario("nasa-steel"), "shop")
@@ -319,7 +319,7 @@ def test_the_clairvoyant_is_at_or_below_every_filter_on_a_noiseless_tool():
 
 
 def test_the_robustness_profile_has_one_row_per_nuisance(monkeypatch):
-    from agents.baselines import TaylorPrior
+    from cnc_gym.agents.baselines import TaylorPrior
     from cnc_gym.realism import EFFECTS, REALISMS
 
     asked = []

@@ -1,4 +1,4 @@
-"""The supervised VB regressor (agents.supervised) on simulated tool lives of one scenario."""
+"""The supervised VB regressor (cnc_gym.agents.supervised) on simulated tool lives of one scenario."""
 
 import math
 
@@ -9,9 +9,9 @@ from cnc_gym.features import DEFAULT_LAYOUT
 
 torch = pytest.importorskip("torch")
 
-from agents.baselines import CUT_TIME_FEATURE, EstimatorContext  # noqa: E402
-from agents.episodes import ToolLife, ToolSet, record_tools  # noqa: E402
-from agents.supervised import SupervisedEstimator, fit  # noqa: E402
+from cnc_gym.agents.baselines import CUT_TIME_FEATURE, EstimatorContext  # noqa: E402
+from cnc_gym.agents.episodes import ToolLife, ToolSet, record_tools  # noqa: E402
+from cnc_gym.agents.supervised import SupervisedEstimator, fit  # noqa: E402
 from cnc_gym.scenarios import get_scenario  # noqa: E402
 
 SCENARIO = "nasa-steel"

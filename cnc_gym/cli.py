@@ -20,7 +20,7 @@ def main(argv=None) -> int:
         return 0
     command, rest = argv[0], argv[1:]
     if command == "benchmark":
-        from benchmarks.soh import main as benchmark
+        from cnc_gym.benchmarks.soh import main as benchmark
 
         benchmark(rest)
         return 0
