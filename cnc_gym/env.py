@@ -84,7 +84,9 @@ from cnc_gym.realism import DEFAULT_REALISM, EdgeHazard, ToolDraws, get_realism
 from cnc_gym.scenarios import (DEFAULT_SCENARIO, EpisodeParams, build_simulator, draw_episode, episode, gcode_scenario,
                                get_scenario, reset_tools)
 from cnc_gym.sensors import CHANNELS, DEFAULT_CHANNELS, check_channels
-from cnc_gym.simulator import MachinePool, PassResult, check_pass_size
+from cnc_gym.pool import MachinePool
+from cnc_gym.program import check_pass_size
+from cnc_gym.results import PassResult
 
 OBS_MODES = ("features", "signals")
 #: Features of cnc-gym 0.1 (the first entries of the default observation, in that order).

@@ -190,7 +190,7 @@ class GcodeProgram:
 
     def program(self, block: int = 0):
         """Block ``block`` as the simulator's ``MachiningProgram`` (one pass, its spindle speed)."""
-        from cnc_gym.simulator import MachiningProgram
+        from cnc_gym.program import MachiningProgram
 
         if not isinstance(block, (int, np.integer)) or not 0 <= block < len(self.blocks):
             raise ValueError(f"block must be an index in 0..{len(self.blocks) - 1}, got {block!r}")

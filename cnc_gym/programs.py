@@ -13,7 +13,7 @@ import numpy as np
 
 from cnc_gym._validation import MAX_SIZE, bounded_size, finite_scalar, positive_int
 from cnc_gym.contact import ZMap
-from cnc_gym.simulator import MachiningProgram
+from cnc_gym.program import MachiningProgram
 from cnc_gym.trajectory import Toolpath, TrapezoidalProfile
 
 CM = 0.01

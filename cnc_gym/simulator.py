@@ -17,26 +17,36 @@ For N independent machines at once (batch axis first; one machine is N = 1), eac
 The load is computed along the commanded kinematics (spindle angle omega_ref t, nominal feed
 per tooth): the regulated speed deviates by well under 0.5 %, and the drive's response is
 then exact for that load (one-way coupling, see docs/model.md).
+
+This module is the orchestration of a pass; its parts live beside it, one job a file:
+``machines`` (machine presets, the feed drive), ``program`` (``MachiningProgram``, the pass
+size limits), ``machine_state`` (``MachineState``, one row per machine), ``pass_plan`` (the
+segments' plan and the part cache), ``results`` (``PassResult``, ``PartGroup``,
+``RunResult``) and ``pool`` (``MachinePool``: simulators in parallel threads). Their names
+are still importable from here.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from dataclasses import fields as dataclass_fields
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
-from cnc_gym._validation import finite_scalar, lookup, positive_int
+from cnc_gym._validation import finite_scalar, positive_int
 from cnc_gym.contact import (EngagementProfile, MomentTables, ZMap, cut_arc, cut_line, edge_cloud, engagement_moments,
                              engagement_profile, runout_chip_load)
 from cnc_gym.cutting import EdgeCoefficients, mechanistic_forces, physical_beta, thesis_beta
+from cnc_gym.machine_state import MachineState, as_list, objects
+from cnc_gym.machines import MACHINES, FeedDrive, Machine, get_machine  # noqa: F401 (re-exported)
 from cnc_gym.materials import MM, Material, Tool
-from cnc_gym.kinematics import DHChain, tool_chain, workpiece_chain
+from cnc_gym.pass_plan import PartState, SegmentPlan, segment_plans
+from cnc_gym.program import MAX_BATCH_SAMPLES, MAX_PASS_SAMPLES, MachiningProgram, check_pass_size  # noqa: F401
 from cnc_gym.realism import Realism, ToolDraws
+from cnc_gym.results import PartGroup, PassResult, RunResult
 from cnc_gym.sensors import CHANNELS, DEFAULT_CHANNELS, NOISELESS, SensorModel, check_channels  # noqa: F401 (re-exported)
-from cnc_gym.spindle import MOTORS, SpindleDrive, SpindleMotor
-from cnc_gym.trajectory import CUT, CircularPath, HelicalPath, LinearPath, Toolpath
+from cnc_gym.spindle import SpindleDrive, SpindleMotor
+from cnc_gym.trajectory import CUT, CircularPath, LinearPath
 from cnc_gym.wear import WearLaw
 
 LOAD_MODELS = ("physical", "thesis")
@@ -44,124 +54,9 @@ LOAD_MODELS = ("physical", "thesis")
 MACHINES_PER_CHUNK = 4
 #: Largest commanded speed as a share of the motor's no-load speed V_max / k_e.
 SPEED_HEADROOM = 0.9
-#: Most physics samples per machine and pass (a bound checked before anything is allocated:
-#: 2e7 samples = 66 min of pass at 5 kHz, 160 MB per (N, S) float64 field and machine).
-MAX_PASS_SAMPLES = 20_000_000
 #: A machine whose spindle turns more than this share away from the next part's commanded
 #: speed changes speed first (it is set to the new speed's equilibrium: a job change).
 SPEED_CHANGE_TOLERANCE = 0.05
-#: Most samples of one pass over all machines of a simulator (N x S): ~30 (N, S) float64
-#: fields are alive in a pass, so 4e7 samples is ~10 GB -- within a 24 GB machine.
-MAX_BATCH_SAMPLES = 40_000_000
-
-
-@dataclass(frozen=True)
-class FeedDrive:
-    """A ball-screw feed axis (X or Y table drive), referred to its motor.
-
-    lead [m/rev], efficiency eta [-], torque_constant k_t [N m/A], coulomb_force F_c and
-    viscous_force c [N s/m] of guideways + screw, table_mass [kg] (table + part). The motor
-    torque at table speed v_t and acceleration a_t against the cutting force F on the table
-    is T = (F + m a_t + F_c sign(v_t) + c v_t) lead / (2 pi eta) (Altintas, *Manufacturing
-    Automation*, 2nd ed., 2012, sec. 6.2: feed drive torque of a ball-screw axis), and its
-    current I = T / k_t. Defaults: a 10 mm lead screw, 90 % efficiency, a 1 N m/A servo,
-    150 N Coulomb and 1000 N s/m viscous table friction, 300 kg table (assumptions of the
-    order of a mid-size vertical machining centre's X/Y axes).
-    """
-
-    lead: float = 10e-3
-    efficiency: float = 0.9
-    torque_constant: float = 1.0
-    coulomb_force: float = 150.0
-    viscous_force: float = 1000.0
-    table_mass: float = 300.0
-
-    def __post_init__(self) -> None:
-        for name in ("lead", "efficiency", "torque_constant", "table_mass"):
-            object.__setattr__(self, name, finite_scalar(name, getattr(self, name), positive=True))
-        for name in ("coulomb_force", "viscous_force"):
-            object.__setattr__(self, name, finite_scalar(name, getattr(self, name), nonnegative=True))
-        if self.efficiency > 1.0:
-            raise ValueError(f"efficiency must lie in (0, 1], got {self.efficiency}")
-
-    def current(self, force, velocity, acceleration) -> np.ndarray:
-        """Motor current [A] for the cutting force on the tool ``force`` [N] and the tool's
-        velocity / acceleration relative to the part [m/s, m/s^2] along the axis: the table
-        moves the part the opposite way (v_t = -v), and holds the reaction of the cut."""
-        v_t, a_t = -np.asarray(velocity, dtype=float), -np.asarray(acceleration, dtype=float)
-        table_force = force + self.table_mass * a_t + self.coulomb_force * np.sign(v_t) + self.viscous_force * v_t
-        return table_force * self.lead / (2 * np.pi * self.efficiency) / self.torque_constant
-
-
-@dataclass(frozen=True, eq=False)
-class Machine:
-    """A machine: its spindle drive and its kinematics (thesis ch. 3).
-
-    The workpiece chain at ``workpiece_joints`` poses the stock (eq. 3.12): the simulator's
-    tool-tip positions, given in the workpiece frame, are also reported in the base frame.
-    The tool chain (eq. 3.6) is kept for joint-space use (e.g. ``kinematics.clik`` on those
-    base-frame positions).
-    """
-
-    name: str
-    motor: SpindleMotor
-    workpiece: DHChain = field(default_factory=lambda: workpiece_chain(0.10, 0.05, 0.05))
-    workpiece_joints: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    tool: DHChain = field(default_factory=lambda: tool_chain(0.10))
-    feed_drive: FeedDrive = FeedDrive()
-
-    @property
-    def workpiece_pose(self) -> np.ndarray:
-        return self.workpiece.fkine(np.asarray(self.workpiece_joints, dtype=float))
-
-
-#: Machine presets: the spindle drives of cnc_gym.spindle with the thesis's kinematics.
-MACHINES: dict[str, Machine] = {name: Machine(name, motor) for name, motor in MOTORS.items()}
-
-
-def get_machine(name: str) -> Machine:
-    """Machine preset by name; ``KeyError`` listing the known names otherwise."""
-    return lookup(MACHINES, name, "machine")
-
-
-@dataclass(frozen=True, eq=False)
-class MachiningProgram:
-    """Passes on one part: toolpaths of the tool tip in the workpiece frame (3-D, metres),
-    cut at ``spindle_speed`` [rad/s]. Cutting moves must keep the tip height constant along
-    arcs; lines may ramp."""
-
-    passes: tuple[Toolpath, ...]
-    spindle_speed: float
-    name: str = "program"
-
-    def __post_init__(self) -> None:
-        passes = tuple(self.passes)
-        if not passes:
-            raise ValueError("passes must contain at least one Toolpath")
-        for k, tp in enumerate(passes):
-            if not isinstance(tp, Toolpath) or tp.dim != 3 or not tp.segments:
-                raise ValueError(f"passes[{k}] must be a non-empty 3-D Toolpath")
-            for j, seg in enumerate(tp.segments):
-                path = seg.trajectory.path
-                if isinstance(path, CircularPath) and seg.kind == CUT and abs(abs(path.axis[2]) - 1.0) > 1e-9:
-                    raise ValueError(f"passes[{k}].segments[{j}]: cutting arcs must lie in a plane normal to the tool axis")
-                if isinstance(path, HelicalPath) and seg.kind == CUT:
-                    raise ValueError(f"passes[{k}].segments[{j}]: helical cutting moves are not simulated (the Z-map "
-                                     f"removes material along arcs at a constant height); ramp in with straight moves")
-        object.__setattr__(self, "passes", passes)
-        object.__setattr__(self, "spindle_speed", finite_scalar("spindle_speed", self.spindle_speed, positive=True))
-
-
-def check_pass_size(programs, sample_rate: float, n_machines: int) -> None:
-    """``ValueError`` naming ``sample_rate`` if a pass of ``programs`` would exceed
-    ``MAX_PASS_SAMPLES`` per machine or ``MAX_BATCH_SAMPLES`` for ``n_machines`` -- checked
-    before anything is allocated."""
-    longest = max(tp.duration for p in programs for tp in p.passes) * sample_rate
-    if longest > MAX_PASS_SAMPLES or longest * n_machines > MAX_BATCH_SAMPLES:
-        raise ValueError(
-            f"sample_rate={sample_rate:g} Hz gives {longest:.3g} samples per pass for {n_machines} machine(s): "
-            f"more than {MAX_PASS_SAMPLES:.0e} per machine or {MAX_BATCH_SAMPLES:.0e} in all; lower sample_rate or "
-            f"the number of machines")
 
 
 @dataclass(frozen=True)
@@ -184,217 +79,6 @@ class SimulationConfig:
             raise ValueError(f"load_model must be one of {LOAD_MODELS}, got {self.load_model!r}")
         for name in ("axial_slices",):
             object.__setattr__(self, name, positive_int(name, getattr(self, name)))
-
-
-@dataclass(frozen=True, eq=False)
-class PassResult:
-    """One pass of N machines; arrays (N, S) unless noted. Sensed signals carry noise,
-    ``true_*`` do not. Forces: tangential = sum dF_t (the thesis's F_t), normal = sum dF_r
-    (its F_n); depth = axial depth of cut dh; tool_life_used in percent of the Taylor life."""
-
-    pass_index: int
-    t: np.ndarray  # (S,) time within the pass [s]
-    time: np.ndarray  # (N, S) machine time [s]
-    position: np.ndarray  # (S, 3) tool tip, workpiece frame [m]
-    position_base: np.ndarray  # (S, 3) tool tip, machine base frame [m] (eq. 3.12 pose)
-    programmed_cut: np.ndarray  # (S,) bool: the sample lies on a cutting move of the program
-    feed: np.ndarray  # (S,) commanded feed of the active move [m/s]
-    signals: dict  # channel name -> (N, S) sensed signal (the config's channels, in order)
-    true_signals: dict  # channel name -> (N, S) the same without the sensor chain
-    true_torque: np.ndarray
-    true_speed: np.ndarray
-    true_current: np.ndarray
-    voltage: np.ndarray
-    load_torque: np.ndarray
-    contact: np.ndarray
-    depth: np.ndarray
-    tangential: np.ndarray
-    normal: np.ndarray
-    fx: np.ndarray  # cutting force on the tool, workpiece x [N]
-    fy: np.ndarray  # cutting force on the tool, workpiece y [N]
-    beta: np.ndarray
-    vb: np.ndarray
-    tool_life_used: np.ndarray
-    flute_wear: np.ndarray  # (N, F) extra flank wear of each flute (chipping) at the pass's end [m]
-    removed_volume: np.ndarray  # (N,) [m^3]
-    cutting_time: np.ndarray  # (N,) in-contact time of this pass [s]
-    saturated: np.ndarray  # (N,)
-    stalled: np.ndarray  # (N,)
-
-    @property
-    def channels(self) -> tuple[str, ...]:
-        return tuple(self.signals)
-
-    @property
-    def vb_max_end(self) -> np.ndarray:
-        """(N,) the tools' VB (most worn flute) at the pass's end [m]."""
-        return self.vb[:, -1] + self.flute_wear.max(axis=1)
-
-    def signal(self, name: str) -> np.ndarray:
-        """(N, S) sensed channel ``name``; ``KeyError`` naming the channels measured."""
-        if name not in self.signals:
-            raise KeyError(f"channel {name!r} was not measured; this pass has {list(self.signals)}")
-        return self.signals[name]
-
-    torque = property(lambda self: self.signal("torque"), doc="(N, S) sensed spindle torque [N m]")
-    speed = property(lambda self: self.signal("speed"), doc="(N, S) sensed spindle speed [rad/s]")
-    current = property(lambda self: self.signal("current"), doc="(N, S) sensed spindle current [A]")
-
-    def summary(self) -> dict[str, np.ndarray]:
-        """Per-machine numbers of the pass, (N,) each."""
-        cut = self.contact
-        n_cut = np.maximum(cut.sum(axis=1), 1)
-
-        def in_cut(x):
-            return np.where(cut, x, 0.0).sum(axis=1) / n_cut
-
-        true = {"torque": self.true_torque, "speed": self.true_speed, "current": self.true_current}
-        sensed = {name: self.signals.get(name, true[name]) for name in true}
-        return {
-            "mean_torque_in_cut": in_cut(sensed["torque"]),
-            "mean_current_in_cut": in_cut(sensed["current"]),
-            "mean_speed_in_cut": in_cut(sensed["speed"]),
-            "vb_end": self.vb_max_end,
-            "tool_life_used_end": self.tool_life_used[:, -1],
-            "cutting_time": self.cutting_time,
-            "removed_volume": self.removed_volume,
-        }
-
-
-@dataclass(frozen=True, eq=False)
-class PartGroup:
-    """Machines ``rows`` that cut a part of job ``job`` in one call, and their PassResult."""
-
-    job: int
-    rows: np.ndarray
-    result: "PassResult"
-
-
-@dataclass(frozen=True, eq=False)
-class RunResult:
-    """Run-to-failure of N machines: per-pass summaries (P, N) and, optionally, the passes."""
-
-    summaries: dict[str, np.ndarray]
-    failed_at_pass: np.ndarray  # (N,) row of ``summaries`` whose pass reached VB_limit, -1 if none
-    cutting_time_to_failure: np.ndarray  # (N,) [s], NaN if not reached
-    passes: list[PassResult] | None
-    simulated_time: float  # machine time simulated [s] (all passes, one machine)
-    samples: int  # physics samples per machine
-
-
-def _as_list(name: str, value, n: int, kind) -> list:
-    items = list(value) if isinstance(value, (list, tuple)) else [value] * n
-    if len(items) != n or not all(isinstance(v, kind) for v in items):
-        raise ValueError(f"{name} must be a {kind.__name__} or {n} of them")
-    return items
-
-
-def _objects(items) -> np.ndarray:
-    """A (N,) object array of Python objects (never unpacked into a deeper array)."""
-    out = np.empty(len(items), dtype=object)
-    out[:] = list(items)
-    return out
-
-
-@dataclass(eq=False)
-class MachineState:
-    """Everything that differs from machine to machine, one row per machine.
-
-    Every field is an array whose leading axis is the machine (N, ...): numbers as float
-    arrays, per-machine objects (tool, material, wear law, sensor chain, the moment-table
-    usage counters) as (N,) object arrays. ``take(rows)`` and ``put(rows, part)`` work on all
-    fields alike, so a new per-machine quantity is one new field here -- nothing else has to
-    know its name (the vector env's autoreset and the machine pool run subsets of rows).
-    """
-
-    vb: np.ndarray  # (N,) flank wear VB [m]
-    vb_initial: np.ndarray  # (N,) VB of the new tool [m]
-    vb_limit: np.ndarray  # (N,) the tool's VB_lim [m]
-    rate_multiplier: np.ndarray  # (N,) tool-to-tool wear-rate factor
-    time: np.ndarray  # (N,) machine time of the tool [s]
-    cut_time: np.ndarray  # (N,) engaged cutting time of the tool [s]
-    theta: np.ndarray  # (N,) spindle angle at the next pass's start [rad]
-    spindle_state: np.ndarray  # (N, 5) drive state (spindle.SpindleDrive)
-    heights: np.ndarray  # (N, nx, ny) Z-map of the part on the machine [m]
-    tools: np.ndarray  # (N,) Tool
-    materials: np.ndarray  # (N,) Material
-    wear_laws: np.ndarray  # (N,) WearLaw
-    sensors: np.ndarray  # (N,) SensorModel
-    usage: np.ndarray  # (N,) int arrays: samples each profile served, by profile id (contact.MomentTables)
-    # shop-floor nuisances (cnc_gym.realism); neutral values when an effect is off
-    runout: np.ndarray  # (N, 2) radial runout offset e [m] and phase lambda [rad]
-    edge_factors: np.ndarray  # (N, 4) tool's factors on K_tc, K_rc, K_te, K_re
-    strength: np.ndarray  # (N,) strength factor of the part on the machine
-    batch_strength: np.ndarray  # (N,) strength factor of the current batch of blanks
-    batch_left: np.ndarray  # (N,) blanks left in the current batch
-    thermal: np.ndarray  # (N, 3) spindle: steady rise [K], time constant [s], rise now [K]
-    flute_wear: np.ndarray  # (N, F) extra flank wear of each flute from chipping [m]
-    chips: np.ndarray  # (N,) chipping events of the tool
-    sensor_walk: np.ndarray  # (N, C) random-walk offsets of the sensor channels
-    job: np.ndarray  # (N,) the job (program of the simulator's job mix) of the machine's next part
-
-    @property
-    def vb_max(self) -> np.ndarray:
-        """(N,) the tool's VB: its most worn flute's (VB + chipping), the SOH truth [m]."""
-        return self.vb + self.flute_wear.max(axis=1)
-
-    @property
-    def n(self) -> int:
-        return int(self.vb.shape[0])
-
-    def take(self, rows) -> "MachineState":
-        """A copy of machines ``rows`` (object fields: the same objects)."""
-        rows = np.asarray(rows, dtype=int)
-        return MachineState(**{f.name: getattr(self, f.name)[rows].copy() for f in dataclass_fields(self)})
-
-    def put(self, rows, part: "MachineState") -> None:
-        """Write ``part`` (as many machines as ``rows``) back into machines ``rows``."""
-        rows = np.asarray(rows, dtype=int)
-        if part.n != rows.size:
-            raise ValueError(f"part holds {part.n} machines, rows {rows.size}")
-        for f in dataclass_fields(self):
-            getattr(self, f.name)[rows] = getattr(part, f.name)
-
-
-@dataclass(frozen=True, eq=False)
-class _SegmentPlan:
-    """What a toolpath segment of a pass needs of the program (the same every part)."""
-
-    index: int
-    segment: object  # the toolpath Segment
-    cut: bool
-    cols: slice  # its samples in the pass
-    position: np.ndarray  # (S_seg,) engagement position (grid cell of travel) of each sample
-    counts: np.ndarray  # (M,) samples per position
-    mid: np.ndarray  # (M,) each position's representative sample (within the segment)
-    feed_per_tooth: np.ndarray  # (S_seg,) f_z [m]
-    centre: np.ndarray  # (M, 3) tool tip at each position [m]
-    direction: np.ndarray  # (M, 2) feed velocity at each position [m/s]
-
-
-@dataclass(frozen=True, eq=False)
-class _PartState:
-    """A segment on a part: the part before it (``before``), its engagement profile on one
-    machine, the part after it and the volume it removes [m^3]."""
-
-    before: np.ndarray
-    profile: object
-    after: np.ndarray
-    removed: float
-    batches: dict = field(default_factory=dict)  # N -> the profile broadcast over N machines
-
-    def profile_for(self, n: int):
-        """The profile broadcast over ``n`` machines (not copied; the same object every pass,
-        so that ``contact.engagement_moments`` indexes it once)."""
-        if n == 1:
-            return self.profile
-        if n not in self.batches:
-            p = self.profile
-            self.batches[n] = EngagementProfile(
-                p.angles, np.broadcast_to(p.depth, (n,) + p.depth.shape[1:]),
-                tuple(np.broadcast_to(f, (n,) + f.shape[1:]) for f in p.feed_frame),
-                *(np.broadcast_to(a, (n,) + a.shape[1:]) for a in (p.entry, p.exit, p.axial_depth, p.contact)))
-        return self.batches[n]
 
 
 class MachiningSimulator:
@@ -466,15 +150,15 @@ class MachiningSimulator:
                     f"motor's no-load speed {motor.no_load_speed:.0f} rad/s"
                 )
         self.stock = ZMap(stock.heights.copy(), stock.x0, stock.y0, stock.resolution, stock.floor, machine.workpiece_pose)
-        tools = _as_list("tools", tools, n, Tool)
+        tools = as_list("tools", tools, n, Tool)
         if len({t.geometry for t in tools}) != 1:
             raise ValueError("tools must share one geometry (diameter, flutes, flute length, helix)")
         self.geometry = tools[0].geometry
-        materials = _as_list("materials", materials, n, Material)
-        wear_laws = _as_list("wear_laws", wear_laws, n, WearLaw)
+        materials = as_list("materials", materials, n, Material)
+        wear_laws = as_list("wear_laws", wear_laws, n, WearLaw)
         if sensors is None:
             sensors = SensorModel.for_channels(config.channels)
-        sensors = _as_list("sensors", sensors, n, SensorModel)
+        sensors = as_list("sensors", sensors, n, SensorModel)
         mult = np.broadcast_to(np.asarray(rate_multiplier, dtype=float), (n,)).copy()
         vb0 = np.broadcast_to(np.asarray(initial_vb, dtype=float), (n,)).copy()
         for name, arr in (("rate_multiplier", mult), ("initial_vb", vb0)):
@@ -488,8 +172,8 @@ class MachiningSimulator:
         self.state = MachineState(
             vb=vb0, vb_initial=vb0.copy(), vb_limit=np.array([t.vb_limit for t in tools]), rate_multiplier=mult,
             time=zeros.copy(), cut_time=zeros.copy(), theta=zeros.copy(), spindle_state=np.zeros((n, 5)),
-            heights=np.repeat(self.stock.heights, n, axis=0), tools=_objects(tools), materials=_objects(materials),
-            wear_laws=_objects(wear_laws), sensors=_objects(sensors), usage=_objects([np.zeros(0, np.int64) for _ in range(n)]),
+            heights=np.repeat(self.stock.heights, n, axis=0), tools=objects(tools), materials=objects(materials),
+            wear_laws=objects(wear_laws), sensors=objects(sensors), usage=objects([np.zeros(0, np.int64) for _ in range(n)]),
             runout=np.zeros((n, 2)), edge_factors=np.ones((n, 4)), strength=np.ones(n), batch_strength=np.ones(n),
             batch_left=np.zeros(n, dtype=np.int64), thermal=np.tile([0.0, 1.0, 0.0], (n, 1)),
             flute_wear=np.zeros((n, flutes)), chips=np.zeros(n, dtype=np.int64), sensor_walk=np.zeros((n, n_channels)),
@@ -499,7 +183,7 @@ class MachiningSimulator:
         self._tables = MomentTables(1)  # moment tables of recurring profiles, shared by all machines (contact)
         self._samples: dict = {}  # the sampled toolpath of each (job, pass) of the programs
         self._segment_plans: dict = {}  # what each segment of each (job, pass) needs of the program
-        self._parts: dict = {}  # (job, pass, segment) -> _PartState: profiles and cuts of the parts
+        self._parts: dict = {}  # (job, pass, segment) -> PartState: profiles and cuts of the parts
         self._coefficients: dict = {}  # linear-edge coefficients of each material seen
         # one edge cloud per program, sliced over its own deepest cut: slices are counted
         # whole (contact.engage_points), so a cloud sized for another job's depth would engage
@@ -564,8 +248,8 @@ class MachiningSimulator:
         for name, values, kind in (("materials", materials, Material), ("wear_laws", wear_laws, WearLaw),
                                    ("sensors", sensors, SensorModel)):
             if values is not None:
-                getattr(st, name)[rows] = _objects(_as_list(name, list(values), rows.size, kind))
-        st.usage[rows] = _objects([np.zeros(0, np.int64) for _ in rows])
+                getattr(st, name)[rows] = objects(as_list(name, list(values), rows.size, kind))
+        st.usage[rows] = objects([np.zeros(0, np.int64) for _ in rows])
         self._set_draws(rows, tool_draws)
         st.time[rows] = 0.0
         st.cut_time[rows] = 0.0
@@ -578,7 +262,7 @@ class MachiningSimulator:
         """New tools' nuisance state on ``rows``: their draws, a cold spindle, no chips, a
         new batch of blanks at the next part, zero sensor walk."""
         st = self.state
-        draws = [ToolDraws()] * len(rows) if tool_draws is None else _as_list("tool_draws", tool_draws, len(rows), ToolDraws)
+        draws = [ToolDraws()] * len(rows) if tool_draws is None else as_list("tool_draws", tool_draws, len(rows), ToolDraws)
         st.runout[rows] = [d.runout for d in draws]
         st.edge_factors[rows] = [d.edge_factors for d in draws]
         st.thermal[rows] = [(d.thermal_rise, d.thermal_tau, 0.0) for d in draws]
@@ -599,7 +283,7 @@ class MachiningSimulator:
         st.cut_time[:] = 0.0
         st.theta[:] = 0.0
         st.heights[:] = self.stock.heights
-        st.usage[:] = _objects([np.zeros(0, np.int64) for _ in range(self.n)])
+        st.usage[:] = objects([np.zeros(0, np.int64) for _ in range(self.n)])
         st.spindle_state[:] = self._equilibrium(st.job)
         st.thermal[:, 2] = 0.0
         for name, value in (("strength", 1.0), ("batch_strength", 1.0), ("batch_left", 0), ("flute_wear", 0.0),
@@ -723,7 +407,7 @@ class MachiningSimulator:
                 else:
                     st.heights[:] = cached.after
                     removed += cached.removed
-        st.usage[:] = _objects(tables.usage)  # counters that grew were replaced
+        st.usage[:] = objects(tables.usage)  # counters that grew were replaced
         st.vb[:] = fields["vb"][:, -1]
         dt = 1.0 / fs
         off_speed = np.abs(st.spindle_state[:, 1] - omega) > SPEED_CHANGE_TOLERANCE * omega
@@ -767,30 +451,12 @@ class MachiningSimulator:
         )
         return result
 
-    def _plans(self, job: int, k_pass: int, samples, toolpath, resolution: float) -> list["_SegmentPlan"]:
-        """The segments of pass ``k_pass`` of job ``job`` with what depends on the program
-        only (computed once): their samples, one engagement position per grid cell of
-        travel (the design notes' spatial step) and the feed per tooth."""
+    def _plans(self, job: int, k_pass: int, samples, toolpath, resolution: float) -> list[SegmentPlan]:
+        """The segments of pass ``k_pass`` of job ``job`` (``pass_plan.segment_plans``, computed once)."""
         key = (job, k_pass)
         if key not in self._segment_plans:
-            geo, omega = self.geometry, self.programs[job].spindle_speed
-            plans = []
-            for seg_index in np.unique(samples.segment):
-                idx = np.flatnonzero(samples.segment == seg_index)
-                cols = slice(int(idx[0]), int(idx[-1]) + 1)  # a segment's samples are contiguous
-                pos = samples.position[cols]
-                vel = samples.velocity[cols, :2]
-                travel = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pos[:, :2], axis=0), axis=1))])
-                cell = np.floor(travel / resolution).astype(np.int64)
-                _, first, position = np.unique(cell, return_index=True, return_inverse=True)
-                counts = np.bincount(position, minlength=first.size)
-                mid = first + counts // 2  # each cell's representative sample (not its first: a move
-                # starting from rest has zero feed at its first sample)
-                f_z = np.linalg.norm(vel, axis=1) * 2 * np.pi / (geo.flutes * omega)  # feed per tooth
-                seg = toolpath.segments[seg_index]
-                plans.append(_SegmentPlan(int(seg_index), seg, seg.kind == CUT, cols, position.astype(np.int64),
-                                          counts, mid, f_z, pos[mid], vel[mid]))
-            self._segment_plans[key] = plans
+            self._segment_plans[key] = segment_plans(samples, toolpath, self.geometry.flutes,
+                                                     self.programs[job].spindle_speed, resolution)
         return self._segment_plans[key]
 
     def _base_positions(self, job: int, k_pass: int, samples) -> np.ndarray:
@@ -803,7 +469,7 @@ class MachiningSimulator:
             self._segment_plans[key] = base
         return self._segment_plans[key]
 
-    def _part_state(self, job: int, k_pass: int, plan: "_SegmentPlan", heights: np.ndarray) -> "_PartState":
+    def _part_state(self, job: int, k_pass: int, plan: "SegmentPlan", heights: np.ndarray) -> "PartState":
         """The engagement profile of segment ``plan`` on the part ``heights`` (one machine)
         and the part after the segment's cut, kept for the next parts (every part of a
         program is cut the same way; the cache is used only for machines whose part equals
@@ -812,13 +478,13 @@ class MachiningSimulator:
         one = ZMap(heights[None].copy(), s.x0, s.y0, s.resolution, s.floor, s.pose)
         profile = engagement_profile(one, self.geometry, plan.centre[:, :2], plan.centre[:, 2], plan.direction)
         removed = self._remove(one, plan.segment)
-        state = _PartState(heights.copy(), profile, one.heights[0].copy(), float(removed[0]))
+        state = PartState(heights.copy(), profile, one.heights[0].copy(), float(removed[0]))
         self._parts[(job, k_pass, plan.index)] = state
         return state
 
     def _segment(self, st, zmap, tables, samples, plan, omega, theta0, clock, fields, contact, job, shared_part=None):
         """Contact, forces and wear of one toolpath segment (``plan``) of job ``job``;
-        ``shared_part``: the segment on one part that every machine has (its ``_PartState``;
+        ``shared_part``: the segment on one part that every machine has (its ``PartState``;
         default: the profile is scanned from each machine's part)."""
         cfg, geo = self.config, self.geometry
         profile = None if shared_part is None else shared_part.profile_for(st.n)
@@ -1041,105 +707,3 @@ class MachiningSimulator:
             bar.close()
         summaries = {key: np.stack([r[key] for r in rows]) for key in rows[0]}
         return RunResult(summaries, failed, t_fail, kept if record_signals else None, simulated, samples)
-
-
-class MachinePool:
-    """Machines split over several ``MachiningSimulator``s that run their passes in parallel
-    threads (numpy and scipy release the GIL in their array work, so two blocks use two
-    cores). Machine k's numbers do not depend on the split: every per-machine computation of
-    the simulator is independent of the other machines in its call.
-    """
-
-    _SHARED = ("pass_index", "t", "position", "position_base", "programmed_cut", "feed")
-
-    def __init__(self, sims: Sequence[MachiningSimulator]) -> None:
-        self.sims = list(sims)
-        if not self.sims:
-            raise ValueError("sims must hold at least one MachiningSimulator")
-        sizes = [s.n for s in self.sims]
-        self.offsets = np.concatenate([[0], np.cumsum(sizes)])
-        self.n = int(self.offsets[-1])
-
-    def _split(self, rows):
-        """(simulator, local rows, positions in ``rows``) for each simulator touched."""
-        rows = np.asarray(rows, dtype=int)
-        parts = []
-        for j, sim in enumerate(self.sims):
-            inside = np.flatnonzero((rows >= self.offsets[j]) & (rows < self.offsets[j + 1]))
-            if inside.size:
-                parts.append((sim, rows[inside] - self.offsets[j], inside))
-        return parts
-
-    @property
-    def program(self) -> MachiningProgram:
-        return self.sims[0].program
-
-    @property
-    def zmap(self) -> ZMap:
-        return self.sims[0].zmap
-
-    def _gather(self, name: str) -> np.ndarray:
-        return np.concatenate([getattr(s, name) for s in self.sims])
-
-    vb = property(lambda self: self._gather("vb"))
-    vb_max = property(lambda self: self._gather("vb_max"))
-    vb_limit = property(lambda self: self._gather("vb_limit"))
-    cut_time = property(lambda self: self._gather("cut_time"))
-
-    def state_row(self, row: int) -> MachineState:
-        """A copy of global machine ``row``'s state (one row)."""
-        ((sim, local, _),) = self._split([row])
-        return sim.state_row(int(local[0]))
-
-    def reset_machines(self, rows, **per_row) -> None:
-        """``MachiningSimulator.reset_machines`` on global rows; list arguments follow ``rows``."""
-        for sim, local, where in self._split(rows):
-            kwargs = {key: ([value[i] for i in where] if isinstance(value, (list, tuple)) else value)
-                      for key, value in per_row.items()}
-            sim.reset_machines(local, **kwargs)
-
-    def run_pass(self, rngs, rows=None) -> PassResult:
-        """One pass of machines ``rows`` (default all), ``rngs`` one per row, in parallel."""
-        return _merge([res for _, res in self._parallel(rngs, rows, lambda sim, local, g: sim.run_pass(g, rows=local))])
-
-    def run_parts(self, rngs, rows=None) -> list[PartGroup]:
-        """``MachiningSimulator.run_parts`` on global rows, in parallel: one PartGroup per job
-        and block (rows global, in increasing order within a group). A job's machines of
-        different blocks are not merged into one PassResult: that copy of every (N, S) field
-        cost more than the physics of the pass."""
-        blocks = self._parallel(rngs, rows, lambda sim, local, g: sim.run_parts(
-            g, np.arange(sim.n) if local is None else local))
-        offsets = {id(sim): self.offsets[j] for j, sim in enumerate(self.sims)}
-        groups = [PartGroup(g.job, g.rows + offsets[id(sim)], g.result) for sim, part in blocks for g in part]
-        return sorted(groups, key=lambda g: (g.job, int(g.rows[0])))
-
-    def _parallel(self, rngs, rows, call):
-        """[(sim, ``call(sim, local rows or None, rngs)``)] for each simulator touched, in threads."""
-        rows = np.arange(self.n) if rows is None else np.asarray(rows, dtype=int)
-        rngs = list(rngs)
-        jobs = [(sim, None if local.size == sim.n else local, [rngs[i] for i in where])
-                for sim, local, where in self._split(rows)]
-        if len(jobs) == 1:
-            results = [call(*jobs[0])]
-        else:
-            from concurrent.futures import ThreadPoolExecutor
-
-            with ThreadPoolExecutor(max_workers=len(jobs)) as pool:
-                results = list(pool.map(lambda job: call(*job), jobs))
-        return [(job[0], result) for job, result in zip(jobs, results)]
-
-
-def _merge(results: list[PassResult]) -> PassResult:
-    """Stack the per-machine fields of passes of disjoint machine blocks (in order)."""
-    if len(results) == 1:
-        return results[0]
-    values = {}
-    for f in dataclass_fields(PassResult):
-        items = [getattr(r, f.name) for r in results]
-        if f.name in MachinePool._SHARED:
-            values[f.name] = items[0]
-        elif isinstance(items[0], dict):
-            values[f.name] = {key: np.concatenate([item[key] for item in items]) for key in items[0]}
-        else:
-            values[f.name] = np.concatenate(items)
-    return PassResult(**values)
