@@ -150,8 +150,11 @@ def test_whole_life_equals_the_numpy_oracle(scenario, realism):
     from oracle.pipeline import numpy_oracle
 
     feats, vb = _life(scenario, realism, 3, 40)
-    with numpy_oracle():
+    with numpy_oracle() as calls:
         ref_feats, ref_vb = _life(scenario, realism, 3, 40)
+    # the oracle ran, every stage of it (the thesis's beta model has no edge forces)
+    stages = ("spindle", "sensors", "features") + (() if scenario == "thesis" else ("engagement", "forces"))
+    assert all(calls[stage] >= len(vb) - 1 for stage in stages), dict(calls)
     assert feats.shape == ref_feats.shape and len(vb) > 5
     # each feature relative to its largest value over the life (a feature near zero on one
     # pass, e.g. an energy, is compared at the scale it has)

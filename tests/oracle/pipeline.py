@@ -8,6 +8,7 @@ isolates the compiled kernels.
 
 from __future__ import annotations
 
+import collections
 import contextlib
 
 from oracle import contact as oracle_contact
@@ -57,11 +58,26 @@ class _OracleTables:
                                                  cache=old, **flutes)
 
 
+def _counted(calls, name, func):
+    """``func`` that counts its calls in ``calls[name]`` (a plain function: bound as a
+    method where it replaces one)."""
+
+    def counted(*args, **kwargs):
+        calls[name] += 1
+        return func(*args, **kwargs)
+
+    return counted
+
+
 @contextlib.contextmanager
 def numpy_oracle():
-    """Every compiled stage replaced by its numpy oracle while the block runs."""
+    """Every compiled stage replaced by its numpy oracle while the block runs. Yields a
+    ``Counter`` of the oracle stages' calls ("engagement", "forces", "spindle", "sensors",
+    "features"), so that a test can prove the oracle ran: a call moved out of the patched
+    module would leave its stage at zero instead of silently comparing the kernel with itself."""
     tables = _OracleTables()
     drives = {}
+    calls = collections.Counter()
 
     def loop(self, reference, disturbance, mode, x0):
         import numpy as np
@@ -77,14 +93,14 @@ def numpy_oracle():
              (SpindleDrive, "_loop"), (SpindleDrive, "_stepwise"), (SensorModel, "measure"),
              (env_module, "pass_features")]
     originals = [getattr(owner, name) for owner, name in saved]
-    simulator_module.engagement_moments = tables.engagement_moments
-    simulator_module.mechanistic_forces = oracle_cutting.mechanistic_forces
-    SpindleDrive._loop = loop
-    SpindleDrive._stepwise = stepwise
-    SensorModel.measure = oracle_sensors.measure
-    env_module.pass_features = oracle_features.pass_features
+    simulator_module.engagement_moments = _counted(calls, "engagement", tables.engagement_moments)
+    simulator_module.mechanistic_forces = _counted(calls, "forces", oracle_cutting.mechanistic_forces)
+    SpindleDrive._loop = _counted(calls, "spindle", loop)
+    SpindleDrive._stepwise = _counted(calls, "spindle", stepwise)
+    SensorModel.measure = _counted(calls, "sensors", oracle_sensors.measure)
+    env_module.pass_features = _counted(calls, "features", oracle_features.pass_features)
     try:
-        yield
+        yield calls
     finally:
         for (owner, name), value in zip(saved, originals):
             setattr(owner, name, value)
