@@ -37,6 +37,7 @@ import numpy as np
 
 import cnc_gym  # noqa: F401  (registers the envs)
 from cnc_gym.benchmarks._io import machine_info, write_json
+from cnc_gym.benchmarks._oracle import wanted
 
 #: (stage, module file suffixes, function name) whose cumulative time is the stage's.
 STAGES = (
@@ -89,12 +90,13 @@ def main(argv=None) -> dict:
     parser.add_argument("--steps", type=int, default=20)
     parser.add_argument("--no-oracle", action="store_true", help="skip the numpy oracle's runs")
     args = parser.parse_args(argv)
+    run_oracle = wanted(args.no_oracle)
     if args.steps < 1:
         parser.error(f"--steps must be a positive integer, got {args.steps}")
     results = {"machine": machine_info(), "cases": {}}
     for scenario, realism in CASES:
         runs = {"compiled": profile_case(scenario, realism, args.steps)}
-        if not args.no_oracle:
+        if run_oracle:
             from cnc_gym.benchmarks._oracle import numpy_oracle
 
             with numpy_oracle():

@@ -218,7 +218,7 @@ def update(path: Path | None = README, directory: Path = RESULTS_DIR) -> bool:
 
 def main(argv=None) -> int:
     if README is None:
-        raise SystemExit("benchmarks.readme rewrites a source checkout's README.md; this cnc-gym is installed")
+        raise SystemExit("cnc_gym.benchmarks.readme rewrites a source checkout's README.md; this cnc-gym is installed")
     if not update():
         raise SystemExit(f"README.md has no {MARKERS[0]!r} marker")
     print(f"updated {README}")

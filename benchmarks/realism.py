@@ -76,7 +76,7 @@ def main(argv=None) -> int:
     parser.add_argument("--tools", type=int, default=16)
     parser.add_argument("--steps", type=int, default=40)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", default=str(RESULTS_DIR), help="folder of realism.json (default benchmarks/results)")
+    parser.add_argument("--out", default=str(RESULTS_DIR), help=f"folder of realism.json (default {RESULTS_DIR})")
     args = parser.parse_args(argv)
     started = time.perf_counter()
     cost = {}

@@ -55,13 +55,17 @@ from pathlib import Path
 import numpy as np
 
 from cnc_gym.benchmarks._io import CHECKOUT, FIGURES_DIR, RESULTS_DIR, machine_info, shown, write_json
-from cnc_gym.benchmarks.rl_models import MODELS, RunSpec
+from cnc_gym.benchmarks.rl_models import MODELS as SHIPPED_MODELS
+from cnc_gym.benchmarks.rl_models import RunSpec
 from cnc_gym._atomic import atomic_write
 
 CURVES = RESULTS_DIR / "rl_curves"
 RESULTS = "rl_training.json"
 FIGURE = FIGURES_DIR / "rl_learning_curves.png"
 CHECKPOINTS = (CHECKOUT or Path(".")) / ".rl_checkpoints"
+#: Where the trained models go: in a checkout the shipped folder the benchmark loads
+#: (benchmarks/models/); installed, the results folder (the wheel's models stay as shipped).
+MODELS = SHIPPED_MODELS if CHECKOUT else RESULTS_DIR / "models"
 
 REALISM = "shop"
 #: Fresh training lives per scenario (the shop track's training scenarios).

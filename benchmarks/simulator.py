@@ -22,6 +22,7 @@ import pstats
 import time
 
 from cnc_gym.benchmarks._io import machine_info, write_json
+from cnc_gym.benchmarks._oracle import wanted
 from cnc_gym.figures import physical_machine_run
 
 TARGET = 5000.0
@@ -72,6 +73,7 @@ def main(argv=None) -> dict:
     parser.add_argument("--machines", type=int, default=8, help="batch size of the batched run")
     parser.add_argument("--no-oracle", action="store_true", help="skip the numpy oracle's run")
     args = parser.parse_args(argv)
+    run_oracle = wanted(args.no_oracle)
     from cnc_gym._jit import compile_times
 
     start = time.perf_counter()
@@ -83,7 +85,7 @@ def main(argv=None) -> dict:
     wall_n, simulated_n, _ = _timed(args.machines)
     rtf_batch = args.machines * simulated_n / wall_n
     oracle = None
-    if not args.no_oracle:
+    if run_oracle:
         from cnc_gym.benchmarks._oracle import numpy_oracle
 
         with numpy_oracle():

@@ -26,6 +26,7 @@ import numpy as np
 
 import cnc_gym  # noqa: F401
 from cnc_gym.benchmarks._io import machine_info, write_json
+from cnc_gym.benchmarks._oracle import wanted
 
 
 class StepTimer(gym.Wrapper):
@@ -111,11 +112,12 @@ def main(argv=None) -> dict:
     parser.add_argument("--ppo-steps", type=int, default=2048)
     parser.add_argument("--no-oracle", action="store_true", help="skip the numpy oracle's runs")
     args = parser.parse_args(argv)
+    run_oracle = wanted(args.no_oracle)
     sizes = [int(v) for v in args.envs.split(",")]
     if not sizes or min(sizes) < 1:
         parser.error(f"--envs must be positive integers, got {args.envs!r}")
     oracle = None
-    if not args.no_oracle:
+    if run_oracle:
         from cnc_gym.benchmarks._oracle import numpy_oracle
 
         oracle = numpy_oracle

@@ -134,7 +134,9 @@ def load_nasa_labels(directory: Path | str | None = None) -> NasaLabels:
     folder = nasa_data_dir() if directory is None else Path(directory)
     path = folder / NASA_LABELS_FILE
     if not path.is_file():
-        raise FileNotFoundError(f"NASA milling labels not found: searched {path} (set {DATA_ENV_VAR})")
+        raise FileNotFoundError(f"NASA milling labels not found: searched {path}; set {DATA_ENV_VAR} to the folder "
+                                f"that holds nasa_milling/{NASA_LABELS_FILE} (the data ships with a source checkout's "
+                                f"../shared/data, not with the wheel)")
     table = np.genfromtxt(path, delimiter=",", names=True, dtype=float, missing_values="", filling_values=np.nan)
     missing = [c for c in _COLUMNS if c not in table.dtype.names]
     if missing:
