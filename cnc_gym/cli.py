@@ -8,9 +8,17 @@
 
 from __future__ import annotations
 
+import importlib
 import sys
 
-COMMANDS = ("benchmark", "dataset", "demo", "plot")
+#: command -> (module, function) run with the remaining arguments (imported on use: the
+#: benchmark pulls in the agents' extras, which the other commands do not need).
+COMMANDS = {
+    "benchmark": ("cnc_gym.benchmarks.soh", "main"),
+    "dataset": ("cnc_gym.datasets.release", "main"),
+    "demo": ("cnc_gym.demo", "main"),
+    "plot": ("cnc_gym.figures", "plot_main"),
+}
 
 
 def main(argv=None) -> int:
@@ -19,28 +27,12 @@ def main(argv=None) -> int:
         print(__doc__)
         return 0
     command, rest = argv[0], argv[1:]
-    if command == "benchmark":
-        from cnc_gym.benchmarks.soh import main as benchmark
-
-        benchmark(rest)
-        return 0
-    if command == "dataset":
-        from cnc_gym.datasets.release import main as dataset
-
-        dataset(rest)
-        return 0
-    if command == "plot":
-        from cnc_gym.figures import plot_main
-
-        plot_main(rest)
-        return 0
-    if command == "demo":
-        from cnc_gym.demo import main as demo
-
-        demo(rest)
-        return 0
-    print(f"cnc-gym: unknown command {command!r}; choose one of {list(COMMANDS)}", file=sys.stderr)
-    return 2
+    if command not in COMMANDS:
+        print(f"cnc-gym: unknown command {command!r}; choose one of {list(COMMANDS)}", file=sys.stderr)
+        return 2
+    module, function = COMMANDS[command]
+    getattr(importlib.import_module(module), function)(rest)
+    return 0
 
 
 if __name__ == "__main__":

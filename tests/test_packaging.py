@@ -147,3 +147,14 @@ def test_old_top_level_names_say_the_new_one(old, new, monkeypatch):
     with pytest.raises(ImportError, match=rf"'{old}' is installed as '{new}' since cnc-gym 0.3: .*python -m {new}\.X"):
         importlib.import_module(f"{old}.baselines" if old == "agents" else f"{old}.soh")
     assert importlib.import_module(new).__file__ == str(ROOT / old / "__init__.py")
+
+
+def test_the_command_runs_as_python_m_cnc_gym_and_names_unknown_commands(capsys):
+    from cnc_gym import cli
+
+    done = subprocess.run([sys.executable, "-m", "cnc_gym", "--help"], capture_output=True, text=True, cwd=ROOT.parent)
+    assert done.returncode == 0 and "cnc-gym benchmark" in done.stdout
+    assert cli.main(["nope"]) == 2
+    assert "unknown command 'nope'; choose one of ['benchmark', 'dataset', 'demo', 'plot']" in capsys.readouterr().err
+    for module, function in cli.COMMANDS.values():  # every command's entry point exists
+        assert callable(getattr(importlib.import_module(module), function))
