@@ -68,6 +68,7 @@ vectorization_mode="vector_entry_point")``)
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, replace
 from functools import lru_cache
 
@@ -247,7 +248,8 @@ class _Episodes:
         if sample_rate is not None:
             self.scenario = replace(self.scenario, sample_rate=finite_scalar("sample_rate", sample_rate, positive=True))
         self.wear_scale = finite_scalar("wear_scale", wear_scale, positive=True)
-        self.workers = min(positive_int("workers", workers), n)
+        # default: one block per core (the kernels release the GIL, so blocks run in parallel)
+        self.workers = min(default_workers() if workers is None else positive_int("workers", workers), n)
         self.sim: MachinePool | None = None
         self.params: list[EpisodeParams | None] = [None] * n
         self.jobs = self.scenario.job_scenarios()  # one scenario per job of the mix (or the scenario)
@@ -390,6 +392,15 @@ class _MachineRow:
 
     def __getattr__(self, name: str):
         return getattr(self.__dict__["_whole"], name)
+
+
+def default_workers() -> int:
+    """The vector envs' default thread blocks: the cores this process may use
+    (``os.sched_getaffinity``; ``os.cpu_count()`` where that is not available)."""
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except AttributeError:  # not on every platform
+        return os.cpu_count() or 1
 
 
 def estimation_reward(soh_estimate: float, soh_true: float) -> float:
@@ -776,7 +787,7 @@ class _NativeVectorEnv(VectorEnv):
     def __init__(self, num_envs: int = 8, scenario: str = DEFAULT_SCENARIO, obs_mode: str = "features",
                  noise: float = 1.0, randomize: bool = True, record_signals: bool = False,
                  window: int = DEFAULT_WINDOW, pass_budget: int | None = None, wear_scale: float = 1.0,
-                 workers: int = 2, sample_rate: float | None = None, max_episode_steps: int | None = None,
+                 workers: int | None = None, sample_rate: float | None = None, max_episode_steps: int | None = None,
                  realism=DEFAULT_REALISM, channels=DEFAULT_CHANNELS,
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, render_mode: str | None = None,
                  program=None, stock=None, **kwargs) -> None:
@@ -928,7 +939,8 @@ class CNCMillingVectorEnv(_NativeVectorEnv):
     Those of :class:`CNCMillingEnv` (but ``scenarios``), and
 
     - ``num_envs``: the number of sub-envs.
-    - ``workers``: blocks of machines run in parallel threads (default 2).
+    - ``workers``: blocks of machines run in parallel threads (default ``default_workers()``:
+      the cores this process may use, at most ``num_envs``).
     - ``max_episode_steps``: the registry's episode limit (``gym.make_vec`` passes it): a cap
       on the pass budget.
     - ``autoreset_mode``: gymnasium's ``AutoresetMode`` (or its string value).

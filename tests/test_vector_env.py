@@ -207,3 +207,25 @@ def test_max_episode_steps_caps_the_shift_like_time_limit():
         assert_same(expected, got)
     assert got[0].shape == (2,) + native.single_observation_space.shape and not got[3].any()  # the autoreset
     assert expected[4]["tools_used"].tolist() == [1, 1]
+
+
+def test_default_workers_are_the_cores_and_do_not_change_the_numbers(monkeypatch):
+    """By default the native vector env runs one thread block per core it may use (at most
+    one per sub-env); a machine's numbers do not depend on the blocks."""
+    import os
+
+    from cnc_gym import env as env_module
+
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2}, raising=False)
+    assert env_module.default_workers() == 3
+    three = CNCMillingVectorEnv(num_envs=5, **ESTIMATION)
+    assert CNCMillingVectorEnv(num_envs=2, **ESTIMATION)._core.workers == 2  # at most one block per sub-env
+    one = CNCMillingVectorEnv(num_envs=5, workers=1, **ESTIMATION)
+    assert_same(three.reset(seed=4), one.reset(seed=4))
+    assert three._core.workers == 3 and [s.n for s in three._core.sim.sims] == [2, 1, 2]  # the machines' blocks
+    assert [s.n for s in one._core.sim.sims] == [5]
+    act = np.linspace(-1, 1, 5, dtype=np.float32)[:, None]
+    for step in range(3):
+        assert_same(three.step(act), one.step(act), f"step {step}")
+    with pytest.raises(ValueError, match="workers"):
+        CNCMillingVectorEnv(num_envs=2, workers=0, **ESTIMATION)
