@@ -74,4 +74,10 @@ def segment_plans(samples, toolpath, flutes: int, omega: float, resolution: floa
         seg = toolpath.segments[seg_index]
         plans.append(SegmentPlan(int(seg_index), seg, seg.kind == CUT, cols, position.astype(np.int64),
                                  counts, mid, f_z, pos[mid], vel[mid]))
+    # the segments tile the pass, in order: every sample's depth, VB and clock are written
+    # segment by segment (the simulator allocates them uninitialised)
+    stops = [0] + [p.cols.stop for p in plans]
+    if [p.cols.start for p in plans] != stops[:-1] or stops[-1] != samples.t.size:
+        raise RuntimeError(f"the segments' samples {[(p.cols.start, p.cols.stop) for p in plans]} do not tile the "
+                           f"pass's {samples.t.size} samples")
     return plans

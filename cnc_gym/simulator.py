@@ -389,18 +389,25 @@ class MachiningSimulator:
         # the shared tables; the machines' own usage counters (dicts, updated in place)
         tables = MomentTables(n, shared=self._tables, usage=list(st.usage))
         omega = program.spindle_speed
-        fields = {name: np.zeros((n, s_total)) for name in ("load", "tangential", "normal", "fx", "fy", "depth", "vb", "clock")}
+        # the loads are written on cutting samples only; depth, VB and the wear clock (and
+        # contact) on every sample, segment by segment
+        fields = {name: np.zeros((n, s_total)) for name in ("load", "tangential", "normal", "fx", "fy")}
+        fields.update({name: np.empty((n, s_total)) for name in ("depth", "vb", "clock")})
         contact = np.zeros((n, s_total), dtype=bool)
         removed = np.zeros(n)
         clock = np.array([law.clock(v) for law, v in zip(st.wear_laws, st.vb)])
         theta0 = st.theta.copy()
+        # the pass's edge coefficients and flute terms (the blank, the tool, its chips: fixed
+        # within a pass)
+        edges = self._edges(st) if cfg.load_model == "physical" else None
         for plan in self._plans(job, k_pass, samples, toolpath, zmap.resolution):
             cached = self._parts.get((job, k_pass, plan.index)) if plan.cut else None
             if cached is not None and not (st.heights == cached.before).all():
                 cached = None  # the parts on the machines are not the part this was cached for
             if plan.cut and cached is None and (st.heights == st.heights[:1]).all():
                 cached = self._part_state(job, k_pass, plan, st.heights[0])  # one part for every machine
-            clock = self._segment(st, zmap, tables, samples, plan, omega, theta0, clock, fields, contact, job, cached)
+            clock = self._segment(st, zmap, tables, samples, plan, omega, theta0, clock, fields, contact, job, cached,
+                                  edges)
             if plan.cut:
                 if cached is None:
                     removed += self._remove(zmap, plan.segment)
@@ -482,7 +489,8 @@ class MachiningSimulator:
         self._parts[(job, k_pass, plan.index)] = state
         return state
 
-    def _segment(self, st, zmap, tables, samples, plan, omega, theta0, clock, fields, contact, job, shared_part=None):
+    def _segment(self, st, zmap, tables, samples, plan, omega, theta0, clock, fields, contact, job, shared_part=None,
+                 edges=None):
         """Contact, forces and wear of one toolpath segment (``plan``) of job ``job``;
         ``shared_part``: the segment on one part that every machine has (its ``PartState``;
         default: the profile is scanned from each machine's part)."""
@@ -518,8 +526,7 @@ class MachiningSimulator:
             return clock
         theta = theta0[:, None] + omega * samples.t[cols][None, :]
         if cfg.load_model == "physical":
-            flutes = self._flute_terms(st)
-            coefficients = self._coefficients_of(st).table(n)
+            flutes, coefficients = self._edges(st) if edges is None else edges
             # machines in chunks: the (moments, terms, forces) temporaries of a chunk stay small
             # enough for the allocator to reuse them (fresh pages of a whole batch's arrays cost
             # ~10x the kernels' work in page faults)
@@ -592,6 +599,10 @@ class MachiningSimulator:
         for name, factor in factors.items():
             object.__setattr__(stacked, name, getattr(stacked, name) * factor)
         return stacked
+
+    def _edges(self, st: MachineState) -> tuple[dict, np.ndarray]:
+        """(flute terms, coefficient table (N, 7)) of the machines' tools on their blanks."""
+        return self._flute_terms(st), self._coefficients_of(st).table(st.n)
 
     def _flute_terms(self, st: MachineState) -> dict:
         """Per-flute chip-load change (runout, ``contact.runout_chip_load``) and extra wear

@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import expm
 
-from cnc_gym._jit import kernel
+from cnc_gym._jit import inner, kernel
 from cnc_gym._validation import finite_scalar, integer, lookup, real_array, text
 
 #: Speed below -tolerance x max(omega_ref, 1 rad/s) counts as a reversal (round-off is not one).
@@ -426,33 +426,47 @@ def _closed_loop(a, b, c, d, kt, reference, disturbance, mode, x0, speed, curren
     depend on its own row only (the GIL is released: a machine pool's threads run their
     blocks on separate cores)."""
     n_mach, n_samp = mode.shape
+    # the state in registers and every sum written out in the order of the textbook loop
+    # (v = D u, then v += C_j x_j for j = 0..4): the same numbers, ~25 % faster than indexing
+    # a state array (the recursion is latency-bound)
     for k in range(n_mach):
-        x = x0[k].copy()
-        xn = np.empty(5)
-        y = np.empty(5)
+        x0_, x1, x2, x3, x4 = x0[k, 0], x0[k, 1], x0[k, 2], x0[k, 3], x0[k, 4]
         for t in range(n_samp):
             m = 1 if mode[k, t] else 0
             u0 = reference[k, t]
             u1 = disturbance[k, t]
-            for o in (0, 1, 2, 4):
-                v = d[m, o, 0] * u0 + d[m, o, 1] * u1
-                for j in range(5):
-                    v += c[m, o, j] * x[j]
-                y[o] = v
-            speed[k, t] = y[0]
-            current[k, t] = y[1]
-            voltage[k, t] = y[2]
-            torque[k, t] = kt * y[1]
-            t_ref[k, t] = y[4]
-            for i in range(5):
-                v = b[m, i, 0] * u0 + b[m, i, 1] * u1
-                for j in range(5):
-                    v += a[m, i, j] * x[j]
-                xn[i] = v
-            for i in range(5):
-                x[i] = xn[i]
-        for i in range(5):
-            final[k, i] = x[i]
+            am, bm, cm, dm = a[m], b[m], c[m], d[m]
+            y0 = _row(cm, dm, 0, u0, u1, x0_, x1, x2, x3, x4)
+            y1 = _row(cm, dm, 1, u0, u1, x0_, x1, x2, x3, x4)
+            y2 = _row(cm, dm, 2, u0, u1, x0_, x1, x2, x3, x4)
+            y4 = _row(cm, dm, 4, u0, u1, x0_, x1, x2, x3, x4)
+            speed[k, t] = y0
+            current[k, t] = y1
+            voltage[k, t] = y2
+            torque[k, t] = kt * y1
+            t_ref[k, t] = y4
+            x0_, x1, x2, x3, x4 = (_row(am, bm, 0, u0, u1, x0_, x1, x2, x3, x4),
+                                   _row(am, bm, 1, u0, u1, x0_, x1, x2, x3, x4),
+                                   _row(am, bm, 2, u0, u1, x0_, x1, x2, x3, x4),
+                                   _row(am, bm, 3, u0, u1, x0_, x1, x2, x3, x4),
+                                   _row(am, bm, 4, u0, u1, x0_, x1, x2, x3, x4))
+        final[k, 0] = x0_
+        final[k, 1] = x1
+        final[k, 2] = x2
+        final[k, 3] = x3
+        final[k, 4] = x4
+
+
+@inner
+def _row(m, u_gain, i, u0, u1, x0, x1, x2, x3, x4):  # pragma: no cover - compiled
+    """Row i of M x + G u: (G_i0 u0 + G_i1 u1) + M_i0 x0 + ... + M_i4 x4, summed in that order."""
+    v = u_gain[i, 0] * u0 + u_gain[i, 1] * u1
+    v += m[i, 0] * x0
+    v += m[i, 1] * x1
+    v += m[i, 2] * x2
+    v += m[i, 3] * x3
+    v += m[i, 4] * x4
+    return v
 
 
 @kernel

@@ -266,3 +266,24 @@ def test_a_batch_uses_the_part_cache_and_equals_its_machines_alone():
         for k, one in enumerate(singles):
             np.testing.assert_array_equal(res.torque[k], one.torque[0])
             np.testing.assert_array_equal(res.vb[k], one.vb[0])
+
+
+def test_segment_plans_tile_the_pass_or_refuse():
+    """The simulator allocates depth, VB and the wear clock uninitialised and writes them
+    segment by segment: a plan whose segments do not tile the pass is refused."""
+    from types import SimpleNamespace
+
+    from cnc_gym.pass_plan import segment_plans
+    from cnc_gym.trajectory import CUT
+
+    seg = SimpleNamespace(kind=CUT)
+    toolpath = SimpleNamespace(segments=[seg, seg])
+    pos = np.column_stack([np.linspace(0, 4e-3, 6), np.zeros(6), np.zeros(6)])
+    vel = np.tile([0.01, 0.0, 0.0], (6, 1))
+    whole = SimpleNamespace(t=np.arange(6) * 2e-4, segment=np.array([0, 0, 0, 1, 1, 1]), position=pos, velocity=vel)
+    plans = segment_plans(whole, toolpath, flutes=4, omega=200.0, resolution=1e-3)
+    assert [(p.cols.start, p.cols.stop) for p in plans] == [(0, 3), (3, 6)]
+    np.testing.assert_allclose(plans[0].feed_per_tooth, 0.01 * 2 * np.pi / (4 * 200.0))  # f_z = v 2 pi / (F omega)
+    short = SimpleNamespace(t=np.arange(7) * 2e-4, segment=whole.segment, position=pos, velocity=vel)
+    with pytest.raises(RuntimeError, match=r"do not tile the pass's 7 samples"):
+        segment_plans(short, toolpath, flutes=4, omega=200.0, resolution=1e-3)
