@@ -398,9 +398,7 @@ class ToolTruth:
         ``info["scenario"]`` over the life) and the context's published k_t drift."""
         gain = draws["sensor_gain"]
         torque_gain = 1.0 if gain is None or np.size(gain) == 0 else float(np.ravel(gain)[0])
-        tool = ToolDraws(runout=(float(draws["runout_offset"]), float(draws["runout_phase"])),
-                         edge_factors=tuple(float(v) for v in draws["edge_factors"]),
-                         wear_shape=tuple(float(v) for v in draws["wear_shape"]))
+        tool = ToolDraws.from_info(draws)
         thermal = context.realism.thermal
         return cls(float(draws["rate_multiplier"]), float(draws["initial_vb"]), tool, torque_gain,
                    thermal.kt_per_kelvin if thermal.enabled else 0.0,

@@ -28,13 +28,15 @@ from cnc_gym._atomic import atomic_write
 from cnc_gym._validation import positive_int
 from cnc_gym.env import DEFAULT_COSTS, CNCMillingVectorEnv, MaintenanceCosts, estimation_reward
 from cnc_gym.materials import get_tool
+from cnc_gym.realism import pass_draw_names, tool_draw_names
 from cnc_gym.scenarios import get_scenario
 
 
-#: The tool-level draws of ``info["scenario"]`` a ToolLife keeps, and the per-pass ones.
-TOOL_DRAWS = ("rate_multiplier", "strength_factor", "initial_vb", "noise_scale", "runout_offset", "runout_phase",
-              "edge_factors", "wear_shape", "thermal_rise", "thermal_tau", "sensor_gain", "sensor_offset")
-PASS_DRAWS = ("part_strength", "batch_strength", "spindle_rise", "chips", "job")
+#: The tool-level draws of ``info["scenario"]`` a ToolLife keeps, and the per-pass ones (the
+#: built-in effects'; a life records every registered effect's: ``realism.tool_draw_names``,
+#: ``realism.pass_draw_names``).
+TOOL_DRAWS = tool_draw_names()
+PASS_DRAWS = pass_draw_names()
 #: Headroom of a replay env's bounds over its recorded observations (share of their magnitude).
 REPLAY_BOUND_MARGIN = 0.1
 
@@ -171,8 +173,9 @@ def _tool_life(scenario: str, steps: list) -> ToolLife:
     soh = np.array([i["soh"] for _, i in steps])
     limit = get_tool(get_scenario(scenario).tool).vb_limit
     first = steps[0][1]["scenario"]
-    draws = {name: first[name] for name in TOOL_DRAWS}
-    draws.update({name: np.array([i["scenario"][name] for _, i in steps[1:]], dtype=float) for name in PASS_DRAWS})
+    draws = {name: first[name] for name in tool_draw_names() if name in first}
+    draws.update({name: np.array([i["scenario"][name] for _, i in steps[1:]], dtype=float) for name in pass_draw_names()
+                  if name in first})
     return ToolLife(scenario, obs, vb, soh, float(limit), float(first["rate_multiplier"]), draws)
 
 

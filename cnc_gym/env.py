@@ -81,10 +81,10 @@ from gymnasium.vector.utils import batch_space
 from cnc_gym._validation import finite_scalar, flag, positive_int
 from cnc_gym.features import PATH_IDS, FeatureLayout, conditions_vector, layout, pass_features
 from cnc_gym.materials import MATERIALS, get_tool
-from cnc_gym.realism import DEFAULT_REALISM, EdgeHazard, ToolDraws, get_realism
+from cnc_gym.realism import DEFAULT_REALISM, EdgeHazard, Realism, ToolDraws, get_realism
 from cnc_gym.scenarios import (DEFAULT_SCENARIO, EpisodeParams, build_simulator, draw_episode, episode, gcode_scenario,
                                get_scenario, reset_tools)
-from cnc_gym.sensors import CHANNELS, DEFAULT_CHANNELS, check_channels
+from cnc_gym.sensors import DEFAULT_CHANNELS, check_channels
 from cnc_gym.pool import MachinePool
 from cnc_gym.program import check_pass_size
 from cnc_gym.results import PassResult
@@ -127,18 +127,21 @@ def _worst_case_pass(sc, realism, channels, noise, wear_scale):
     the per-channel allowance of its sensor chain (offsets, walk, noise, outliers)."""
     r = sc.randomization
     strength = (1 + r.strength_spread)
-    if realism.material.enabled:
-        strength *= realism.material.batch_range[1] * (1 + realism.material.part_spread)
-    edge = 1 + realism.edge_spread.clip * realism.edge_spread.std if realism.edge_spread.enabled else 1.0
-    tool = ToolDraws(runout=(realism.runout.offset_range[1], 0.0) if realism.runout.enabled else (0.0, 0.0),
-                     edge_factors=(edge,) * 4)
+    draws = {}
+    on = [(effect, spec) for effect, spec in realism.active() if spec.enabled]
+    for effect, spec in on:  # each effect's corner: the worst tool and blank it makes
+        strength *= effect.bound_strength(spec)
+        draws.update(effect.bound_draws(spec))
+    tool = ToolDraws(**draws)
     vb_limit = get_tool(sc.tool).vb_limit
     fastest = (1 + r.wear_rate_spread) * wear_scale
     ep = episode(sc, rate_multiplier=fastest, strength=strength, initial_vb=vb_limit, noise=0.0, tool=tool,
                  channels=channels)
-    sim = build_simulator(sc, [ep], channels=channels)
-    if realism.chipping.enabled:
-        sim.state.flute_wear[0, 0] = 2 * realism.chipping.jump_range[1]
+    # the built-in effects' corners are their draws and states; a plug-in effect also runs
+    # its contributions to the pass
+    sim = build_simulator(sc, [ep], channels=channels, realism=replace(Realism.off(), extra=realism.extra))
+    for effect, spec in on:
+        effect.bound_state(spec, sim.state)
     sim.state.vb[:] = 0.0
     sim.state.rate_multiplier[:] = NO_WEAR
     sharp = sim.run_pass([np.random.default_rng(0)])  # a new tool: the level the energies start from
@@ -161,9 +164,10 @@ def _worst_case_pass(sc, realism, channels, noise, wear_scale):
     allowance = {}
     for c, name in enumerate(channels):
         sigma = np.hypot(chain.noise_std[c], chain.quantization[c] / np.sqrt(12.0))  # noise and rounding
-        drifts = realism.sensors.enabled and chain.walk_std[c] > 0  # a channel that drifts has an offset too
-        offset = realism.sensors.offset_noise * CHANNELS[name].noise_std if drifts else 0.0
-        gain = 1 + BOUND_SIGMAS * realism.sensors.gain_std if drifts else 1.0
+        gain, offset = 1.0, 0.0  # the effects' per-tool calibration errors of the channel (e.g. sensor drift)
+        for effect, spec in on:
+            g, o = effect.sensor_bound(spec, name, chain.walk_std[c] > 0, BOUND_SIGMAS)
+            gain, offset = gain * g, offset + o
         extra = BOUND_SIGMAS * (offset + chain.walk_std[c] * np.sqrt(duration)) + chain.outlier_size[c]
         allowance[name] = (gain, extra + BOUND_SIGMAS * sigma + chain.quantization[c], sigma)
     cut_samples = max(int(res.contact[0].sum()), 1)
@@ -337,9 +341,10 @@ class _Episodes:
     def part_info(self, row: int) -> dict:
         """The per-part and per-pass draws of machine ``row`` now (truth, for ``info``)."""
         st = self.sim.state_row(row)
-        return {"part_strength": float(st.strength[0]), "batch_strength": float(st.batch_strength[0]),
-                "spindle_rise": float(st.thermal[0, 2]), "chips": int(st.chips[0]),
-                "flute_wear": st.flute_wear[0].tolist(), "sensor_walk": st.sensor_walk[0].tolist()}
+        out = {}
+        for effect, _ in self.realism.active():
+            out.update(effect.pass_info(st))
+        return {**out, "flute_wear": st.flute_wear[0].tolist(), "sensor_walk": st.sensor_walk[0].tolist()}
 
     def advance(self, rngs, rows=None) -> dict:
         """One part for all machines, or for ``rows`` (``rngs`` indexed by machine): the

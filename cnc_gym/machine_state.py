@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from dataclasses import fields as dataclass_fields
 
 import numpy as np
@@ -31,8 +31,9 @@ class MachineState:
     Every field is an array whose leading axis is the machine (N, ...): numbers as float
     arrays, per-machine objects (tool, material, wear law, sensor chain, the moment-table
     usage counters) as (N,) object arrays. ``take(rows)`` and ``put(rows, part)`` work on all
-    fields alike, so a new per-machine quantity is one new field here -- nothing else has to
-    know its name (the vector env's autoreset and the machine pool run subsets of rows).
+    fields alike, so a new per-machine quantity is one new field here, or, for a shop-floor
+    effect, an entry its module declares (``effects``) -- nothing else has to know its name
+    (the vector env's autoreset and the machine pool run subsets of rows).
     """
 
     vb: np.ndarray  # (N,) flank wear VB [m]
@@ -49,17 +50,18 @@ class MachineState:
     wear_laws: np.ndarray  # (N,) WearLaw
     sensors: np.ndarray  # (N,) SensorModel
     usage: np.ndarray  # (N,) int arrays: samples each profile served, by profile id (contact.MomentTables)
-    # shop-floor nuisances (cnc_gym.realism); neutral values when an effect is off
-    runout: np.ndarray  # (N, 2) radial runout offset e [m] and phase lambda [rad]
-    edge_factors: np.ndarray  # (N, 4) tool's factors on K_tc, K_rc, K_te, K_re
-    strength: np.ndarray  # (N,) strength factor of the part on the machine
-    batch_strength: np.ndarray  # (N,) strength factor of the current batch of blanks
-    batch_left: np.ndarray  # (N,) blanks left in the current batch
-    thermal: np.ndarray  # (N, 3) spindle: steady rise [K], time constant [s], rise now [K]
-    flute_wear: np.ndarray  # (N, F) extra flank wear of each flute from chipping [m]
-    chips: np.ndarray  # (N,) chipping events of the tool
+    flute_wear: np.ndarray  # (N, F) extra flank wear of each flute (e.g. chipping) [m]
     sensor_walk: np.ndarray  # (N, C) random-walk offsets of the sensor channels
     job: np.ndarray  # (N,) the job (program of the simulator's job mix) of the machine's next part
+    #: The effects' own per-machine state (``cnc_gym.effects``: name -> (N, ...) array, each
+    #: effect's ``Effect.state``); read as attributes too (``state.thermal``).
+    effects: dict = field(default_factory=dict)
+
+    def __getattr__(self, name: str):
+        effects = self.__dict__.get("effects")
+        if effects is not None and name in effects:
+            return effects[name]
+        raise AttributeError(f"MachineState has no field or effect state {name!r}")
 
     @property
     def vb_max(self) -> np.ndarray:
@@ -73,7 +75,9 @@ class MachineState:
     def take(self, rows) -> "MachineState":
         """A copy of machines ``rows`` (object fields: the same objects)."""
         rows = np.asarray(rows, dtype=int)
-        return MachineState(**{f.name: getattr(self, f.name)[rows].copy() for f in dataclass_fields(self)})
+        return MachineState(**{f.name: getattr(self, f.name)[rows].copy() for f in dataclass_fields(self)
+                               if f.name != "effects"},
+                            effects={name: value[rows].copy() for name, value in self.effects.items()})
 
     def put(self, rows, part: "MachineState") -> None:
         """Write ``part`` (as many machines as ``rows``) back into machines ``rows``."""
@@ -81,4 +85,7 @@ class MachineState:
         if part.n != rows.size:
             raise ValueError(f"part holds {part.n} machines, rows {rows.size}")
         for f in dataclass_fields(self):
-            getattr(self, f.name)[rows] = getattr(part, f.name)
+            if f.name != "effects":
+                getattr(self, f.name)[rows] = getattr(part, f.name)
+        for name, value in self.effects.items():
+            value[rows] = part.effects[name]

@@ -352,9 +352,7 @@ def episode(scenario: Scenario, *, rate_multiplier: float = 1.0, strength: float
     material = base if strength == 1.0 else replace(base, kc11=base.kc11 * strength, flank_stress=base.flank_stress * strength)
     chain = SensorModel.for_channels(channels, noise_scale=noise * noise_scale,
                                      **sensor_chain_kwargs(realism, tool, tuple(channels)))
-    law = scenario.wear_law()
-    if tool.wear_shape != (1.0, 1.0):
-        law = law.with_shape(*tool.wear_shape)
+    law = tool.wear_law(scenario.wear_law())  # its shape drawn per tool (effects.wear_shape)
     return EpisodeParams(rate_multiplier, material, initial_vb, chain, strength, noise_scale, law, tool)
 
 

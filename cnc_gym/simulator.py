@@ -35,7 +35,7 @@ import numpy as np
 
 from cnc_gym._validation import finite_scalar, positive_int
 from cnc_gym.contact import (EngagementProfile, MomentTables, ZMap, cut_arc, cut_line, edge_cloud, engagement_moments,
-                             engagement_profile, runout_chip_load)
+                             engagement_profile)
 from cnc_gym.cutting import EdgeCoefficients, mechanistic_forces, physical_beta, thesis_beta
 from cnc_gym.machine_state import MachineState, as_list, objects
 from cnc_gym.machines import MACHINES, FeedDrive, Machine, get_machine  # noqa: F401 (re-exported)
@@ -167,6 +167,8 @@ class MachiningSimulator:
         self.realism = Realism.off() if realism is None else realism
         if not isinstance(self.realism, Realism):
             raise ValueError(f"realism must be a Realism, got {realism!r}")
+        #: (effect, parameters) of the realism's effects (cnc_gym.effects), on or off
+        self._effects = self.realism.active()
         zeros = np.zeros(n)
         flutes, n_channels = self.geometry.flutes, len(config.channels)
         self.state = MachineState(
@@ -174,10 +176,9 @@ class MachiningSimulator:
             time=zeros.copy(), cut_time=zeros.copy(), theta=zeros.copy(), spindle_state=np.zeros((n, 5)),
             heights=np.repeat(self.stock.heights, n, axis=0), tools=objects(tools), materials=objects(materials),
             wear_laws=objects(wear_laws), sensors=objects(sensors), usage=objects([np.zeros(0, np.int64) for _ in range(n)]),
-            runout=np.zeros((n, 2)), edge_factors=np.ones((n, 4)), strength=np.ones(n), batch_strength=np.ones(n),
-            batch_left=np.zeros(n, dtype=np.int64), thermal=np.tile([0.0, 1.0, 0.0], (n, 1)),
-            flute_wear=np.zeros((n, flutes)), chips=np.zeros(n, dtype=np.int64), sensor_walk=np.zeros((n, n_channels)),
-            job=self._jobs_of("jobs", jobs, n),
+            flute_wear=np.zeros((n, flutes)), sensor_walk=np.zeros((n, n_channels)), job=self._jobs_of("jobs", jobs, n),
+            effects={name: value for effect, _ in self._effects for name, value in
+                     effect.state(n, flutes, config.channels).items()},
         )
         self._set_draws(np.arange(n), tool_draws)
         self._tables = MomentTables(1)  # moment tables of recurring profiles, shared by all machines (contact)
@@ -263,15 +264,10 @@ class MachiningSimulator:
         new batch of blanks at the next part, zero sensor walk."""
         st = self.state
         draws = [ToolDraws()] * len(rows) if tool_draws is None else as_list("tool_draws", tool_draws, len(rows), ToolDraws)
-        st.runout[rows] = [d.runout for d in draws]
-        st.edge_factors[rows] = [d.edge_factors for d in draws]
-        st.thermal[rows] = [(d.thermal_rise, d.thermal_tau, 0.0) for d in draws]
-        st.strength[rows] = 1.0
-        st.batch_strength[rows] = 1.0
-        st.batch_left[rows] = 0
         st.flute_wear[rows] = 0.0
-        st.chips[rows] = 0
         st.sensor_walk[rows] = 0.0
+        for effect, _ in self._effects:
+            effect.new_tools(st, rows, [d.of(effect) for d in draws])
 
     def reset(self, initial_vb=None) -> None:
         """New tools (wear ``initial_vb``), a fresh part, the spindle at speed."""
@@ -285,10 +281,11 @@ class MachiningSimulator:
         st.heights[:] = self.stock.heights
         st.usage[:] = objects([np.zeros(0, np.int64) for _ in range(self.n)])
         st.spindle_state[:] = self._equilibrium(st.job)
-        st.thermal[:, 2] = 0.0
-        for name, value in (("strength", 1.0), ("batch_strength", 1.0), ("batch_left", 0), ("flute_wear", 0.0),
-                            ("chips", 0), ("sensor_walk", 0.0)):
-            getattr(st, name)[:] = value
+        st.flute_wear[:] = 0.0
+        st.sensor_walk[:] = 0.0
+        every = np.arange(self.n)
+        for effect, _ in self._effects:
+            effect.restart(st, every)
         self.pass_index = 0
         self._tables = MomentTables(1)
 
@@ -437,8 +434,7 @@ class MachiningSimulator:
         st.time[:] = st.time + samples.t[-1] + dt
         st.cut_time[:] = st.cut_time + cutting_time
         st.theta[:] = np.mod(theta0 + omega * (samples.t[-1] + dt), 2 * np.pi)
-        self._chip(st, rngs)
-        self._warm_up(st, samples.t[-1] + dt)
+        self._after_pass(st, rngs, samples.t[-1] + dt)
         self._next_job(st, rngs)
         life_used = 100.0 * fields["clock"] / np.array([law.clock_to_limit for law in st.wear_laws])[:, None]
         if cfg.load_model == "physical":
@@ -574,28 +570,21 @@ class MachiningSimulator:
 
     # ------------------------------------------------------------------ shop-floor nuisances
     def _next_blank(self, st: MachineState, rngs) -> None:
-        """The part's blank: its batch's strength x its own (``realism.MaterialBatches``);
-        a new batch when the last one is used up. Draws from each machine's Generator."""
-        spec = self.realism.material
-        if not spec.enabled:
-            return
-        for k in range(st.n):
-            if st.batch_left[k] <= 0:
-                st.batch_strength[k] = rngs[k].uniform(*spec.batch_range)
-                st.batch_left[k] = spec.batch_parts
-            st.strength[k] = st.batch_strength[k] * rngs[k].uniform(1.0 - spec.part_spread, 1.0 + spec.part_spread)
-            st.batch_left[k] -= 1
+        """The effects' per-part draws before the pass (e.g. ``effects.material``'s blank),
+        from each machine's Generator."""
+        for effect, spec in self._effects:
+            if spec.enabled:
+                effect.before_pass(spec, st, rngs)
 
     def _coefficients_of(self, st: MachineState) -> EdgeCoefficients:
-        """Linear-edge coefficients per machine (N, 1): the material's, x the tool's edge
-        factors (K_tc, K_rc, K_te, K_re) and x the blank's strength (every coefficient and the
-        wear-land stress, as a harder grade of the same material)."""
+        """Linear-edge coefficients per machine (N, 1): the material's, x the effects'
+        factors (``Effect.coefficient_factors``: the tool's edge factors, the blank's
+        strength), a coefficient's factors multiplied together before they scale it."""
         stacked = EdgeCoefficients.per_machine([self._edge_coefficients(m) for m in st.materials])
-        if np.all(st.edge_factors == 1.0) and np.all(st.strength == 1.0):
-            return stacked
-        s, e = st.strength[:, None], st.edge_factors
-        factors = {"K_tc": s * e[:, 0:1], "K_rc": s * e[:, 1:2], "K_ac": s, "K_te": s * e[:, 2:3], "K_re": s * e[:, 3:4],
-                   "K_ae": s, "flank_stress": s}
+        factors: dict = {}
+        for effect, spec in self._effects:
+            for name, factor in (effect.coefficient_factors(spec, st) or {}).items():
+                factors[name] = factor if name not in factors else factors[name] * factor
         for name, factor in factors.items():
             object.__setattr__(stacked, name, getattr(stacked, name) * factor)
         return stacked
@@ -605,35 +594,33 @@ class MachiningSimulator:
         return self._flute_terms(st), self._coefficients_of(st).table(st.n)
 
     def _flute_terms(self, st: MachineState) -> dict:
-        """Per-flute chip-load change (runout, ``contact.runout_chip_load``) and extra wear
-        (chipping) for ``contact.engagement_moments``; none when every flute is alike."""
-        if not (np.any(st.runout[:, 0] != 0.0) or np.any(st.flute_wear != 0.0)):
+        """Per-flute chip-load change (the effects' ``Effect.flute_chip``, e.g. runout) and
+        extra wear (``state.flute_wear``, e.g. chipping) for ``contact.engagement_moments``;
+        none when every flute is alike."""
+        flutes = self.geometry.flutes
+        chip = None
+        for effect, spec in self._effects:
+            part = effect.flute_chip(spec, st, flutes)
+            if part is not None:
+                chip = part if chip is None else chip + part
+        if chip is None and not np.any(st.flute_wear != 0.0):
             return {}
-        chip = runout_chip_load(st.runout[:, 0], st.runout[:, 1], self.geometry.flutes)
-        return {"flute_chip": chip, "flute_wear": st.flute_wear.copy()}
+        return {"flute_chip": np.zeros((st.n, flutes)) if chip is None else chip, "flute_wear": st.flute_wear.copy()}
 
     def _drive_load(self, st: MachineState, load: np.ndarray, omega: float) -> np.ndarray:
-        """The load as the drive's nominal loop sees it, with the spindle's thermal state
-        (``realism.SpindleThermal``): the friction is F = (b omega_ref + T_c)(1 + c_f dT), and
-        a torque constant k_t (1 + c_k dT) needs the current of (load + F) / (1 + c_k dT) on
-        the nominal k_t; the drive adds its nominal friction itself, so it is given
-        (load + F) / (1 + c_k dT) - (b omega_ref + T_c). The loops are tuned for the nominal
-        k_t; their ~2 % slower response at full warm-up is neglected (docs/model.md)."""
-        spec = self.realism.thermal
-        if not spec.enabled:
-            return load
-        rise = st.thermal[:, 2:3]
-        motor = self.motor
-        friction = motor.viscous_friction * omega + motor.coulomb_friction  # the drive's own, nominal
-        warm = (load + friction * (1.0 + spec.friction_per_kelvin * rise)) / (1.0 + spec.kt_per_kelvin * rise)
-        return warm - friction
+        """The load as the drive's nominal loop sees it (the effects' ``Effect.drive_load``,
+        e.g. the spindle's thermal state)."""
+        for effect, spec in self._effects:
+            if spec.enabled:
+                load = effect.drive_load(spec, st, load, omega, self.motor)
+        return load
 
-    def _warm_up(self, st: MachineState, duration: float) -> None:
-        """dT/dt = (T_ss - T) / tau over the pass (exact for a constant steady rise)."""
-        if not self.realism.thermal.enabled:
-            return
-        rise, tau, now = st.thermal.T
-        st.thermal[:, 2] = rise + (now - rise) * np.exp(-duration / tau)
+    def _after_pass(self, st: MachineState, rngs, duration: float) -> None:
+        """The effects' per-pass draws and state after a pass of ``duration`` [s] (e.g.
+        chipping, the spindle's warm-up)."""
+        for effect, spec in self._effects:
+            if spec.enabled:
+                effect.after_pass(spec, st, rngs, duration)
 
     def _next_job(self, st: MachineState, rngs) -> None:
         """The job of each machine's next part, drawn from the job mix (one draw per machine
@@ -642,19 +629,6 @@ class MachiningSimulator:
             return
         for k in range(st.n):
             st.job[k] = rngs[k].choice(len(self.programs), p=self.job_weights)
-
-    def _chip(self, st: MachineState, rngs) -> None:
-        """After the pass, a chip with the hazard at the pass's wear ratio (one uniform per
-        machine), on a random flute, of a random size (``realism.Chipping``)."""
-        spec = self.realism.chipping
-        if not spec.enabled:
-            return
-        p = spec.hazard.probability(st.vb_max / st.vb_limit)
-        for k in range(st.n):
-            if rngs[k].uniform() < p[k]:
-                flute = rngs[k].integers(st.flute_wear.shape[1])
-                st.flute_wear[k, flute] += rngs[k].uniform(*spec.jump_range)
-                st.chips[k] += 1
 
     def _true_signal(self, name: str, response, fields, samples) -> np.ndarray:
         """(N, S) true value of channel ``name`` (``sensors.CHANNELS``) over the pass."""
