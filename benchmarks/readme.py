@@ -64,7 +64,8 @@ def _simulator(d):
 def _throughput(d):
     single, vec, j, p, c = d["single_env"], d["vector"], d.get("vector_job_shop"), d["ppo"], d["ppo_cartpole"]
     s, o = single["compiled"], single.get("numpy_oracle")
-    po = d.get("ppo_numpy_oracle")
+    po, pz = d.get("ppo_numpy_oracle"), d.get("ppo_zoo_kwargs")
+    t = d["targets"]
     job = (f"; job-shop at {j['num_envs']}: native/sync **{j['speedup']:.2f}×**"
            f"{', identical' if j['identical_results'] else ', NOT identical'}") if j else ""
     sizes = "; ".join(f"{n} envs native {v['native_env_steps_per_s']:.0f}, sync {v['sync_env_steps_per_s']:.0f}, async "
@@ -76,8 +77,11 @@ def _throughput(d):
             f"single step {s['step_ms_best']:.1f} ms (RTF {s['real_time_factor']:.0f})"
             + (f", numpy oracle {o['step_ms_best']:.1f} ms" if o else "") + f"; {sizes}{job}; PPO time in `env.step` "
             f"{100 * p['env_step_share']:.1f} %" + (f" (oracle {100 * po['env_step_share']:.1f} %)" if po else "")
+            + (f", with `ppo.yml`'s env kwargs {100 * pz['env_step_share']:.1f} %" if pz else "")
             + f", CartPole-v1 {100 * c['env_step_share']:.1f} %",
-            "≤ 1.5 ms a step; native ≥ 2× sync at 64, ≥ 1000 env-steps/s, ≥ 1.5× async; PPO ≤ 50 %: "
+            f"≤ {t['single_step_ms_max']:g} ms a step; native ≥ 2× sync at 64, ≥ 1000 env-steps/s, ≥ 1.5× async; PPO ≤ "
+            f"{100 * t['ppo_env_step_share_max']:.0f} %" + (f" (≤ {100 * t['ppo_zoo_env_step_share_max']:.0f} % with "
+                                                             "`ppo.yml`'s kwargs)" if pz else "") + ": "
             + ", ".join(f"{k} {'met' if v else 'missed'}" for k, v in met.items()) + " (docs/model.md §7.2)")
 
 
@@ -172,7 +176,18 @@ def _profile(d):
             cells.append(f"{tag}{c['step_ms_best']:.1f} ms (" + ", ".join(f"{k} {100 * v:.0f} %" for k, v in top) + ")")
         parts.append(f"{name} " + " vs ".join(cells))
     return ("`python -m cnc_gym.benchmarks.profile`: a CNCMill-v0 step by stage, compiled vs numpy oracle", "; ".join(parts),
-            "≤ 1.5 ms a step (issue 12)")
+            "steel-slot shop ≤ 2.0 ms, clean ≤ 1.5 ms, nasa-cast-iron shop ≤ 4 ms a step (issue 23): "
+            + ", ".join(f"{case} {'met' if _best(d, case) <= limit else 'missed'}" for case, limit in PROFILE_TARGETS.items()
+                        if case in d["cases"]))
+
+
+#: Issue 23's step targets [ms] of the profile's cases.
+PROFILE_TARGETS = {"steel-slot/shop": 2.0, "steel-slot/clean": 1.5, "nasa-cast-iron/shop": 4.0}
+
+
+def _best(d, case: str) -> float:
+    runs = d["cases"][case]
+    return (runs["compiled"] if "compiled" in runs else runs)["step_ms_best"]
 
 
 def _zoo(d):

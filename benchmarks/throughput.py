@@ -13,7 +13,12 @@ Records in benchmarks/results/throughput.json:
   native and sync give identical observations and rewards -- the default scenario and
   ``job-shop`` (sub-envs on different parts);
 * ``ppo``: the share of stable-baselines3 PPO training wall time spent inside ``env.step`` at
-  default PPO settings (target <= 50 %), compiled and oracle, with CartPole-v1 in the same run.
+  default PPO settings, compiled and oracle, with CartPole-v1 in the same run; ``ppo_zoo_kwargs``
+  the same with the env kwargs of the shipped ``cnc_gym/hyperparams/ppo.yml`` (1 kHz, wear x4).
+
+Targets (issue 23): a default step <= 2.0 ms; native >= 2x sync at 64 envs, >= 1000
+env-steps/s, >= 1.5x async at 8 and 64; PPO's share in ``env.step`` <= 70 % at default
+settings and <= 50 % with ppo.yml's env kwargs.
 """
 
 from __future__ import annotations
@@ -90,6 +95,20 @@ def vector_envs(n: int, steps: int, modes=("sync", "vector_entry_point", "async"
     return row
 
 
+#: Issue 23's targets (2 cores).
+TARGETS = {"single_step_ms_max": 2.0, "vector_speedup_vs_sync_at_64": 2.0, "vector_env_steps_per_s_min": 1000.0,
+           "vector_speedup_vs_async": 1.5, "ppo_env_step_share_max": 0.7, "ppo_zoo_env_step_share_max": 0.5}
+
+
+def zoo_env_kwargs(env_id: str = "CNCMill-v0") -> dict:
+    """The env kwargs of the shipped rl-zoo3 PPO file (``cnc_gym.hyperparams.path("ppo")``)."""
+    import yaml
+
+    import cnc_gym.hyperparams as hp
+
+    return dict(yaml.safe_load(hp.path("ppo").read_text())[env_id].get("env_kwargs", {}))
+
+
 def ppo_share(env_id: str, total_steps: int, **kwargs) -> dict:
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -100,7 +119,7 @@ def ppo_share(env_id: str, total_steps: int, **kwargs) -> dict:
     start = time.perf_counter()
     model.learn(total_timesteps=total_steps)
     wall = time.perf_counter() - start
-    return {"env": env_id, "timesteps": total_steps, "wall_s": wall, "env_step_s": timer.seconds,
+    return {"env": env_id, "env_kwargs": kwargs, "timesteps": total_steps, "wall_s": wall, "env_step_s": timer.seconds,
             "env_step_share": timer.seconds / wall}
 
 
@@ -144,21 +163,24 @@ def main(argv=None) -> dict:
     if oracle:
         with oracle():
             ppo_oracle = ppo_share("CNCMill-v0", args.ppo_steps)
+    zoo = ppo_share("CNCMill-v0", args.ppo_steps, **zoo_env_kwargs())
     cartpole = ppo_share("CartPole-v1", args.ppo_steps)
     print(f"PPO ({args.ppo_steps} steps): env.step share {100 * ppo['env_step_share']:.1f} % "
-          + (f"(numpy oracle {100 * ppo_oracle['env_step_share']:.1f} %, " if ppo_oracle else "(")
-          + f"CartPole-v1: {100 * cartpole['env_step_share']:.1f} %)")
+          + (f"(numpy oracle {100 * ppo_oracle['env_step_share']:.1f} %), " if ppo_oracle else ", ")
+          + f"with ppo.yml's env kwargs {100 * zoo['env_step_share']:.1f} %, "
+          + f"CartPole-v1: {100 * cartpole['env_step_share']:.1f} %")
     payload = {
         "single_env": single, "vector": vec, "vector_job_shop": job_shop, "ppo": ppo, "ppo_numpy_oracle": ppo_oracle,
-        "ppo_cartpole": cartpole,
-        "targets": {"single_step_ms_max": 1.5, "vector_speedup_vs_sync_at_64": 2.0, "vector_env_steps_per_s_min": 1000.0,
-                    "vector_speedup_vs_async": 1.5, "ppo_env_step_share_max": 0.5},
+        "ppo_zoo_kwargs": zoo, "ppo_cartpole": cartpole,
+        "targets": TARGETS,
         "targets_met": {
-            "single_step_ms": bool(single["compiled"]["step_ms_best"] <= 1.5),
-            "vector_speedup_vs_sync": bool(vec[big]["speedup"] >= 2.0),
-            "vector_env_steps_per_s": bool(vec[big]["native_env_steps_per_s"] >= 1000.0),
-            "vector_speedup_vs_async": bool(all(r["speedup_vs_async"] >= 1.5 for r in vec.values())),
-            "ppo_env_step_share": bool(ppo["env_step_share"] <= 0.5)},
+            "single_step_ms": bool(single["compiled"]["step_ms_best"] <= TARGETS["single_step_ms_max"]),
+            "vector_speedup_vs_sync": bool(vec[big]["speedup"] >= TARGETS["vector_speedup_vs_sync_at_64"]),
+            "vector_env_steps_per_s": bool(vec[big]["native_env_steps_per_s"] >= TARGETS["vector_env_steps_per_s_min"]),
+            "vector_speedup_vs_async": bool(all(r["speedup_vs_async"] >= TARGETS["vector_speedup_vs_async"]
+                                                for r in vec.values())),
+            "ppo_env_step_share": bool(ppo["env_step_share"] <= TARGETS["ppo_env_step_share_max"]),
+            "ppo_zoo_env_step_share": bool(zoo["env_step_share"] <= TARGETS["ppo_zoo_env_step_share_max"])},
         "machine": machine_info(),
     }
     write_json("throughput.json", payload)
