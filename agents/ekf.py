@@ -178,7 +178,7 @@ def calibrate_pass_model(scenario: Scenario, referenced: bool = False, tool: Too
     Without ``tool`` or ``strength_range``: the nominal tool, strengths over the scenario's
     published strength spread, applied to the material (cnc-gym 0.1's filter). With them
     (the honest and the clairvoyant filters): the strength is the blank's
-    (``MachineState.strength``: every cutting and edge coefficient and the wear-land stress,
+    (``MachineState.effects['strength']``: every cutting and edge coefficient and the wear-land stress,
     as ``realism.MaterialBatches`` does) over ``strength_range``, on a tool with the draws
     ``tool`` (runout, edge factors, wear shape; nominal ones for the honest filter).
     Successive passes start at other spindle angles (as in an episode), so the fit averages
@@ -675,7 +675,7 @@ class ClairvoyantEKF(WearEKF):
                                 strength_range=(round(lo - pad, 6), round(hi + pad, 6)))
         self._calibrate(context, self.settings, truth.tool, CLAIRVOYANT_GRID)
         law = context.wear_law
-        self._shape_law = law if truth.tool.wear_shape == (1.0, 1.0) else law.with_shape(*truth.tool.wear_shape)
+        self._shape_law = truth.tool.wear_law(law)
         self.shapes = None
         self._pass = 0
         told = TOLD_VARIANCE

@@ -28,7 +28,7 @@ from cnc_gym._atomic import atomic_write
 from cnc_gym._validation import positive_int
 from cnc_gym.env import DEFAULT_COSTS, CNCMillingVectorEnv, MaintenanceCosts, estimation_reward
 from cnc_gym.materials import get_tool
-from cnc_gym.realism import pass_draw_names, tool_draw_names
+from cnc_gym.realism import none_draw_names, pass_draw_names, tool_draw_names
 from cnc_gym.scenarios import get_scenario
 
 
@@ -120,7 +120,8 @@ class ToolSet:
                 prefix = f"draw_{k}_"
                 draws = {key[len(prefix):]: data[key] for key in data.files if key.startswith(prefix)} or None
                 if draws is not None:
-                    draws = {name: (None if v.size == 0 and name in ("sensor_gain", "sensor_offset")
+                    empty_is_none = none_draw_names()
+                    draws = {name: (None if v.size == 0 and name in empty_is_none
                                     else (v.item() if v.ndim == 0 else v)) for name, v in draws.items()}
                 tools.append(ToolLife(str(data["scenarios"][k]), data[f"obs_{k}"], data[f"vb_{k}"], data[f"soh_{k}"],
                                       float(data["vb_limit"][k]), float(data["rate_multiplier"][k]), draws))

@@ -41,8 +41,8 @@
     it, see ``observation_bounds``); ``reset(options={"scenario": ...})`` switches among the
     scenarios named at construction (``scenarios=(...)``; the space is the union of theirs).
 
-    **Realism** ``realism="shop"`` (default): every shop-floor nuisance of
-    ``cnc_gym.realism`` -- runout, tool-to-tool edge coefficients, material batches, spindle
+    **Realism** ``realism="shop"`` (default): every built-in shop-floor effect of
+    ``cnc_gym.effects`` (one module each; a plug-in joins with ``Realism.with_effect``) -- runout, tool-to-tool edge coefficients, material batches, spindle
     warm-up, sensor gain / offset / drift / outliers / drops, wear-curve shape, chipping --
     at its default spread; ``"clean"``: none of them (cnc-gym 0.1's episodes). The tool's VB
     is its most worn flute's.
@@ -484,7 +484,7 @@ class CNCMillingEnv(gym.Env):
         episodes, e.g. tests or curricula)
     sample_rate : physics sample rate [Hz] instead of the scenario's (5 kHz): every sample at
         that rate is still computed; below 5 kHz the drive's loops are slower (docs/model.md §6)
-    realism : "shop" (default: every shop-floor nuisance of ``cnc_gym.realism`` at its
+    realism : "shop" (default: every built-in shop-floor effect of ``cnc_gym.effects`` at its
         default spread), "clean" (none: cnc-gym 0.1's physics) or a ``realism.Realism``
     channels : the sensed channels (``cnc_gym.sensors.CHANNELS``), default torque, speed,
         current; e.g. ``("torque", "speed", "current", "power", "feed_current_x",
@@ -617,7 +617,7 @@ class MaintenanceCosts:
     """The maintenance env's reward rule: ``part_value`` for a good pass (VB below the limit
     at its end), ``-tool_cost`` per replacement, ``-scrap_penalty`` for a pass finished
     beyond the VB limit, ``-breakage_penalty`` (plus a new tool's cost) when the tool breaks
-    -- a random failure with the per-pass ``breakage`` hazard (``realism.EdgeHazard``, the
+    -- a random failure with the per-pass ``breakage`` hazard (``effects.EdgeHazard``, the
     model of the simulator's chipping: 0.2 % at the limit, x e every 10 % of it past it)."""
 
     part_value: float = 1.0

@@ -63,6 +63,13 @@ class MachineState:
             return effects[name]
         raise AttributeError(f"MachineState has no field or effect state {name!r}")
 
+    def __setattr__(self, name: str, value) -> None:
+        effects = self.__dict__.get("effects")
+        if effects is not None and name in effects:
+            effects[name] = value
+        else:
+            object.__setattr__(self, name, value)
+
     @property
     def vb_max(self) -> np.ndarray:
         """(N,) the tool's VB: its most worn flute's (VB + chipping), the SOH truth [m]."""

@@ -19,7 +19,7 @@ import numpy as np
 from cnc_gym._validation import lookup
 from cnc_gym.effects import (BUILT_IN, Chipping, EdgeHazard, EdgeSpread, MaterialBatches, Runout,  # noqa: F401
                              SensorDrift, SpindleThermal, WearShape, get_effect, registered)
-from cnc_gym.effects.base import EffectSpec
+from cnc_gym.effects.base import EPISODE_DRAWS, EffectSpec
 from cnc_gym.effects.hazard import MAX_HAZARD_EXPONENT  # noqa: F401 (re-exported)
 from cnc_gym.effects.sensors import SECONDS_PER_HOUR  # noqa: F401 (re-exported)
 
@@ -49,18 +49,25 @@ class Realism:
             kind = get_effect(name).spec_type
             if not isinstance(getattr(self, name), kind):
                 raise ValueError(f"{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
-        extra = tuple(tuple(pair) for pair in self.extra)
+        if not isinstance(self.extra, (tuple, list)) or not all(isinstance(p, (tuple, list)) and len(p) == 2
+                                                                for p in self.extra):
+            raise ValueError(f"extra must hold (name, parameters) pairs, got {self.extra!r}")
         seen = set(EFFECTS)
-        for pair in extra:
-            if len(pair) != 2:
-                raise ValueError(f"extra must hold (name, parameters) pairs, got {pair!r}")
-            name, spec = pair
+        for name, spec in self.extra:
             effect = get_effect(name)  # ValueError naming the registered effects
             if name in seen:
                 raise ValueError(f"effect {name!r} is given twice")
+            if hasattr(Realism, name):
+                raise ValueError(f"an effect cannot be named {name!r}: a Realism attribute")
             if not isinstance(spec, effect.spec_type):
                 raise ValueError(f"{name} must be a {effect.spec_type.__name__}, got {spec!r}")
+            try:
+                hash(spec)
+            except TypeError:
+                raise ValueError(f"{name}'s parameters must be hashable (a frozen dataclass), got {spec!r}") from None
             seen.add(name)
+        order = list(registered())
+        extra = tuple(sorted(((n, s) for n, s in self.extra), key=lambda pair: order.index(pair[0])))
         object.__setattr__(self, "extra", extra)
 
     def __getattr__(self, name: str):  # a plug-in effect's parameters
@@ -74,7 +81,9 @@ class Realism:
     def specs(self) -> dict[str, EffectSpec]:
         """Effect name -> its parameters: the built-in ones, then the plug-ins, in registry order."""
         given = {name: getattr(self, name) for name in EFFECTS}
-        given.update(dict(self.extra))
+        for name, spec in self.extra:
+            get_effect(name)  # a plug-in must be registered in every process that runs it
+            given[name] = spec
         return {name: given[name] for name in registered() if name in given}
 
     def active(self) -> list:
@@ -130,6 +139,11 @@ def _by_rank() -> list:
     return sorted((e for e in registered().values() if e.tool_draws), key=lambda e: e.draw_rank)
 
 
+def _neutral() -> dict:
+    """Every registered draw's neutral value, in draw order."""
+    return {name: value for e in _by_rank() for name, value in e.tool_draws.items()}
+
+
 class ToolDraws:
     """What a new tool (and its cold spindle, its sensor calibration) draws: every
     registered effect's per-tool draws (``Effect.tool_draws``), each the effect's neutral
@@ -138,42 +152,48 @@ class ToolDraws:
     acceleration gains), ``thermal_rise`` [K], ``thermal_tau`` [s], ``sensor_gain`` and
     ``sensor_offset`` (per channel). Immutable; ``draws.NAME`` reads one."""
 
-    __slots__ = ("_values",)
+    __slots__ = ("_given",)
 
     def __init__(self, **draws) -> None:
-        neutral = {name: value for e in _by_rank() for name, value in e.tool_draws.items()}
+        neutral = _neutral()
         unknown = sorted(set(draws) - set(neutral))
         if unknown:
             raise ValueError(f"no registered effect draws {unknown}; the draws are {sorted(neutral)}")
-        object.__setattr__(self, "_values", {name: draws.get(name, value) for name, value in neutral.items()})
+        # only what differs from the neutral tool: equality and hash do not depend on which
+        # effects were registered when the draws were made
+        object.__setattr__(self, "_given", {name: draws[name] for name in neutral
+                                            if name in draws and draws[name] != neutral[name]})
 
     def __getattr__(self, name: str):
-        values = object.__getattribute__(self, "_values")
-        if name in values:
-            return values[name]
+        given = object.__getattribute__(self, "_given")
+        if name in given:
+            return given[name]
+        neutral = _neutral()
+        if name in neutral:
+            return neutral[name]
         raise AttributeError(f"ToolDraws has no draw {name!r}")
 
     def __setattr__(self, name, value):
         raise AttributeError("ToolDraws is immutable: use replace()")
 
     def __eq__(self, other) -> bool:
-        return isinstance(other, ToolDraws) and self._values == other._values
+        return isinstance(other, ToolDraws) and self._given == other._given
 
     def __hash__(self) -> int:
-        return hash(tuple(self._values.items()))
+        return hash(frozenset(self._given.items()))
 
     def __repr__(self) -> str:
-        return "ToolDraws(" + ", ".join(f"{k}={v!r}" for k, v in self._values.items()) + ")"
+        return "ToolDraws(" + ", ".join(f"{k}={v!r}" for k, v in self._given.items()) + ")"
 
     def __reduce__(self):
-        return (_tool_draws, (dict(self._values),))
+        return (_tool_draws, (dict(self._given),))
 
     def replace(self, **changes) -> "ToolDraws":
-        return ToolDraws(**{**self._values, **changes})
+        return ToolDraws(**{**self._given, **changes})
 
     def of(self, effect) -> dict:
         """The draws of ``effect``."""
-        return {name: self._values.get(name, value) for name, value in effect.tool_draws.items()}
+        return {name: self._given.get(name, value) for name, value in effect.tool_draws.items()}
 
     def as_info(self) -> dict:
         out = {}
@@ -219,12 +239,17 @@ def sensor_chain_kwargs(realism: Realism, draws: ToolDraws, channels) -> dict:
     out = {}
     for effect, spec in realism.active():
         if spec.enabled:
-            out.update(effect.sensor_chain(spec, draws.of(effect), channels))
+            part = effect.sensor_chain(spec, draws.of(effect), channels)
+            shared = sorted(set(out) & set(part))
+            if shared:
+                raise ValueError(f"effect {effect.name!r} sets the sensor chain's {shared}, set by another effect too")
+            out.update(part)
     return out
 
 
-#: The tool-level entries of ``info["scenario"]`` besides the effects' draws.
-EPISODE_DRAWS = ("rate_multiplier", "strength_factor", "initial_vb", "noise_scale")
+def none_draw_names() -> tuple[str, ...]:
+    """The draws whose neutral value is None (a recorded life stores them as empty arrays)."""
+    return tuple(name for name, value in _neutral().items() if value is None)
 
 
 def tool_draw_names() -> tuple[str, ...]:

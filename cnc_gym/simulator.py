@@ -29,6 +29,7 @@ are still importable from here.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from dataclasses import fields as dataclass_fields
 from typing import Sequence
 
 import numpy as np
@@ -177,8 +178,7 @@ class MachiningSimulator:
             heights=np.repeat(self.stock.heights, n, axis=0), tools=objects(tools), materials=objects(materials),
             wear_laws=objects(wear_laws), sensors=objects(sensors), usage=objects([np.zeros(0, np.int64) for _ in range(n)]),
             flute_wear=np.zeros((n, flutes)), sensor_walk=np.zeros((n, n_channels)), job=self._jobs_of("jobs", jobs, n),
-            effects={name: value for effect, _ in self._effects for name, value in
-                     effect.state(n, flutes, config.channels).items()},
+            effects=self._effect_state(n, flutes, config.channels),
         )
         self._set_draws(np.arange(n), tool_draws)
         self._tables = MomentTables(1)  # moment tables of recurring profiles, shared by all machines (contact)
@@ -198,6 +198,20 @@ class MachiningSimulator:
                             for p in programs)
         self.drive = self.drives[0]
         self.reset()
+
+    def _effect_state(self, n: int, flutes: int, channels) -> dict:
+        """The realism's effects' per-machine state (``Effect.state``); a name may be used once."""
+        out: dict = {}
+        core = {f.name for f in dataclass_fields(MachineState)}
+        for effect, _ in self._effects:
+            for name, value in effect.state(n, flutes, channels).items():
+                if name in out or name in core:
+                    raise ValueError(f"effect {effect.name!r} declares state {name!r}, already a state of the machine "
+                                     "or of another effect")
+                if np.shape(value)[:1] != (n,):
+                    raise ValueError(f"effect {effect.name!r}'s state {name!r} must have {n} rows, got {np.shape(value)}")
+                out[name] = value
+        return out
 
     # ------------------------------------------------------------------ views of the state
     @property

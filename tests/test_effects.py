@@ -137,3 +137,74 @@ def test_the_built_in_effects_are_registered_in_their_order():
     # the tool draws, in their draw order (the draws of cnc-gym 0.3's tools, in that order)
     assert list(ToolDraws().as_info()) == ["runout_offset", "runout_phase", "edge_factors", "wear_shape",
                                            "thermal_rise", "thermal_tau", "sensor_gain", "sensor_offset"]
+
+
+class PassCounter(Effect):
+    """A plug-in with per-channel state by channel name, the default new-tool and restart
+    (every state field back to its reset value) and no draws."""
+
+    name = "toy_counter"
+    spec_type = ToyDrag  # any spec: the switch is all it reads
+    pass_draws = ("torque_passes",)
+
+    def state(self, n, flutes, channels):
+        return {"toy_counts": np.zeros((n, len(channels))),
+                "toy_weights": np.array([[1.0 if c == "torque" else 0.0 for c in channels]] * n)}
+
+    def after_pass(self, spec, st, rngs, duration):
+        st.effects["toy_counts"] += st.effects["toy_weights"]
+
+    def pass_info(self, st):
+        return {"torque_passes": float(st.effects["toy_counts"][0].sum())}
+
+
+def test_a_plug_in_with_per_channel_state_restarts_with_its_reset_values():
+    effects.register(PassCounter())
+    try:
+        env = gym.make("CNCMill-v0", realism=Realism.off().with_effect("toy_counter"), **FAST)
+        env.reset(seed=0)
+        for k in range(1, 3):
+            *_, info = env.step(np.array([0.0], dtype=np.float32))
+            assert info["scenario"]["torque_passes"] == k
+        _, info = env.reset(seed=1)  # a new tool: the default restart, by channel name
+        assert info["scenario"]["torque_passes"] == 0
+        np.testing.assert_array_equal(env.unwrapped._core.sim.sims[0].state.toy_weights, [[1.0, 0.0, 0.0]])
+    finally:
+        effects.unregister("toy_counter")
+
+
+class Clash(Effect):
+    name = "toy_clash"
+    spec_type = ToyDrag
+
+    def state(self, n, flutes, channels):
+        return {"chips": np.zeros(n)}  # chipping's
+
+
+def test_names_are_used_once(toy):
+    with pytest.raises(ValueError, match=r"declares \['chips'\], names already used"):
+        effects.register(type("PassClash", (Effect,), {"name": "toy_pass", "pass_draws": ("chips",)})())
+    with pytest.raises(ValueError, match=r"declares \['job'\]"):
+        effects.register(type("JobClash", (Effect,), {"name": "toy_job", "pass_draws": ("job",)})())
+    with pytest.raises(ValueError, match="built-in effect; only plug-ins"):
+        effects.unregister("runout")
+    effects.register(Clash())
+    try:
+        with pytest.raises(ValueError, match="declares state 'chips', already a state"):
+            gym.make("CNCMill-v0", realism=Realism.off().with_effect("toy_clash"), **FAST)
+    finally:
+        effects.unregister("toy_clash")
+
+
+def test_a_realism_refuses_a_plug_in_this_process_does_not_have(toy):
+    """A realism carries its plug-ins' parameters, not their code: where the effect is not
+    registered (a worker that did not import its module) it says so instead of dropping it."""
+    effects.unregister("toy_drag")
+    try:
+        with pytest.raises(ValueError, match=r"no effect named 'toy_drag'"):
+            toy.specs()
+    finally:
+        effects.register(ToyDragEffect())
+    later = ToolDraws()  # made with the plug-in registered
+    assert later == ToolDraws(toy_drag=0.0) and hash(later) == hash(ToolDraws())  # neutral draws are not stored
+    assert Realism().with_effect("toy_drag") == Realism().with_effect("toy_drag", ToyDrag())

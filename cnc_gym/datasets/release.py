@@ -481,7 +481,7 @@ def _assemble(out: Path, spec: DatasetSpec, simulated: int, reused: int) -> dict
         "format_version": FORMAT_VERSION,
         "versions": _versions(cnc_gym.__version__),
         "spec": spec.as_dict(),
-        "realism": _jsonable(realism),
+        "realism": {k: v for k, v in _jsonable(realism).items() if k != "extra" or v},
         "scenarios": {sc: {**_jsonable(get_scenario(sc)), "vb_limit": get_tool(get_scenario(sc).tool).vb_limit,
                            "simulation_rate": spec.simulation_rate(sc)} for sc in spec.scenarios},
         "tools": {sc: {"train_ids": [spec.tool_id(sc, k) for k in range(spec.train_tools)],

@@ -15,8 +15,10 @@ One module an effect (its parameters, draws, per-machine state, contributions to
 | ``chipping`` (:class:`Chipping`) | per pass | hazard 0.5 % per pass at VB_lim, x e^8 per VB_lim; a 20-60 um jump on one flute | a sudden flute-to-flute imbalance | ISO 8688-2 (chipping as a tool-life criterion) |
 
 A new effect is a module of the same shape: an :class:`Effect` subclass, registered with
-:func:`register`, switched on in a realism with ``Realism.with_effect`` -- no other file
-changes (``tests/test_effects.py`` runs a toy effect through the envs that way).
+:func:`register` when its module is imported (every process that runs a realism with it --
+Ray workers, async vector envs -- must import it; a realism refuses an effect it cannot
+find), switched on in a realism with ``Realism.with_effect`` -- no other file changes
+(``tests/test_effects.py`` runs toy effects through the envs that way).
 """
 
 from cnc_gym.effects import chipping, edge_spread, material, runout, sensors, thermal, wear_shape
@@ -31,7 +33,7 @@ from cnc_gym.effects.thermal import SpindleThermal
 from cnc_gym.effects.wear_shape import WearShape
 
 #: The built-in effects, in their registry order (a realism's, the robustness profile's).
-BUILT_IN = tuple(register(m.EFFECT).name for m in (runout, edge_spread, material, thermal, sensors, wear_shape,
+BUILT_IN = tuple(register(m.EFFECT, built_in=True).name for m in (runout, edge_spread, material, thermal, sensors, wear_shape,
                                                     chipping))
 
 __all__ = ["BUILT_IN", "Chipping", "EdgeHazard", "EdgeSpread", "Effect", "EffectSpec", "MaterialBatches", "Runout",

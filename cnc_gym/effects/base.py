@@ -134,7 +134,7 @@ class Effect:
     def restart(self, st, rows) -> None:
         """A new life of the machines ``rows`` with their tools kept: reset what is not a
         tool draw (default: every state field to its reset value)."""
-        fresh = self.state(st.n, st.flute_wear.shape[1], range(st.sensor_walk.shape[1]))
+        fresh = self.state(st.n, st.flute_wear.shape[1], st.sensors[0].channels)  # the machines' sensed channels
         for name, value in fresh.items():
             st.effects[name][rows] = value[rows]
 
@@ -191,24 +191,42 @@ class Effect:
 
 
 _REGISTRY: dict[str, Effect] = {}
+_BUILT_IN: set = set()
+#: ``info["scenario"]`` entries that are not an effect's: the episode's draws and the state's own.
+EPISODE_DRAWS = ("rate_multiplier", "strength_factor", "initial_vb", "noise_scale")
+RESERVED_INFO = EPISODE_DRAWS + ("job", "flute_wear", "sensor_walk")
 
 
-def register(effect: Effect) -> Effect:
-    """Add ``effect`` to the registry (its name must be new); returns it."""
+def _names(effect: Effect) -> set:
+    """Every name ``effect`` puts in the tool draws and in ``info``."""
+    return set(effect.tool_draws) | set(effect.tool_info(dict(effect.tool_draws))) | set(effect.pass_draws)
+
+
+def register(effect: Effect, *, built_in: bool = False) -> Effect:
+    """Add ``effect`` to the registry; returns it. Its name must be new, and so must every
+    draw and ``info`` entry it declares. Register a plug-in where its module is imported, so
+    that every process that unpickles a realism with it (Ray workers, async vector envs)
+    has it too."""
     if not isinstance(effect, Effect) or not effect.name or not effect.name.isidentifier():
         raise ValueError(f"effect must be an Effect with an identifier as name, got {effect!r}")
-    if effect.name in _REGISTRY and _REGISTRY[effect.name] is not effect:
+    if effect.name in _REGISTRY:
+        if _REGISTRY[effect.name] is effect:
+            return effect
         raise ValueError(f"an effect named {effect.name!r} is already registered")
-    known = {n for e in _REGISTRY.values() if e is not effect for n in e.tool_draws}
-    clash = sorted(known & set(effect.tool_draws))
+    taken = set(RESERVED_INFO) | {n for e in _REGISTRY.values() for n in _names(e)}
+    clash = sorted(taken & _names(effect))
     if clash:
-        raise ValueError(f"effect {effect.name!r} draws {clash}, already drawn by another effect")
+        raise ValueError(f"effect {effect.name!r} declares {clash}, names already used by another effect or the episode")
     _REGISTRY[effect.name] = effect
+    if built_in:
+        _BUILT_IN.add(effect.name)
     return effect
 
 
 def unregister(name: str) -> None:
-    """Remove the effect ``name`` (a plug-in; tests)."""
+    """Remove the plug-in effect ``name`` (tests); the built-in effects stay."""
+    if name in _BUILT_IN:
+        raise ValueError(f"{name!r} is a built-in effect; only plug-ins can be unregistered")
     _REGISTRY.pop(name, None)
 
 
