@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import os
 import platform
 import time
@@ -33,6 +34,25 @@ def shown(path: Path) -> str:
 def is_published(directory: Path) -> bool:
     """Whether ``directory`` is the checkout's published results folder."""
     return CHECKOUT is not None and Path(directory).resolve() == RESULTS_DIR.resolve()
+
+
+def parser(spec, doc: str, prog: str | None = None) -> argparse.ArgumentParser:
+    """A benchmark's argument parser: ``python -m <module>`` in its usage (``spec``: the
+    module's ``__spec__``, whose name is the real one under ``-m`` too) and the first paragraph
+    of its docstring as the description."""
+    name = prog or (f"python -m {spec.name}" if spec is not None else None)
+    return argparse.ArgumentParser(prog=name, description=" ".join((doc or "").strip().split("\n\n")[0].split()))
+
+
+def require(module: str, extra: str):
+    """``import module``, or an ImportError naming the cnc-gym extra that installs it."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise ImportError(f"this benchmark needs {module!r}, which is not installed: "
+                          f'pip install "cnc-gym[{extra}]"') from None
 
 
 def machine_info() -> dict:

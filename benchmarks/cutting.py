@@ -16,11 +16,11 @@ Target: >= 1e6 tool positions/s. Results -> benchmarks/results/cutting.json.
 
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
 
+from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks._io import best_of, machine_info, write_json
 from cnc_gym.contact import ZMap, edge_cloud, engage_points, engagement_profile
 from cnc_gym.cutting import EdgeCoefficients, mechanistic_forces
@@ -31,7 +31,7 @@ CHUNK = 8192  # samples per call: keeps the (chunk, 40) temporaries in cache
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = benchmark_parser(__spec__, __doc__)
     parser.add_argument("--samples", type=int, default=400_000)
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args(argv)

@@ -10,12 +10,13 @@ two releases are byte-identical. Run it alone: the machine's cores are what it m
 
 from __future__ import annotations
 
-import argparse
 import shutil
 import tempfile
 import time
 from pathlib import Path
 
+from cnc_gym.benchmarks._io import parser as benchmark_parser
+from cnc_gym.benchmarks._io import require
 from cnc_gym.benchmarks._io import machine_info, write_json
 
 
@@ -24,14 +25,14 @@ def _files(root: Path) -> dict:
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(prog="python -m cnc_gym.benchmarks.dataset_backends", description=__doc__.split("\n")[0])
+    parser = benchmark_parser(__spec__, __doc__)
     parser.add_argument("--tools", type=int, default=16, help="lives per scenario")
     parser.add_argument("--scenarios", default="steel-slot,job-shop")
     parser.add_argument("--track", default="shop")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
-    import ray
+    ray = require("ray", "ray")
 
     from cnc_gym import datasets
     from cnc_gym.env import CNCMillingEnv

@@ -13,10 +13,10 @@ with a 10 um runout and one 50 um chipped flute per machine (flute). Prints the 
 
 from __future__ import annotations
 
-import argparse
 
 import numpy as np
 
+from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks._io import best_of
 from cnc_gym.contact import ZMap, edge_cloud, engagement_moments, engagement_profile, runout_chip_load
 from cnc_gym.cutting import EdgeCoefficients, mechanistic_forces
@@ -26,7 +26,7 @@ MM = 1e-3
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = benchmark_parser(__spec__, __doc__)
     parser.add_argument("--samples", type=int, default=31_000)
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args(argv)

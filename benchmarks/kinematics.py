@@ -8,10 +8,10 @@ each) on the 2-core project machine. Results -> benchmarks/results/kinematics.js
 
 from __future__ import annotations
 
-import argparse
 
 import numpy as np
 
+from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks._io import best_of, machine_info, write_json
 from cnc_gym.kinematics import DHChain, DHLink, tool_chain, workpiece_chain
 
@@ -31,7 +31,7 @@ def five_joint_workpiece_chain() -> DHChain:
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = benchmark_parser(__spec__, __doc__)
     parser.add_argument("--configs", type=int, default=100_000)
     parser.add_argument("--repeats", type=int, default=7)
     args = parser.parse_args(argv)

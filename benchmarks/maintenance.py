@@ -10,12 +10,12 @@ nominal tool life). Results -> benchmarks/results/maintenance.json.
 
 from __future__ import annotations
 
-import argparse
 
 import gymnasium as gym
 import numpy as np
 
 import cnc_gym  # noqa: F401
+from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks._io import machine_info, write_json
 
 FIXED_INTERVAL = 250
@@ -47,7 +47,7 @@ POLICIES = {
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = benchmark_parser(__spec__, __doc__)
     parser.add_argument("--seeds", type=int, default=2)
     args = parser.parse_args(argv)
     payload = {"policies": {}, "machine": machine_info()}

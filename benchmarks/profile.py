@@ -27,7 +27,6 @@ stages, the step time is measured without the profiler. Results ->
 
 from __future__ import annotations
 
-import argparse
 import cProfile
 import pstats
 import time
@@ -36,6 +35,7 @@ import gymnasium as gym
 import numpy as np
 
 import cnc_gym  # noqa: F401  (registers the envs)
+from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks._io import machine_info, write_json
 from cnc_gym.benchmarks._oracle import wanted
 
@@ -86,7 +86,7 @@ def profile_case(scenario: str, realism: str, steps: int) -> dict:
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = benchmark_parser(__spec__, __doc__)
     parser.add_argument("--steps", type=int, default=20)
     parser.add_argument("--no-oracle", action="store_true", help="skip the numpy oracle's runs")
     args = parser.parse_args(argv)

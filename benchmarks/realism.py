@@ -17,7 +17,6 @@ Writes ``benchmarks/results/realism.json``.
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import time
 from pathlib import Path
@@ -27,6 +26,7 @@ import numpy as np
 
 import cnc_gym  # noqa: F401
 from cnc_gym.agents.episodes import record_tools
+from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks._io import RESULTS_DIR, machine_info, write_json
 
 RESULTS = "realism.json"
@@ -72,7 +72,7 @@ def life_spread(scenario: str, realism: str, n_tools: int, seed: int) -> dict:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = benchmark_parser(__spec__, __doc__)
     parser.add_argument("--tools", type=int, default=16)
     parser.add_argument("--steps", type=int, default=40)
     parser.add_argument("--seed", type=int, default=0)

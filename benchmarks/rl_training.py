@@ -54,6 +54,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks._io import CHECKOUT, FIGURES_DIR, RESULTS_DIR, machine_info, shown, write_json
 from cnc_gym.benchmarks.rl_models import MODELS as SHIPPED_MODELS
 from cnc_gym.benchmarks.rl_models import RunSpec
@@ -267,7 +268,7 @@ def figure(results: dict | None = None, path: Path | None = None) -> Path:
 def parse(argv=None) -> argparse.Namespace:
     from cnc_gym.agents.rl import ALGOS, TASK_ALGOS, TASKS
 
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser = benchmark_parser(__spec__, __doc__)
     parser.add_argument("--task", choices=TASKS)
     parser.add_argument("--algo", choices=tuple(ALGOS))
     parser.add_argument("--obs", choices=OBS_KINDS, default="features")

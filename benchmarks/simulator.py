@@ -15,12 +15,12 @@ Target (issue 12): real_time_factor >= 5000. Results -> benchmarks/results/simul
 
 from __future__ import annotations
 
-import argparse
 import cProfile
 import io
 import pstats
 import time
 
+from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks._io import machine_info, write_json
 from cnc_gym.benchmarks._oracle import wanted
 from cnc_gym.figures import physical_machine_run
@@ -69,7 +69,7 @@ def compile_cost() -> dict:
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = benchmark_parser(__spec__, __doc__)
     parser.add_argument("--machines", type=int, default=8, help="batch size of the batched run")
     parser.add_argument("--no-oracle", action="store_true", help="skip the numpy oracle's run")
     args = parser.parse_args(argv)

@@ -14,7 +14,6 @@ keeps what it did).
 
 from __future__ import annotations
 
-import argparse
 import resource
 import time
 import tracemalloc
@@ -23,6 +22,7 @@ import gymnasium as gym
 import numpy as np
 
 import cnc_gym  # noqa: F401
+from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks._io import machine_info, write_json
 from cnc_gym.scenarios import SCENARIOS
 
@@ -32,7 +32,7 @@ def _rss_mb() -> float:
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = benchmark_parser(__spec__, __doc__)
     parser.add_argument("--steps", type=int, default=1_000_000)
     parser.add_argument("--envs", type=int, default=8)
     parser.add_argument("--block", type=int, default=50, help="vector steps per scenario visit")

@@ -74,7 +74,6 @@ test tool per scenario); the README's table.
 
 from __future__ import annotations
 
-import argparse
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -85,6 +84,7 @@ from cnc_gym.agents.baselines import EstimatorContext, OraclePolicy, TaylorPrior
 from cnc_gym.agents.ekf import ClairvoyantEKF, ToolTruth, WearEKF
 from cnc_gym.agents.episodes import ReplayMaintenanceEnv, ToolLife, ToolSet, record_tools
 from cnc_gym.benchmarks import rl_models
+from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks._io import (FIGURES_DIR, README, RESULTS_DIR, is_published, machine_info, replace_between_markers,
                                     write_json)
 from cnc_gym import metrics
@@ -991,7 +991,7 @@ def write(results: dict, directory: Path = RESULTS_DIR, figure_dir: Path | None 
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(prog="cnc-gym benchmark", description=__doc__.split("\n")[0])
+    parser = benchmark_parser(__spec__, __doc__, prog="cnc-gym benchmark")
     parser.add_argument("--quick", action="store_true", help="a small run (CI smoke test sizes)")
     parser.add_argument("--seeds", type=int, default=None)
     parser.add_argument("--time-budget", type=float, default=None, help="seconds; later seeds are skipped")

@@ -23,13 +23,13 @@ settings and <= 50 % with ppo.yml's env kwargs.
 
 from __future__ import annotations
 
-import argparse
 import time
 
 import gymnasium as gym
 import numpy as np
 
 import cnc_gym  # noqa: F401
+from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks._io import machine_info, write_json
 from cnc_gym.benchmarks._oracle import wanted
 
@@ -124,7 +124,7 @@ def ppo_share(env_id: str, total_steps: int, **kwargs) -> dict:
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = benchmark_parser(__spec__, __doc__)
     parser.add_argument("--envs", default="8,64", help="comma-separated vector sizes")
     parser.add_argument("--steps", type=int, default=6)
     parser.add_argument("--single-steps", type=int, default=100)

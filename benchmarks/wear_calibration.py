@@ -19,12 +19,12 @@ shape, presets of 2026-12-12) vs now (5-parameter shape with break-in amplitude 
 
 from __future__ import annotations
 
-import argparse
 import time
 from pathlib import Path
 
 import numpy as np
 
+from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks._io import FIGURES_DIR, machine_info, write_json
 from cnc_gym import wear
 from cnc_gym.datasets import (
@@ -237,7 +237,7 @@ def plot(labels, laws, path: Path) -> Path:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = benchmark_parser(__spec__, __doc__)
     parser.add_argument("--figure", type=Path, default=FIGURE)
     args = parser.parse_args(argv)
     labels = load_nasa_labels()

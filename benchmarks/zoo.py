@@ -23,7 +23,6 @@ No evaluation env: rl-zoo3 2.9 builds it without the conf file's env_kwargs (the
 
 from __future__ import annotations
 
-import argparse
 import csv
 import os
 import re
@@ -33,11 +32,13 @@ import tempfile
 import time
 from pathlib import Path
 
-import yaml
-
 import cnc_gym.hyperparams as hp
+from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks._io import CHECKOUT, machine_info, write_json
+from cnc_gym.benchmarks._io import require
 from cnc_gym.benchmarks._io import shown as shown_path
+
+yaml = require("yaml", "zoo")
 
 FPS = re.compile(r"^\|\s+fps\s+\|\s+([0-9.eE+-]+)\s+\|", re.M)
 LEARN = re.compile(r"^ZOO_LEARN ([0-9.eE+-]+) ([0-9]+)$", re.M)
@@ -121,7 +122,7 @@ def train(algo: str, env_id: str, timesteps: int, logs: Path, conf_file: Path | 
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser = benchmark_parser(__spec__, __doc__)
     parser.add_argument("--timesteps", type=int, default=8192, help="env steps of each shipped file's run")
     parser.add_argument("--baseline-timesteps", type=int, default=2048,
                         help="env steps of rl-zoo3's defaults (0: skip); its PPO collects 2048 per rollout")
