@@ -499,8 +499,7 @@ class MachiningSimulator:
         self._parts[(job, k_pass, plan.index)] = state
         return state
 
-    def _segment(self, st, zmap, tables, samples, plan, omega, theta0, clock, fields, contact, job, shared_part=None,
-                 edges=None):
+    def _segment(self, st, zmap, tables, samples, plan, omega, theta0, clock, fields, contact, job, shared_part, edges):
         """Contact, forces and wear of one toolpath segment (``plan``) of job ``job``;
         ``shared_part``: the segment on one part that every machine has (its ``PartState``;
         default: the profile is scanned from each machine's part)."""
@@ -536,7 +535,7 @@ class MachiningSimulator:
             return clock
         theta = theta0[:, None] + omega * samples.t[cols][None, :]
         if cfg.load_model == "physical":
-            flutes, coefficients = self._edges(st) if edges is None else edges
+            flutes, coefficients = edges  # the pass's (``_edges``)
             # machines in chunks: the (moments, terms, forces) temporaries of a chunk stay small
             # enough for the allocator to reuse them (fresh pages of a whole batch's arrays cost
             # ~10x the kernels' work in page faults)

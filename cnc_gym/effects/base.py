@@ -118,7 +118,12 @@ class Effect:
         out = {}
         for name, neutral in self.tool_draws.items():
             value = info.get(name, neutral)
-            out[name] = (tuple(float(v) for v in np.ravel(value)) if isinstance(neutral, tuple) else float(value))
+            if value is None or (neutral is None and np.size(value) == 0):
+                out[name] = None  # a draw that is None when absent (recorded as an empty array)
+            elif isinstance(neutral, tuple) or neutral is None:
+                out[name] = tuple(float(v) for v in np.ravel(value))
+            else:
+                out[name] = float(value)
         return out
 
     # --------------------------------------------------------------- per machine
@@ -128,15 +133,20 @@ class Effect:
 
     def new_tools(self, st, rows, draws: list) -> None:
         """New tools on machines ``rows`` with their draws (one dict of this effect's draws
-        per row): write them into the state, reset the rest (default: :meth:`restart`)."""
+        per row). Default: a state field named as a draw takes the tool's draw, the others
+        their reset value (:meth:`restart`)."""
         self.restart(st, rows)
+        for name in self.tool_draws:
+            if name in st.effects:
+                st.effects[name][rows] = [d[name] for d in draws]
 
     def restart(self, st, rows) -> None:
-        """A new life of the machines ``rows`` with their tools kept: reset what is not a
-        tool draw (default: every state field to its reset value)."""
+        """A new life of the machines ``rows`` with their tools kept. Default: every state
+        field that is not a tool draw back to its reset value."""
         fresh = self.state(st.n, st.flute_wear.shape[1], st.sensors[0].channels)  # the machines' sensed channels
         for name, value in fresh.items():
-            st.effects[name][rows] = value[rows]
+            if name not in self.tool_draws:
+                st.effects[name][rows] = value[rows]
 
     # --------------------------------------------------------------- per pass
     def before_pass(self, spec, st, rngs) -> None:

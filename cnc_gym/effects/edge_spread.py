@@ -37,12 +37,6 @@ class EdgeSpreadEffect(Effect):
     def state(self, n, flutes, channels) -> dict:
         return {"edge_factors": np.ones((n, 4))}
 
-    def new_tools(self, st, rows, draws) -> None:
-        st.effects["edge_factors"][rows] = [d["edge_factors"] for d in draws]
-
-    def restart(self, st, rows) -> None:
-        pass  # a tool draw: kept
-
     def coefficient_factors(self, spec, st):
         e = st.effects["edge_factors"]
         if np.all(e == 1.0):

@@ -44,12 +44,6 @@ class RunoutEffect(Effect):
     def state(self, n, flutes, channels) -> dict:
         return {"runout": np.zeros((n, 2))}  # offset e [m] and phase lambda [rad]
 
-    def new_tools(self, st, rows, draws) -> None:
-        st.effects["runout"][rows] = [d["runout"] for d in draws]
-
-    def restart(self, st, rows) -> None:
-        pass  # a tool draw: kept
-
     def flute_chip(self, spec, st, flutes):
         runout = st.effects["runout"]
         if not np.any(runout[:, 0] != 0.0):

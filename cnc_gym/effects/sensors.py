@@ -53,10 +53,6 @@ class SensorDriftEffect(Effect):
         return {"sensor_gain": tuple(float(v) for v in np.where(drifting, gain, 1.0)),
                 "sensor_offset": tuple(float(v) for v in np.where(drifting, offset, 0.0))}
 
-    def tool_from_info(self, info: dict) -> dict:
-        return {name: None if info.get(name) is None or np.size(info[name]) == 0
-                else tuple(float(v) for v in np.ravel(info[name])) for name in self.tool_draws}
-
     def sensor_bound(self, spec, channel, drifts, sigmas):
         """A channel that drifts has a gain and an offset too."""
         if not drifts:
