@@ -29,13 +29,7 @@ from dataclasses import fields, replace
 
 import numpy as np
 
-from cnc_gym._validation import finite_scalar
-
-
-def _flag(name: str, value) -> bool:
-    if not isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{name} must be True or False, got {value!r}")
-    return bool(value)
+from cnc_gym._validation import finite_scalar, flag
 
 
 def _range(name: str, value, *, nonnegative: bool = True) -> tuple[float, float]:
@@ -57,7 +51,7 @@ class EffectSpec:
     _spreads: tuple = ()
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "enabled", _flag("enabled", self.enabled))
+        object.__setattr__(self, "enabled", flag("enabled", self.enabled))
         for f in fields(self):
             value = getattr(self, f.name)
             if f.name == "enabled" or hasattr(value, "__dataclass_fields__"):
