@@ -742,6 +742,7 @@ def engagement_moments(profile: EngagementProfile, cloud: EdgeCloud, feed_per_to
         sample_profile = profile_id[np.arange(n)[:, None] * m + position]
         usage = np.bincount((np.arange(n)[:, None] * n_unique + sample_profile).ravel(),
                             minlength=n * n_unique).reshape(n, n_unique)
+    this_call = usage.copy()
     for k in range(n):
         usage[k] = tables.add_usage(k, ids, usage[k])
     tabled_for = usage >= per_tooth  # (N, U)
@@ -758,16 +759,87 @@ def engagement_moments(profile: EngagementProfile, cloud: EdgeCloud, feed_per_to
         store, plain = owner.store, owner.plain
     else:
         store, plain = np.zeros((0, per_tooth, n_flutes, 5)), np.zeros((0, per_tooth, 5))
+    f_z = np.ascontiguousarray(f_z, dtype=float)
+    combo_of, combined = _combined_tables(store, machine_slot, this_call, f_z, chip, wear, flutes_differ)
     _sample_moments(store, plain, machine_slot, profile_id, np.ascontiguousarray(position), m, rows, 1.0 / step,
-                    *_cloud_arrays(cloud)[:5], np.ascontiguousarray(f_z, dtype=float),
-                    np.ascontiguousarray(theta, dtype=float), chip, wear, flutes_differ, moments, terms)
+                    *_cloud_arrays(cloud)[:5], f_z, np.ascontiguousarray(theta, dtype=float), chip, wear,
+                    flutes_differ, combo_of, combined, moments, terms)
     return EngagementMoments(np.array(f_z, dtype=float), cloud.dz, moments, profile.feed_frame,
                              terms if flutes_differ else None, frame_index=position)
 
 
+#: A machine's table is combined with its flutes' weights (``_combined_tables``) when it
+#: serves at least this many of the call's samples per count of a revolution (F T counts).
+COMBINE_SHARE = 0.5
+
+
+def _combined_tables(store, machine_slot, this_call, f_z, chip, wear, flutes_differ):
+    """(combo_of (N, U), combined (H, F T, 11)): for the tables a machine reads with many
+    samples in this call, the moments and flute terms of every count of a revolution,
+    weighted by that machine's flutes once instead of once per sample (``_combine``).
+
+    Exact: the same sums in the same order as the per-sample path, read only at samples
+    whose chips are not clipped (f_z >= max_j(-dc_j), so that max(dc_j, -f_z) = dc_j; the
+    ends of a segment, where the feed ramps, read per sample), like the tables with fewer
+    samples."""
+    n, n_unique = machine_slot.shape
+    combo_of = np.full((n, n_unique), -1, np.int64)
+    if not flutes_differ or store.shape[0] == 0:
+        return combo_of, np.zeros((0, 1, 11))
+    per_tooth, n_flutes = store.shape[1], store.shape[2]
+    hot = (machine_slot >= 0) & (this_call >= COMBINE_SHARE * per_tooth * n_flutes)
+    rows_k, cols_u = np.nonzero(hot)
+    combo_of[rows_k, cols_u] = np.arange(rows_k.size)
+    combined = np.empty((rows_k.size, per_tooth * n_flutes, 11))
+    if rows_k.size:
+        _combine(store, machine_slot[rows_k, cols_u], rows_k, chip, wear, combined)
+    return combo_of, combined
+
+
+@kernel
+def _combine(store, slots, machines, chip, wear, out):  # pragma: no cover - compiled
+    """out[h, tooth T + c] = the 5 moments and 6 flute terms of table ``slots[h]`` read by
+    machine ``machines[h]`` at count c of tooth period ``tooth`` (``_sample_moments``'s sums,
+    unclipped chips)."""
+    per_tooth, n_flutes = store.shape[1], store.shape[2]
+    for h in range(slots.size):
+        slot, k = slots[h], machines[h]
+        for tooth in range(n_flutes):
+            for within in range(per_tooth):
+                row = out[h, tooth * per_tooth + within]
+                for j in range(5):
+                    total = 0.0
+                    for f in range(n_flutes):
+                        total += store[slot, within, f, j]
+                    row[j] = total
+                c_s = 0.0
+                c_sc = 0.0
+                c_ss = 0.0
+                w_0 = 0.0
+                w_s = 0.0
+                w_c = 0.0
+                for j in range(n_flutes):
+                    f = j + tooth if j + tooth < n_flutes else j + tooth - n_flutes
+                    dc = chip[k, j]
+                    c_s += dc * store[slot, within, f, 1]
+                    c_sc += dc * store[slot, within, f, 4]
+                    c_ss += dc * store[slot, within, f, 3]
+                    w = wear[k, j]
+                    w_0 += w * store[slot, within, f, 0]
+                    w_s += w * store[slot, within, f, 1]
+                    w_c += w * store[slot, within, f, 2]
+                row[5] = c_s
+                row[6] = c_sc
+                row[7] = c_ss
+                row[8] = w_0
+                row[9] = w_s
+                row[10] = w_c
+
+
 @kernel
 def _sample_moments(store, plain, machine_slot, profile_id, position, m, rows, inv_step, offset, sin_o, cos_o, z,
-                    flute, f_z, theta, chip, wear, flutes_differ, moments, terms):  # pragma: no cover - compiled
+                    flute, f_z, theta, chip, wear, flutes_differ, combo_of, combined, moments,
+                    terms):  # pragma: no cover - compiled
     """The moments (5, N, S) and, with ``flutes_differ``, the flute terms (6, N, S) of every
     sample (``engagement_moments``).
 
@@ -780,7 +852,8 @@ def _sample_moments(store, plain, machine_slot, profile_id, position, m, rows, i
     evaluates the edge points of its profile at theta (:func:`_point_sums`). Moments = the
     sums over the flutes; flute terms: rows 0-2 = sum_j max(dc_j, -f_z) (S_s, S_sc, S_ss)_j
     (a flute never takes a negative chip), rows 3-5 = sum_j delta_j (S0, S_s, S_c)_j.
-    f_z <= 0: all zero."""
+    f_z <= 0: all zero. A table combined with machine k's flute weights
+    (``combo_of[k, u]`` >= 0, :func:`_combined_tables`) gives all eleven at once."""
     n, n_samp = theta.shape
     n_flutes = chip.shape[1]
     per_tooth = plain.shape[1]
@@ -788,7 +861,10 @@ def _sample_moments(store, plain, machine_slot, profile_id, position, m, rows, i
     to_count = per_tooth * n_flutes / (2 * np.pi)
     to_tooth = n_flutes / (2 * np.pi)
     acc = np.empty((n_flutes, 5))
-    zeros = np.zeros((n_flutes, 5))
+    unclipped = np.zeros(n)  # the feed above which no chip of machine k is clipped
+    for k in range(n):
+        for j in range(n_flutes):
+            unclipped[k] = max(unclipped[k], -chip[k, j])
     for k in range(n):
         for s in range(n_samp):
             fz = f_z[k, s]
@@ -796,7 +872,9 @@ def _sample_moments(store, plain, machine_slot, profile_id, position, m, rows, i
             slot = machine_slot[k, profile_id[row]]
             tooth = 0
             if not fz > 0.0:
-                src = zeros
+                for f in range(n_flutes):
+                    for j in range(5):
+                        acc[f, j] = 0.0
             elif slot >= 0:
                 th = theta[k, s]
                 reduced = np.mod(th, period)
@@ -813,10 +891,20 @@ def _sample_moments(store, plain, machine_slot, profile_id, position, m, rows, i
                     tooth += 1
                 while tooth >= n_flutes:
                     tooth -= n_flutes
-                src = store[slot, within]  # (F, 5)
+                h = combo_of[k, profile_id[row]]
+                if h >= 0 and fz >= unclipped[k]:
+                    at = tooth * per_tooth + within
+                    for j in range(5):
+                        moments[j, k, s] = combined[h, at, j]
+                    for j in range(6):
+                        terms[j, k, s] = combined[h, at, 5 + j]
+                    continue
+                for f in range(n_flutes):  # (copied, not a view: no reference counting per sample)
+                    for j in range(5):
+                        acc[f, j] = store[slot, within, f, j]
             else:
                 _point_sums(rows[row], inv_step, offset, sin_o, cos_o, z, flute, fz, theta[k, s], acc)
-                src = acc
+            src = acc
             for j in range(5):
                 total = 0.0
                 for f in range(n_flutes):

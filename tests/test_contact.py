@@ -342,3 +342,23 @@ def test_flute_terms_with_a_cached_profile_this_call_does_not_sample():
                              flute_wear=wear)
     hand = _hand_flute_terms(prof, cloud, f_z[:, :50], theta[:, :50], rare, chip, wear)
     np.testing.assert_allclose(got.flute_terms, hand, rtol=0, atol=1e-6 * np.abs(hand).max())
+
+
+def test_combined_flute_tables_are_the_per_sample_sums_bit_for_bit(monkeypatch):
+    """A table combined once with a machine's flute weights (contact._combined_tables, for
+    profiles that serve many samples) gives the per-sample sums exactly, clipped samples
+    (f_z below a flute's negative chip load) included: they still read per sample."""
+    import cnc_gym.contact as contact
+
+    prof, cloud, f_z, theta, position, chip, wear = _flute_case()
+    built = []
+    combine = contact._combine
+    monkeypatch.setattr(contact, "_combine", lambda *a: (built.append(a[0].shape), combine(*a))[1])
+    combined = engagement_moments(prof, cloud, f_z, theta, position, flute_chip=chip, flute_wear=wear)
+    assert built, "no table was combined: the test would compare the per-sample path with itself"
+    monkeypatch.setattr(contact, "COMBINE_SHARE", np.inf)  # never combine
+    built.clear()
+    per_sample = engagement_moments(prof, cloud, f_z, theta, position, flute_chip=chip, flute_wear=wear)
+    assert not built
+    np.testing.assert_array_equal(combined.moments, per_sample.moments)
+    np.testing.assert_array_equal(combined.flute_terms, per_sample.flute_terms)
