@@ -845,8 +845,8 @@ def _sample_moments(store, plain, machine_slot, profile_id, position, m, rows, i
 
     Sample (k, s) is at position p = position[k, s]; its profile u = profile_id[k m + p]
     (the distinct depth rows ``rows``). With a table (``machine_slot[k, u]`` >= 0) it reads,
-    at spindle angle theta, count c = rint((theta mod 2 pi / F) / (2 pi / (F T))) of the
-    tooth-period table (count T being count 0 of the next period): the flutes' sums
+    at spindle angle theta the revolution's count c = rint(theta / (2 pi / (F T))) mod F T,
+    i.e. count c mod T of the tooth-period table in tooth period m = c // T: the flutes' sums
     ``plain`` when the flutes are alike, else each flute's moments ``store`` -- in tooth
     period m, flute j's points are the table's flute (j + m) mod F. Without a table it
     evaluates the edge points of its profile at theta (:func:`_point_sums`). Moments = the
@@ -857,9 +857,8 @@ def _sample_moments(store, plain, machine_slot, profile_id, position, m, rows, i
     n, n_samp = theta.shape
     n_flutes = chip.shape[1]
     per_tooth = plain.shape[1]
-    period = 2 * np.pi / n_flutes
-    to_count = per_tooth * n_flutes / (2 * np.pi)
-    to_tooth = n_flutes / (2 * np.pi)
+    rev = per_tooth * n_flutes
+    to_count = rev / (2 * np.pi)
     acc = np.empty((n_flutes, 5))
     unclipped = np.zeros(n)  # the feed above which no chip of machine k is clipped
     for k in range(n):
@@ -870,27 +869,23 @@ def _sample_moments(store, plain, machine_slot, profile_id, position, m, rows, i
             fz = f_z[k, s]
             row = k * m + position[k, s]
             slot = machine_slot[k, profile_id[row]]
-            tooth = 0
-            if not fz > 0.0:
-                for f in range(n_flutes):
-                    for j in range(5):
-                        acc[f, j] = 0.0
-            elif slot >= 0:
-                th = theta[k, s]
-                reduced = np.mod(th, period)
-                count = np.rint(reduced * to_count)
-                within = np.int64(count)  # in [0, T]: count T is count 0 of the next tooth period
-                while within >= per_tooth:  # (no integer division in the loop: ~30 cycles each)
-                    within -= per_tooth
+            if not fz > 0.0:  # no feed, no chip
+                for j in range(5):
+                    moments[j, k, s] = 0.0
+                if flutes_differ:
+                    for j in range(6):
+                        terms[j, k, s] = 0.0
+                continue
+            if slot >= 0:
+                # the count of the revolution nearest to theta, in integers (an fmod of a
+                # large angle costs ~20 ns, as much as the rest of a sample's lookup)
+                count = np.int64(np.rint(theta[k, s] * to_count)) % rev
+                tooth = count // per_tooth
+                within = count - tooth * per_tooth
                 if not flutes_differ:  # one cache line: the flutes' sums
                     for j in range(5):
                         moments[j, k, s] = plain[slot, within, j]
                     continue
-                tooth = np.int64(np.rint((np.mod(th, 2 * np.pi) - reduced) * to_tooth))
-                if count >= per_tooth:
-                    tooth += 1
-                while tooth >= n_flutes:
-                    tooth -= n_flutes
                 h = combo_of[k, profile_id[row]]
                 if h >= 0 and fz >= unclipped[k]:
                     at = tooth * per_tooth + within
@@ -902,7 +897,8 @@ def _sample_moments(store, plain, machine_slot, profile_id, position, m, rows, i
                 for f in range(n_flutes):  # (copied, not a view: no reference counting per sample)
                     for j in range(5):
                         acc[f, j] = store[slot, within, f, j]
-            else:
+            else:  # every flute's own points: no table rotation
+                tooth = 0
                 _point_sums(rows[row], inv_step, offset, sin_o, cos_o, z, flute, fz, theta[k, s], acc)
             src = acc
             for j in range(5):
