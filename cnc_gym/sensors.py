@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cnc_gym._jit import kernel
+from cnc_gym.noise import fill_standard_normal, new_state, seed_from
 
 from cnc_gym._validation import finite_scalar, lookup
 
@@ -162,8 +163,10 @@ class SensorModel:
         ``(sensed, walk_end)``. The walk is drawn once per pass and channel at the pass's end
         (std ``walk_std`` sqrt(duration)) and interpolated linearly over the pass.
 
-        The draws come from ``rng`` in a fixed order (noise of each channel, walk steps,
-        then per channel the outliers and the dropouts); the arithmetic is one compiled pass
+        The draws come from ``rng`` in a fixed order (one seed of the noise's stream, walk
+        steps, then per channel the outliers and the dropouts); the white noise of every
+        channel and sample is drawn from that seed's stream inside the compiled chain
+        (``cnc_gym.noise``: xoshiro256** and a ziggurat, ~2x numpy's speed); the arithmetic is one compiled pass
         (:func:`_sensor_chain`): y = g x + b + d t + sigma z + walk, outliers added (a
         sample hit twice takes the last spike), dropped samples holding the last reading,
         then quantised to the nearest step (ties to even).
@@ -173,10 +176,7 @@ class SensorModel:
             raise ValueError(f"true must have shape ({self.n_channels}, N, S), got {true.shape}")
         n_ch, n, n_samp = true.shape
         time = np.ascontiguousarray(np.broadcast_to(np.asarray(time, dtype=float), (n, n_samp)))
-        noise = np.zeros((n_ch, n, n_samp))
-        for c in range(n_ch):
-            if self.noise_std[c] > 0:  # = rng.standard_normal((n, n_samp)), drawn by compiled code
-                _standard_normal(rng, noise[c].reshape(-1))
+        state = new_state(seed_from(rng))  # the noise's stream (cnc_gym.noise), drawn in the kernel
         walk_start = np.zeros((n, n_ch)) if walk is None else np.array(walk, dtype=float, copy=True)
         walk_end = walk_start.copy()
         walking = walk is not None and any(w > 0 for w in self.walk_std)
@@ -205,7 +205,7 @@ class SensorModel:
         hit_values, hit_at = _ragged(hits, np.int64)
         spike_values, _ = _ragged(spikes, float)  # one spike per hit: the hits' offsets
         lost_values, lost_at = _ragged(lost, np.int64)
-        _sensor_chain(np.ascontiguousarray(true), time, params, noise, walk_start, walk_end, walk_mode,
+        _sensor_chain(np.ascontiguousarray(true), time, params, state, walk_start, walk_end, walk_mode,
                       hit_values, hit_at, spike_values, lost_values, lost_at, out)
         return out if walk is None else (out, walk_end)
 
@@ -218,26 +218,22 @@ def _ragged(parts, dtype):
 
 
 @kernel
-def _standard_normal(rng, out):  # pragma: no cover - compiled
-    """Fill ``out`` with ``rng.standard_normal()`` draws: numba's Generator runs numpy's own
-    algorithm on the same bit generator, so the numbers (and the state ``rng`` is left in)
-    are numpy's, drawn ~3x faster."""
-    for i in range(out.size):
-        out[i] = rng.standard_normal()
-
-
-@kernel
-def _sensor_chain(true, time, params, noise, walk_start, walk_end, walk_mode, hits, hit_at, spikes, lost, lost_at,
+def _sensor_chain(true, time, params, state, walk_start, walk_end, walk_mode, hits, hit_at, spikes, lost, lost_at,
                   out):  # pragma: no cover - compiled
     """The sensor chain's arithmetic for C channels of N machines (``SensorModel.measure``).
-    params (5, C): gain, bias, drift, noise std, quantisation step. walk_mode 0: no walk
+    params (5, C): gain, bias, drift, noise std, quantisation step; ``state``: the noise's
+    xoshiro256** state (``cnc_gym.noise``), standard normals drawn channel by channel,
+    machine by machine, sample by sample (channels without noise draw none). walk_mode 0: no walk
     argument, 1: constant offsets ``walk_start``, 2: from ``walk_start`` to ``walk_end``
     linearly over each machine's pass. Outliers ``hits``/``spikes`` and dropped samples
     ``lost`` index a channel's (N S) samples flattened, channel c at [at[c], at[c + 1])."""
     n_ch, n, n_samp = true.shape
+    noise = np.zeros(n_samp)
     for c in range(n_ch):
         gain, bias, drift, sigma, step = params[0, c], params[1, c], params[2, c], params[3, c], params[4, c]
         for k in range(n):
+            if sigma > 0:
+                fill_standard_normal(state, noise)
             t0 = time[k, 0]
             duration = max(time[k, n_samp - 1] - t0, 0.0) if n_samp > 1 else 0.0
             span = duration if duration > 0 else 1.0
@@ -249,7 +245,7 @@ def _sensor_chain(true, time, params, noise, walk_start, walk_end, walk_mode, hi
                     v = gain * v
                 v = v + bias + drift * time[k, s]
                 if sigma > 0:
-                    v = v + sigma * noise[c, k, s]
+                    v = v + sigma * noise[s]
                 if walk_mode == 2:
                     v += w0 + dw * ((time[k, s] - t0) / span)
                 elif walk_mode == 1:

@@ -431,8 +431,10 @@ class MachiningSimulator:
         off_speed = np.abs(st.spindle_state[:, 1] - omega) > SPEED_CHANGE_TOLERANCE * omega
         if off_speed.any():  # a part at another speed: the spindle changes speed between parts
             st.spindle_state[off_speed] = drive.equilibrium(np.full(int(off_speed.sum()), omega))
-        response = drive.simulate(np.full((n, s_total), omega), self._drive_load(st, fields["load"], omega),
-                                  contact, st.spindle_state)
+        load = self._drive_load(st, fields["load"], omega)
+        if not np.isfinite(load).all():
+            raise ValueError(f"the load of pass {self.pass_index} is not finite (an effect's drive_load?)")
+        response = drive.respond(np.full((n, s_total), omega), load, contact, st.spindle_state.copy())
         st.spindle_state[:] = response.final_state
         time = st.time[:, None] + samples.t[None, :]
         channels = cfg.channels

@@ -367,22 +367,33 @@ class SpindleDrive:
             x0 = real_array("x0", x0, finite=True)
             if x0.shape != (r.shape[0], 5):
                 raise ValueError(f"x0 must have shape ({r.shape[0]}, 5), got {x0.shape}")
-        disturbance = load + self.motor.coulomb_friction
-        (speed, current, voltage, torque, t_ref), final = self._loop(r, disturbance, mode, x0)
+        return self.respond(r, load, mode, x0)
+
+    def respond(self, omega_ref: np.ndarray, load_torque: np.ndarray, contact: np.ndarray,
+                x0: np.ndarray) -> SpindleResponse:
+        """:meth:`simulate` without its input checks, for callers whose arrays are already
+        what it checks for (the simulator's own): omega_ref, load_torque (N, S) finite floats,
+        omega_ref >= 0, contact (N, S) bool, x0 (N, 5) finite."""
+        r = omega_ref
+        disturbance = load_torque + self.motor.coulomb_friction
+        (speed, current, voltage, torque, t_ref), final = self._loop(r, disturbance, contact, x0)
         limit_t, limit_v = self.motor.max_torque, self.motor.max_voltage
-        beyond = (np.abs(t_ref) > limit_t).any(axis=1) | (np.abs(voltage) > limit_v).any(axis=1)
+        extremes = np.empty((r.shape[0], 4))  # max |T_ref|, max |V|, min omega, max omega_ref
+        _extremes(t_ref, voltage, speed, np.ascontiguousarray(r, dtype=float), extremes)
+        beyond = (extremes[:, 0] > limit_t) | (extremes[:, 1] > limit_v)
         # the linear model holds while omega > 0 (Coulomb friction of constant sign)
-        reversed_ = (speed < -REVERSAL_TOLERANCE * np.maximum(r.max(axis=1), 1.0)[:, None]).any(axis=1)
+        reversed_ = extremes[:, 2] < -REVERSAL_TOLERANCE * np.maximum(extremes[:, 3], 1.0)
         stalled = np.zeros(r.shape[0], dtype=bool)
         redo = beyond | reversed_
         if redo.any():
             rows = np.flatnonzero(redo)
             inputs = np.stack([r[rows], disturbance[rows]], axis=-1)  # (rows, S, 2)
-            out_sat, final_sat, stall = self._stepwise(inputs, mode[rows], x0[rows])
+            out_sat, final_sat, stall = self._stepwise(inputs, contact[rows], x0[rows])
             speed[rows], current[rows], voltage[rows], torque[rows], t_ref[rows] = np.moveaxis(out_sat, -1, 0)
             final[rows], stalled[rows] = final_sat, stall
+            _extremes(t_ref, voltage, speed, np.ascontiguousarray(r, dtype=float), extremes)
         at_limit = 1.0 - 1e-9
-        saturated = ((np.abs(t_ref) >= at_limit * limit_t).any(axis=1) | (np.abs(voltage) >= at_limit * limit_v).any(axis=1))
+        saturated = (extremes[:, 0] >= at_limit * limit_t) | (extremes[:, 1] >= at_limit * limit_v)
         return SpindleResponse(speed, current, voltage, torque, t_ref, saturated, stalled, final)
 
     def _loop(self, reference, disturbance, mode, x0):
@@ -455,6 +466,25 @@ def _closed_loop(a, b, c, d, kt, reference, disturbance, mode, x0, speed, curren
         final[k, 2] = x2
         final[k, 3] = x3
         final[k, 4] = x4
+
+
+@kernel
+def _extremes(t_ref, voltage, speed, reference, out):  # pragma: no cover - compiled
+    """out[k] = max |T_ref|, max |V|, min omega and max omega_ref of machine k's pass."""
+    for k in range(t_ref.shape[0]):
+        t_max = 0.0
+        v_max = 0.0
+        w_min = np.inf
+        r_max = -np.inf
+        for t in range(t_ref.shape[1]):
+            t_max = max(t_max, abs(t_ref[k, t]))
+            v_max = max(v_max, abs(voltage[k, t]))
+            w_min = min(w_min, speed[k, t])
+            r_max = max(r_max, reference[k, t])
+        out[k, 0] = t_max
+        out[k, 1] = v_max
+        out[k, 2] = w_min
+        out[k, 3] = r_max
 
 
 @inner

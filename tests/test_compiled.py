@@ -181,12 +181,13 @@ def test_kernels_record_their_first_call_and_load_from_the_disk_cache():
     import cnc_gym.contact as contact
     import cnc_gym.cutting as cutting
     import cnc_gym.features as features
+    import cnc_gym.noise as noise
     import cnc_gym.sensors as sensors
     import cnc_gym.spindle as spindle
     from cnc_gym._jit import compile_times
 
     kernels = [contact._sample_moments, contact._build_tables, cutting._edge_forces, spindle._closed_loop,
-               spindle._limited_loop, sensors._sensor_chain, sensors._standard_normal, features._channel_statistics]
+               spindle._limited_loop, spindle._extremes, sensors._sensor_chain, noise._fill, contact._combine, features._channel_statistics]
     assert all(k.compiled._cache.__class__.__name__ == "FunctionCache" for k in kernels)
     test_features_equal_the_numpy_features()  # makes sure one kernel ran in this process
     times = compile_times()

@@ -1,6 +1,14 @@
-"""The numpy sensor chain of cnc-gym 0.1: the test oracle of ``SensorModel.measure``."""
+"""The numpy sensor chain of cnc-gym 0.1: the test oracle of ``SensorModel.measure``.
+
+Since cnc-gym 0.4 the white noise comes from ``cnc_gym.noise`` (one seed drawn from the
+Generator, then xoshiro256** and a ziggurat) instead of ``Generator.standard_normal``; the
+oracle draws it the same way (the generator itself is checked against a plain-Python
+implementation in tests/test_noise.py), the rest of the chain is 0.1's numpy arithmetic.
+"""
 
 import numpy as np
+
+from cnc_gym import noise
 
 
 def measure(self, true, time, rng, walk=None):
@@ -9,11 +17,12 @@ def measure(self, true, time, rng, walk=None):
     if true.ndim != 3 or true.shape[0] != self.n_channels:
         raise ValueError(f"true must have shape ({self.n_channels}, N, S), got {true.shape}")
     out = np.empty_like(true)
+    state = noise.new_state(noise.seed_from(rng))
     for c in range(self.n_channels):
         sig = true[c] if self.gain[c] == 1.0 else self.gain[c] * true[c]
         sig = sig + self.bias[c] + self.drift[c] * time
         if self.noise_std[c] > 0:
-            sig = sig + self.noise_std[c] * rng.standard_normal(sig.shape, dtype=np.float64)
+            sig = sig + self.noise_std[c] * noise.standard_normal(state, sig.size).reshape(sig.shape)
         out[c] = sig
     walk_end = None if walk is None else np.array(walk, dtype=float, copy=True)
     if walk is not None and any(w > 0 for w in self.walk_std):
