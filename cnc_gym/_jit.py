@@ -66,10 +66,14 @@ def kernel(function):
     return call
 
 
-def inner(function):
+def inner(function=None, *, inline: bool = False):
     """A kernel called only from other kernels (a numba dispatcher, compiled with its caller;
-    a failure surfaces as the caller's :class:`KernelBuildError`)."""
-    return numba.njit(cache=True, nogil=True)(function)
+    a failure surfaces as the caller's :class:`KernelBuildError`). ``inline=True`` inlines
+    it into every caller at numba's level (per-sample bodies shared by two kernels)."""
+    if function is None:
+        return lambda f: inner(f, inline=inline)
+    options = {"inline": "always"} if inline else {}
+    return numba.njit(cache=True, nogil=True, **options)(function)
 
 
 def compile_times() -> dict[str, float]:

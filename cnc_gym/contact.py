@@ -679,10 +679,47 @@ def _flute_weights(name: str, value, n: int, flutes: int, nonnegative: bool):
 
 
 
+@dataclass(frozen=True, eq=False)
+class EngagementLookup:
+    """What the compiled lookup of every sample's moments needs (:func:`engagement_lookup`):
+    ``args``, the arrays of ``_sample_moments``'s signature up to its outputs; the samples'
+    feed per tooth (N, S), profile positions (N, S), the points' dz, the profiles' feed
+    frames and whether the flutes differ. :func:`engagement_moments` evaluates it into an
+    :class:`EngagementMoments`; ``cutting.lookup_forces`` goes on to the forces in the same
+    compiled pass."""
+
+    args: tuple
+    feed_per_tooth: np.ndarray
+    position: np.ndarray
+    dz: float
+    feed_frame: tuple
+    flutes_differ: bool
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.feed_per_tooth.shape
+
+
 def engagement_moments(profile: EngagementProfile, cloud: EdgeCloud, feed_per_tooth, spindle_angle, position,
                        counts_per_rev: int = TABLE_COUNTS_PER_REV, cache: MomentTables | None = None,
                        flute_chip=None, flute_wear=None) -> EngagementMoments:
-    """The engagement moments of every sample, with tables for profiles that recur.
+    """The engagement moments of every sample (:func:`engagement_lookup`, then the compiled
+    :func:`_sample_moments`)."""
+    lookup = engagement_lookup(profile, cloud, feed_per_tooth, spindle_angle, position, counts_per_rev, cache,
+                               flute_chip, flute_wear)
+    n, n_samp = lookup.shape
+    moments = np.empty((5, n, n_samp))
+    terms = np.empty((6, n, n_samp)) if lookup.flutes_differ else np.zeros((6, 0, 0))
+    _sample_moments(*lookup.args, moments, terms)
+    return EngagementMoments(np.array(lookup.feed_per_tooth, dtype=float), lookup.dz, moments, lookup.feed_frame,
+                             terms if lookup.flutes_differ else None, frame_index=lookup.position)
+
+
+def engagement_lookup(profile: EngagementProfile, cloud: EdgeCloud, feed_per_tooth, spindle_angle, position,
+                      counts_per_rev: int = TABLE_COUNTS_PER_REV, cache: MomentTables | None = None,
+                      flute_chip=None, flute_wear=None) -> EngagementLookup:
+    """The lookup of the engagement moments of every sample, with tables for profiles that
+    recur (evaluated by :func:`engagement_moments` or ``cutting.lookup_forces``).
 
     The moments depend only on the profile and the spindle angle, with period 2 pi / N (the
     flutes are alike). A profile that recurs over many samples -- steady cutting, where every
@@ -752,8 +789,6 @@ def engagement_moments(profile: EngagementProfile, cloud: EdgeCloud, feed_per_to
         slot_of[chosen] = tables.slots(ids[chosen], [keys[u] for u in chosen], rows[first_row[chosen]], cloud,
                                        per_tooth, step)
     machine_slot = np.where(tabled_for, slot_of[None, :], -1)  # (N, U): the slot machine k reads, -1: points
-    moments = np.empty((5, n, theta.shape[1]))
-    terms = np.empty((6, n, theta.shape[1])) if flutes_differ else np.zeros((6, 0, 0))
     owner = tables._shared
     if chosen.size:
         store, plain = owner.store, owner.plain
@@ -761,11 +796,10 @@ def engagement_moments(profile: EngagementProfile, cloud: EdgeCloud, feed_per_to
         store, plain = np.zeros((0, per_tooth, n_flutes, 5)), np.zeros((0, per_tooth, 5))
     f_z = np.ascontiguousarray(f_z, dtype=float)
     combo_of, combined = _combined_tables(store, machine_slot, this_call, f_z, chip, wear, flutes_differ)
-    _sample_moments(store, plain, machine_slot, profile_id, np.ascontiguousarray(position), m, rows, 1.0 / step,
-                    *_cloud_arrays(cloud)[:5], f_z, np.ascontiguousarray(theta, dtype=float), chip, wear,
-                    flutes_differ, combo_of, combined, moments, terms)
-    return EngagementMoments(np.array(f_z, dtype=float), cloud.dz, moments, profile.feed_frame,
-                             terms if flutes_differ else None, frame_index=position)
+    args = (store, plain, machine_slot, profile_id, np.ascontiguousarray(position), m, rows, 1.0 / step,
+            *_cloud_arrays(cloud)[:5], f_z, np.ascontiguousarray(theta, dtype=float), chip, wear, flutes_differ,
+            combo_of, combined)
+    return EngagementLookup(args, f_z, np.ascontiguousarray(position), cloud.dz, profile.feed_frame, flutes_differ)
 
 
 #: A machine's table is combined with its flutes' weights (``_combined_tables``) when it
@@ -855,80 +889,108 @@ def _sample_moments(store, plain, machine_slot, profile_id, position, m, rows, i
     f_z <= 0: all zero. A table combined with machine k's flute weights
     (``combo_of[k, u]`` >= 0, :func:`_combined_tables`) gives all eleven at once."""
     n, n_samp = theta.shape
+    acc = np.empty((chip.shape[1], 5))
+    buf = np.empty((LOOKUP_BLOCK, 11))
+    unclipped = _unclipped(chip)
+    for k in range(n):
+        for s0 in range(0, n_samp, LOOKUP_BLOCK):
+            count = min(LOOKUP_BLOCK, n_samp - s0)
+            _moments_block(k, s0, count, store, plain, machine_slot, profile_id, position, m, rows, inv_step, offset,
+                           sin_o, cos_o, z, flute, f_z, theta, chip, wear, flutes_differ, combo_of, combined, unclipped,
+                           acc, buf)
+            for b in range(count):
+                for j in range(5):
+                    moments[j, k, s0 + b] = buf[b, j]
+                if flutes_differ:
+                    for j in range(6):
+                        terms[j, k, s0 + b] = buf[b, 5 + j]
+
+
+#: Samples a shared per-sample body handles per call (a call passes ~25 arrays: per sample,
+#: their reference counting would cost more than the lookup).
+LOOKUP_BLOCK = 256
+
+
+@inner
+def _unclipped(chip):  # pragma: no cover - compiled
+    """(N,) the feed above which no chip of machine k is clipped: max_j(-dc_j, 0)."""
+    out = np.zeros(chip.shape[0])
+    for k in range(chip.shape[0]):
+        for j in range(chip.shape[1]):
+            out[k] = max(out[k], -chip[k, j])
+    return out
+
+
+@inner
+def _moments_block(k, s0, count, store, plain, machine_slot, profile_id, position, m, rows, inv_step, offset, sin_o,
+                   cos_o, z, flute, f_z, theta, chip, wear, flutes_differ, combo_of, combined, unclipped, acc,
+                   buf):  # pragma: no cover - compiled
+    """Samples s0 .. s0 + count - 1 of machine k (:func:`_sample_moments`): buf[b, 0:5] =
+    the moments of sample s0 + b, buf[b, 5:11] its flute terms (written only when
+    ``flutes_differ``); ``acc`` (F, 5) scratch."""
     n_flutes = chip.shape[1]
     per_tooth = plain.shape[1]
     rev = per_tooth * n_flutes
     to_count = rev / (2 * np.pi)
-    acc = np.empty((n_flutes, 5))
-    unclipped = np.zeros(n)  # the feed above which no chip of machine k is clipped
-    for k in range(n):
-        for j in range(n_flutes):
-            unclipped[k] = max(unclipped[k], -chip[k, j])
-    for k in range(n):
-        for s in range(n_samp):
-            fz = f_z[k, s]
-            row = k * m + position[k, s]
-            slot = machine_slot[k, profile_id[row]]
-            if not fz > 0.0:  # no feed, no chip
+    for b in range(count):
+        s = s0 + b
+        fz = f_z[k, s]
+        row = k * m + position[k, s]
+        slot = machine_slot[k, profile_id[row]]
+        if not fz > 0.0:  # no feed, no chip
+            for j in range(11):
+                buf[b, j] = 0.0
+            continue
+        if slot >= 0:
+            # the count of the revolution nearest to theta, in integers (an fmod of a large
+            # angle costs ~20 ns, as much as the rest of a sample's lookup)
+            count_rev = np.int64(np.rint(theta[k, s] * to_count)) % rev
+            tooth = count_rev // per_tooth
+            within = count_rev - tooth * per_tooth
+            if not flutes_differ:  # one cache line: the flutes' sums
                 for j in range(5):
-                    moments[j, k, s] = 0.0
-                if flutes_differ:
-                    for j in range(6):
-                        terms[j, k, s] = 0.0
+                    buf[b, j] = plain[slot, within, j]
                 continue
-            if slot >= 0:
-                # the count of the revolution nearest to theta, in integers (an fmod of a
-                # large angle costs ~20 ns, as much as the rest of a sample's lookup)
-                count = np.int64(np.rint(theta[k, s] * to_count)) % rev
-                tooth = count // per_tooth
-                within = count - tooth * per_tooth
-                if not flutes_differ:  # one cache line: the flutes' sums
-                    for j in range(5):
-                        moments[j, k, s] = plain[slot, within, j]
-                    continue
-                h = combo_of[k, profile_id[row]]
-                if h >= 0 and fz >= unclipped[k]:
-                    at = tooth * per_tooth + within
-                    for j in range(5):
-                        moments[j, k, s] = combined[h, at, j]
-                    for j in range(6):
-                        terms[j, k, s] = combined[h, at, 5 + j]
-                    continue
-                for f in range(n_flutes):  # (copied, not a view: no reference counting per sample)
-                    for j in range(5):
-                        acc[f, j] = store[slot, within, f, j]
-            else:  # every flute's own points: no table rotation
-                tooth = 0
-                _point_sums(rows[row], inv_step, offset, sin_o, cos_o, z, flute, fz, theta[k, s], acc)
-            src = acc
-            for j in range(5):
-                total = 0.0
-                for f in range(n_flutes):
-                    total += src[f, j]
-                moments[j, k, s] = total
-            if flutes_differ:
-                c_s = 0.0
-                c_sc = 0.0
-                c_ss = 0.0
-                w_0 = 0.0
-                w_s = 0.0
-                w_c = 0.0
-                for j in range(n_flutes):
-                    f = j + tooth if j + tooth < n_flutes else j + tooth - n_flutes
-                    dc = max(chip[k, j], -fz)
-                    c_s += dc * src[f, 1]
-                    c_sc += dc * src[f, 4]
-                    c_ss += dc * src[f, 3]
-                    w = wear[k, j]
-                    w_0 += w * src[f, 0]
-                    w_s += w * src[f, 1]
-                    w_c += w * src[f, 2]
-                terms[0, k, s] = c_s
-                terms[1, k, s] = c_sc
-                terms[2, k, s] = c_ss
-                terms[3, k, s] = w_0
-                terms[4, k, s] = w_s
-                terms[5, k, s] = w_c
+            h = combo_of[k, profile_id[row]]
+            if h >= 0 and fz >= unclipped[k]:
+                at = tooth * per_tooth + within
+                for j in range(11):
+                    buf[b, j] = combined[h, at, j]
+                continue
+            for f in range(n_flutes):  # (copied, not a view: no reference counting per sample)
+                for j in range(5):
+                    acc[f, j] = store[slot, within, f, j]
+        else:  # every flute's own points: no table rotation
+            tooth = 0
+            _point_sums(rows[row], inv_step, offset, sin_o, cos_o, z, flute, fz, theta[k, s], acc)
+        for j in range(5):
+            total = 0.0
+            for f in range(n_flutes):
+                total += acc[f, j]
+            buf[b, j] = total
+        if flutes_differ:
+            c_s = 0.0
+            c_sc = 0.0
+            c_ss = 0.0
+            w_0 = 0.0
+            w_s = 0.0
+            w_c = 0.0
+            for j in range(n_flutes):
+                f = j + tooth if j + tooth < n_flutes else j + tooth - n_flutes
+                dc = max(chip[k, j], -fz)
+                c_s += dc * acc[f, 1]
+                c_sc += dc * acc[f, 4]
+                c_ss += dc * acc[f, 3]
+                w = wear[k, j]
+                w_0 += w * acc[f, 0]
+                w_s += w * acc[f, 1]
+                w_c += w * acc[f, 2]
+            buf[b, 5] = c_s
+            buf[b, 6] = c_sc
+            buf[b, 7] = c_ss
+            buf[b, 8] = w_0
+            buf[b, 9] = w_s
+            buf[b, 10] = w_c
 
 
 # --------------------------------------------------------------------------- material removal

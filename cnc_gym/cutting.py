@@ -21,10 +21,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cnc_gym._jit import kernel
+from cnc_gym._jit import inner, kernel
 
 from cnc_gym._validation import finite_scalar
-from cnc_gym.contact import EngagementMoments
+from cnc_gym.contact import LOOKUP_BLOCK, EngagementLookup, EngagementMoments, _moments_block, _unclipped
 from cnc_gym.materials import MM, MPA, Material
 from cnc_gym.wear import THESIS_TAYLOR_EXPONENT, thesis_tool_wear
 
@@ -309,42 +309,111 @@ def _edge_forces(moments, flute_terms, f_z, dz, k, vb, e_f, e_n, frame, radius, 
     frame of sample (m, s) is e_f[m, frame[m, s]], e_n[m, frame[m, s]]."""
     n, n_samp = f_z.shape
     flutes_differ = flute_terms.shape[1] > 0
+    block = LOOKUP_BLOCK
+    mom = np.zeros((block, 11))
+    forces = np.empty((block, 5))
     for m in range(n):
-        k_tc, k_rc, k_ac, k_te0, k_re0, k_ae = k[m, 0], k[m, 1], k[m, 2], k[m, 3], k[m, 4], k[m, 5]
-        sigma, mu = k[m, 6], k[m, 7]
-        mu_sigma = mu * sigma  # K_te(VB + delta) - K_te(VB) = mu sigma delta
-        for s in range(n_samp):
-            s0, s_s, s_c, s_ss, s_sc = moments[0, m, s], moments[1, m, s], moments[2, m, s], moments[3, m, s], moments[4, m, s]
-            land = sigma * vb[m, s]
-            k_te = k_te0 + mu * land  # K_te(VB) = K_te + mu_VB sigma_VB VB
-            k_re = k_re0 + land  # K_re(VB) = K_re + sigma_VB VB
-            c = f_z[m, s]
-            tangential = dz * (k_tc * c * s_s + k_te * s0)
-            radial = dz * (k_rc * c * s_s + k_re * s0)
-            axial = dz * (k_ac * c * s_s + k_ae * s0)
-            t_cos = dz * (k_tc * c * s_sc + k_te * s_c)  # sum dF_t cos(phi)
-            t_sin = dz * (k_tc * c * s_ss + k_te * s_s)  # sum dF_t sin(phi)
-            r_cos = dz * (k_rc * c * s_sc + k_re * s_c)  # sum dF_r cos(phi)
-            r_sin = dz * (k_rc * c * s_ss + k_re * s_s)  # sum dF_r sin(phi)
-            if flutes_differ:
-                c_s, c_sc, c_ss = flute_terms[0, m, s], flute_terms[1, m, s], flute_terms[2, m, s]
-                w_0, w_s, w_c = flute_terms[3, m, s], flute_terms[4, m, s], flute_terms[5, m, s]
-                tangential = tangential + dz * (k_tc * c_s + mu_sigma * w_0)
-                radial = radial + dz * (k_rc * c_s + sigma * w_0)
-                axial = axial + dz * k_ac * c_s
-                t_cos = t_cos + dz * (k_tc * c_sc + mu_sigma * w_c)
-                t_sin = t_sin + dz * (k_tc * c_ss + mu_sigma * w_s)
-                r_cos = r_cos + dz * (k_rc * c_sc + sigma * w_c)
-                r_sin = r_sin + dz * (k_rc * c_ss + sigma * w_s)
-            f_feed = -(t_cos + r_sin)  # dF_f = -dF_t cos(phi) - dF_r sin(phi)
-            f_norm = t_sin - r_cos  # dF_n = dF_t sin(phi) - dF_r cos(phi)
-            p = frame[m, s]
-            out[0, m, s] = f_feed * e_f[m, p, 0] + f_norm * e_n[m, p, 0]
-            out[1, m, s] = f_feed * e_f[m, p, 1] + f_norm * e_n[m, p, 1]
-            out[2, m, s] = axial
-            out[3, m, s] = tangential
-            out[4, m, s] = radial
-            out[5, m, s] = radius * tangential
+        for s0 in range(0, n_samp, block):
+            count = min(block, n_samp - s0)
+            for b in range(count):
+                for j in range(5):
+                    mom[b, j] = moments[j, m, s0 + b]
+                if flutes_differ:
+                    for j in range(6):
+                        mom[b, 5 + j] = flute_terms[j, m, s0 + b]
+            _forces_block(mom, count, flutes_differ, f_z, dz, k, m, vb, e_f, e_n, frame, s0, forces)
+            for b in range(count):
+                for j in range(5):
+                    out[j, m, s0 + b] = forces[b, j]
+                out[5, m, s0 + b] = radius * forces[b, 3]
+
+
+@inner
+def _forces_block(mom, count, flutes_differ, f_z, dz, k, m, vb, e_f, e_n, frame, s0, out):  # pragma: no cover
+    """The linear-edge forces (``mechanistic_forces``) of machine m's samples s0 .. s0 +
+    count - 1 from their moments mom[b, 0:5] and flute terms mom[b, 5:11] (used when
+    ``flutes_differ``), feed per tooth f_z, machine m's coefficients k[m], wear land vb and
+    feed frame e_f, e_n at frame[m, s]: out[b] = fx, fy, axial, tangential, radial."""
+    k_tc, k_rc, k_ac, k_te0, k_re0, k_ae = k[m, 0], k[m, 1], k[m, 2], k[m, 3], k[m, 4], k[m, 5]
+    sigma, mu = k[m, 6], k[m, 7]
+    mu_sigma = mu * sigma  # K_te(VB + delta) - K_te(VB) = mu sigma delta
+    for b in range(count):
+        s = s0 + b
+        s0_, s_s, s_c, s_ss, s_sc = mom[b, 0], mom[b, 1], mom[b, 2], mom[b, 3], mom[b, 4]
+        land = sigma * vb[m, s]
+        k_te = k_te0 + mu * land  # K_te(VB) = K_te + mu_VB sigma_VB VB
+        k_re = k_re0 + land  # K_re(VB) = K_re + sigma_VB VB
+        c = f_z[m, s]
+        tangential = dz * (k_tc * c * s_s + k_te * s0_)
+        radial = dz * (k_rc * c * s_s + k_re * s0_)
+        axial = dz * (k_ac * c * s_s + k_ae * s0_)
+        t_cos = dz * (k_tc * c * s_sc + k_te * s_c)  # sum dF_t cos(phi)
+        t_sin = dz * (k_tc * c * s_ss + k_te * s_s)  # sum dF_t sin(phi)
+        r_cos = dz * (k_rc * c * s_sc + k_re * s_c)  # sum dF_r cos(phi)
+        r_sin = dz * (k_rc * c * s_ss + k_re * s_s)  # sum dF_r sin(phi)
+        if flutes_differ:
+            c_s, c_sc, c_ss, w_0, w_s, w_c = mom[b, 5], mom[b, 6], mom[b, 7], mom[b, 8], mom[b, 9], mom[b, 10]
+            tangential = tangential + dz * (k_tc * c_s + mu_sigma * w_0)
+            radial = radial + dz * (k_rc * c_s + sigma * w_0)
+            axial = axial + dz * k_ac * c_s
+            t_cos = t_cos + dz * (k_tc * c_sc + mu_sigma * w_c)
+            t_sin = t_sin + dz * (k_tc * c_ss + mu_sigma * w_s)
+            r_cos = r_cos + dz * (k_rc * c_sc + sigma * w_c)
+            r_sin = r_sin + dz * (k_rc * c_ss + sigma * w_s)
+        f_feed = -(t_cos + r_sin)  # dF_f = -dF_t cos(phi) - dF_r sin(phi)
+        f_norm = t_sin - r_cos  # dF_n = dF_t sin(phi) - dF_r cos(phi)
+        p = frame[m, s]
+        out[b, 0] = f_feed * e_f[m, p, 0] + f_norm * e_n[m, p, 0]
+        out[b, 1] = f_feed * e_f[m, p, 1] + f_norm * e_n[m, p, 1]
+        out[b, 2] = axial
+        out[b, 3] = tangential
+        out[b, 4] = radial
+
+
+def lookup_forces(lookup: EngagementLookup, coefficients: np.ndarray, vb: np.ndarray, radius: float,
+                  outputs: tuple, rows: slice, cols: slice) -> None:
+    """The engagement lookup and the edge forces of its samples in one compiled pass
+    (``contact.engagement_moments`` then :func:`mechanistic_forces`, the same sums, without
+    the (11, N, S) moments between them), written into ``outputs`` = (torque, tangential,
+    radial, fx, fy), each an array whose block [rows, cols] holds the lookup's (N, S)
+    samples. ``coefficients``: (N, 8) ``EdgeCoefficients.table``; ``vb`` (N, S) [m],
+    non-negative and finite (the simulator's wear along the pass)."""
+    n, n_samp = lookup.shape
+    if rows.stop - rows.start != n or cols.stop - cols.start != n_samp:
+        raise ValueError(f"the block [{rows}, {cols}] does not hold the lookup's {n} x {n_samp} samples")
+    if coefficients.shape != (n, 8) or vb.shape != (n, n_samp):
+        raise ValueError(f"coefficients must be ({n}, 8) and vb ({n}, {n_samp}), got {coefficients.shape}, {vb.shape}")
+    e_f, e_n = lookup.feed_frame
+    _lookup_forces(*lookup.args, float(lookup.dz), np.ascontiguousarray(coefficients, dtype=float),
+                   np.ascontiguousarray(vb, dtype=float), np.ascontiguousarray(e_f, dtype=float),
+                   np.ascontiguousarray(e_n, dtype=float), float(radius), rows.start, cols.start, *outputs)
+
+
+@kernel
+def _lookup_forces(store, plain, machine_slot, profile_id, position, m, rows, inv_step, offset, sin_o, cos_o, z, flute,
+                   f_z, theta, chip, wear, flutes_differ, combo_of, combined, dz, k, vb, e_f, e_n, radius, r0, c0,
+                   torque, tangential, radial, fx, fy):  # pragma: no cover - compiled
+    """:func:`lookup_forces`: sample (i, s) -> block [r0 + i, c0 + s] of the five outputs."""
+    n, n_samp = theta.shape
+    block = LOOKUP_BLOCK
+    acc = np.empty((chip.shape[1], 5))
+    mom = np.empty((block, 11))
+    forces = np.empty((block, 5))
+    unclipped = _unclipped(chip)
+    for i in range(n):
+        for s0 in range(0, n_samp, block):
+            count = min(block, n_samp - s0)
+            _moments_block(i, s0, count, store, plain, machine_slot, profile_id, position, m, rows, inv_step, offset,
+                           sin_o, cos_o, z, flute, f_z, theta, chip, wear, flutes_differ, combo_of, combined, unclipped,
+                           acc, mom)
+            _forces_block(mom, count, flutes_differ, f_z, dz, k, i, vb, e_f, e_n, position, s0, forces)
+            for b in range(count):
+                at = c0 + s0 + b
+                torque[r0 + i, at] = radius * forces[b, 3]
+                tangential[r0 + i, at] = forces[b, 3]
+                radial[r0 + i, at] = forces[b, 4]
+                fx[r0 + i, at] = forces[b, 0]
+                fy[r0 + i, at] = forces[b, 1]
 
 
 def mean_slot_torque(coefficients: EdgeCoefficients, flutes: int, axial_depth, feed_per_tooth, radius, vb=0.0,

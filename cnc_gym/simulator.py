@@ -6,7 +6,8 @@ For N independent machines at once (batch axis first; one machine is N = 1), eac
 2. per toolpath segment, the engagement profile is scanned once per grid cell of travel from
    the Z-map as it was before the segment (``contact.engagement_profile``), the rotating edge
    points of every sample are evaluated against it (``contact.engage_points``) and summed into
-   forces and the cutting torque (``cutting.mechanistic_forces``; or the thesis's beta model);
+   forces and the cutting torque (``cutting.lookup_forces``: the lookup and the edge forces of
+   ``cutting.mechanistic_forces`` in one compiled pass; or the thesis's beta model);
 3. flank wear advances along the segment through the wear clock (``wear.WearLaw``), so VB --
    and with it the rubbing forces -- grow within the pass and carry over to the next;
 4. the material swept by the segment is removed (``contact.cut_line`` / ``cut_arc``);
@@ -35,9 +36,9 @@ from typing import Sequence
 import numpy as np
 
 from cnc_gym._validation import finite_scalar, positive_int
-from cnc_gym.contact import (EngagementProfile, MomentTables, ZMap, cut_arc, cut_line, edge_cloud, engagement_moments,
+from cnc_gym.contact import (EngagementProfile, MomentTables, ZMap, cut_arc, cut_line, edge_cloud, engagement_lookup,
                              engagement_profile)
-from cnc_gym.cutting import EdgeCoefficients, mechanistic_forces, physical_beta, thesis_beta
+from cnc_gym.cutting import EdgeCoefficients, lookup_forces, physical_beta, thesis_beta
 from cnc_gym.machine_state import MachineState, as_list, objects
 from cnc_gym.machines import MACHINES, FeedDrive, Machine, get_machine  # noqa: F401 (re-exported)
 from cnc_gym.materials import MM, Material, Tool
@@ -553,16 +554,13 @@ class MachiningSimulator:
                                              profile.entry[rows], profile.exit[rows], profile.axial_depth[rows],
                                              profile.contact[rows])
                 chunk_tables = MomentTables(size, shared=tables, usage=tables.usage[rows])
-                eng = engagement_moments(part, self._clouds[job], np.broadcast_to(f_z, (size, f_z.size)), theta[rows],
-                                         np.broadcast_to(position, (size, position.size)), cache=chunk_tables, **{key: value[rows] for key, value in flutes.items()})
+                lookup = engagement_lookup(part, self._clouds[job], np.broadcast_to(f_z, (size, f_z.size)), theta[rows],
+                                           np.broadcast_to(position, (size, position.size)), cache=chunk_tables,
+                                           **{key: value[rows] for key, value in flutes.items()})
                 tables.usage[rows] = chunk_tables.usage
-                forces = mechanistic_forces(eng, EdgeCoefficients.from_table(coefficients[rows]), fields["vb"][rows, cols],
-                                            geo.radius)
-                fields["load"][rows, cols] = forces.torque
-                fields["tangential"][rows, cols] = forces.tangential
-                fields["normal"][rows, cols] = forces.radial
-                fields["fx"][rows, cols] = forces.fx
-                fields["fy"][rows, cols] = forces.fy
+                # the moments and the edge forces in one compiled pass, into the pass's fields
+                lookup_forces(lookup, coefficients[rows], fields["vb"][rows, cols], geo.radius,
+                              tuple(fields[name] for name in ("load", "tangential", "normal", "fx", "fy")), rows, cols)
         else:
             self._thesis_load(st, np.arange(cols.start, cols.stop), fields, contact, omega)
         return clock

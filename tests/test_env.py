@@ -307,8 +307,23 @@ def test_clean_realism_reproduces_the_0_1_episodes(monkeypatch):
     observations agree to 1e-5, the tooth-frequency energies to 1e-3: 0.1 evaluated the edge
     points in float32, the compiled core in float64 (docs/model.md sec. 7.2). The energies
     are the small residue of four flutes' cancelling harmonics (0.03 against a 20 N m mean
-    torque), so that rounding shows there at 3e-4 relative."""
+    torque), so that rounding shows there at 3e-4 relative.
+
+    Since 0.4 the sensor noise is another stream (cnc_gym.noise), so the episodes run on the
+    numpy oracle of every stage with 0.1's noise draws (oracle.sensors.legacy_noise): the
+    env, the simulator's bookkeeping and the effects around the stages are today's, and
+    tests/test_compiled.py ties the compiled stages to the oracle at 1e-9."""
     from pathlib import Path
+
+    from oracle.pipeline import numpy_oracle
+    from oracle.sensors import legacy_noise
+
+    with numpy_oracle() as calls, legacy_noise():
+        _reproduce_0_1(monkeypatch, Path)
+    assert calls["sensors"] >= 8 and calls["engagement"] >= 8  # the oracle ran
+
+
+def _reproduce_0_1(monkeypatch, Path):
 
     ref = np.load(Path(__file__).parent / "data" / "clean_reference_0.1.npz")
     laws = {"steel-slot": _law(ref, "steel_slot"), "nasa-cast-iron": _law(ref, "nasa_cast_iron")}

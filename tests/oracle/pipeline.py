@@ -58,6 +58,32 @@ class _OracleTables:
                                                  cache=old, **flutes)
 
 
+class _DeferredLookup:
+    """What the simulator's ``engagement_lookup`` was called with, for the oracle's
+    ``lookup_forces`` to evaluate with 0.1's moments and forces."""
+
+    def __init__(self, *args, **kwargs):
+        self.args, self.kwargs = args, kwargs
+
+
+def _oracle_lookup_forces(tables, calls):
+    """``cutting.lookup_forces`` on the oracle: 0.1's engagement moments of the deferred
+    lookup, then 0.1's edge forces, written into the simulator's fields."""
+    import numpy as np
+
+    from cnc_gym.cutting import EdgeCoefficients
+
+    def lookup_forces(lookup, coefficients, vb, radius, outputs, rows, cols):
+        calls["engagement"] += 1
+        eng = tables.engagement_moments(*lookup.args, **lookup.kwargs)
+        calls["forces"] += 1
+        forces = oracle_cutting.mechanistic_forces(eng, EdgeCoefficients.from_table(np.asarray(coefficients)), vb, radius)
+        for out, value in zip(outputs, (forces.torque, forces.tangential, forces.radial, forces.fx, forces.fy)):
+            out[rows, cols] = value
+
+    return lookup_forces
+
+
 def _counted(calls, name, func):
     """``func`` that counts its calls in ``calls[name]`` (a plain function: bound as a
     method where it replaces one)."""
@@ -89,12 +115,12 @@ def numpy_oracle():
     def stepwise(self, inputs, mode, x0):
         return drives.setdefault(id(self), (self, OracleDrive(self)))[1]._stepwise(inputs, mode, x0)
 
-    saved = [(simulator_module, "engagement_moments"), (simulator_module, "mechanistic_forces"),
+    saved = [(simulator_module, "engagement_lookup"), (simulator_module, "lookup_forces"),
              (SpindleDrive, "_loop"), (SpindleDrive, "_stepwise"), (SensorModel, "measure"),
              (env_module, "pass_features")]
     originals = [getattr(owner, name) for owner, name in saved]
-    simulator_module.engagement_moments = _counted(calls, "engagement", tables.engagement_moments)
-    simulator_module.mechanistic_forces = _counted(calls, "forces", oracle_cutting.mechanistic_forces)
+    simulator_module.engagement_lookup = _DeferredLookup
+    simulator_module.lookup_forces = _oracle_lookup_forces(tables, calls)
     SpindleDrive._loop = _counted(calls, "spindle", loop)
     SpindleDrive._stepwise = _counted(calls, "spindle", stepwise)
     SensorModel.measure = _counted(calls, "sensors", oracle_sensors.measure)

@@ -6,9 +6,24 @@ oracle draws it the same way (the generator itself is checked against a plain-Py
 implementation in tests/test_noise.py), the rest of the chain is 0.1's numpy arithmetic.
 """
 
+import contextlib
+
 import numpy as np
 
 from cnc_gym import noise
+
+_LEGACY = [False]
+
+
+@contextlib.contextmanager
+def legacy_noise():
+    """While the block runs, the oracle draws its noise as 0.1 did (``Generator.standard_normal``
+    per channel, no seed draw): with the rest of the oracle, 0.1's episodes exactly."""
+    _LEGACY[0] = True
+    try:
+        yield
+    finally:
+        _LEGACY[0] = False
 
 
 def measure(self, true, time, rng, walk=None):
@@ -17,12 +32,14 @@ def measure(self, true, time, rng, walk=None):
     if true.ndim != 3 or true.shape[0] != self.n_channels:
         raise ValueError(f"true must have shape ({self.n_channels}, N, S), got {true.shape}")
     out = np.empty_like(true)
-    state = noise.new_state(noise.seed_from(rng))
+    legacy = _LEGACY[0]
+    state = None if legacy else noise.new_state(noise.seed_from(rng))
     for c in range(self.n_channels):
         sig = true[c] if self.gain[c] == 1.0 else self.gain[c] * true[c]
         sig = sig + self.bias[c] + self.drift[c] * time
         if self.noise_std[c] > 0:
-            sig = sig + self.noise_std[c] * noise.standard_normal(state, sig.size).reshape(sig.shape)
+            z = rng.standard_normal(sig.shape) if legacy else noise.standard_normal(state, sig.size).reshape(sig.shape)
+            sig = sig + self.noise_std[c] * z
         out[c] = sig
     walk_end = None if walk is None else np.array(walk, dtype=float, copy=True)
     if walk is not None and any(w > 0 for w in self.walk_std):
