@@ -890,7 +890,7 @@ def _sample_moments(store, plain, machine_slot, profile_id, position, m, rows, i
     (``combo_of[k, u]`` >= 0, :func:`_combined_tables`) gives all eleven at once."""
     n, n_samp = theta.shape
     acc = np.empty((chip.shape[1], 5))
-    buf = np.empty((LOOKUP_BLOCK, 11))
+    buf = np.empty((11, LOOKUP_BLOCK))
     unclipped = _unclipped(chip)
     for k in range(n):
         for s0 in range(0, n_samp, LOOKUP_BLOCK):
@@ -898,17 +898,18 @@ def _sample_moments(store, plain, machine_slot, profile_id, position, m, rows, i
             _moments_block(k, s0, count, store, plain, machine_slot, profile_id, position, m, rows, inv_step, offset,
                            sin_o, cos_o, z, flute, f_z, theta, chip, wear, flutes_differ, combo_of, combined, unclipped,
                            acc, buf)
-            for b in range(count):
-                for j in range(5):
-                    moments[j, k, s0 + b] = buf[b, j]
-                if flutes_differ:
-                    for j in range(6):
-                        terms[j, k, s0 + b] = buf[b, 5 + j]
+            for j in range(5):
+                for b in range(count):
+                    moments[j, k, s0 + b] = buf[j, b]
+            if flutes_differ:
+                for j in range(6):
+                    for b in range(count):
+                        terms[j, k, s0 + b] = buf[5 + j, b]
 
 
 #: Samples a shared per-sample body handles per call (a call passes ~25 arrays: per sample,
 #: their reference counting would cost more than the lookup).
-LOOKUP_BLOCK = 256
+LOOKUP_BLOCK = 64
 
 
 @inner
@@ -925,13 +926,16 @@ def _unclipped(chip):  # pragma: no cover - compiled
 def _moments_block(k, s0, count, store, plain, machine_slot, profile_id, position, m, rows, inv_step, offset, sin_o,
                    cos_o, z, flute, f_z, theta, chip, wear, flutes_differ, combo_of, combined, unclipped, acc,
                    buf):  # pragma: no cover - compiled
-    """Samples s0 .. s0 + count - 1 of machine k (:func:`_sample_moments`): buf[b, 0:5] =
-    the moments of sample s0 + b, buf[b, 5:11] its flute terms (written only when
-    ``flutes_differ``); ``acc`` (F, 5) scratch."""
+    """Samples s0 .. s0 + count - 1 of machine k (:func:`_sample_moments`): buf[0:5, b] =
+    the moments of sample s0 + b, buf[5:11, b] its flute terms (written only when
+    ``flutes_differ``); ``acc`` (F, 5) scratch. (Rows by quantity: the force loop that
+    reads them vectorises.)"""
     n_flutes = chip.shape[1]
     per_tooth = plain.shape[1]
     rev = per_tooth * n_flutes
     to_count = rev / (2 * np.pi)
+    inv_rev = 1.0 / rev
+    inv_per_tooth = 1.0 / per_tooth
     for b in range(count):
         s = s0 + b
         fz = f_z[k, s]
@@ -939,23 +943,36 @@ def _moments_block(k, s0, count, store, plain, machine_slot, profile_id, positio
         slot = machine_slot[k, profile_id[row]]
         if not fz > 0.0:  # no feed, no chip
             for j in range(11):
-                buf[b, j] = 0.0
+                buf[j, b] = 0.0
             continue
         if slot >= 0:
-            # the count of the revolution nearest to theta, in integers (an fmod of a large
-            # angle costs ~20 ns, as much as the rest of a sample's lookup)
-            count_rev = np.int64(np.rint(theta[k, s] * to_count)) % rev
-            tooth = count_rev // per_tooth
+            # the count of the revolution nearest to theta: rint(theta F T / 2 pi) mod F T, then
+            # its tooth period and count within, exactly, by float products and one correction
+            # each (an fmod of a large angle, or an integer division, costs ~15-20 ns here,
+            # as much as the rest of a sample's lookup)
+            whole = np.rint(theta[k, s] * to_count)
+            count_rev = np.int64(whole - np.floor(whole * inv_rev) * rev)  # exact integers < 2^53
+            if count_rev >= rev:
+                count_rev -= rev
+            elif count_rev < 0:
+                count_rev += rev
+            tooth = np.int64(count_rev * inv_per_tooth)
             within = count_rev - tooth * per_tooth
+            if within >= per_tooth:
+                tooth += 1
+                within -= per_tooth
+            elif within < 0:
+                tooth -= 1
+                within += per_tooth
             if not flutes_differ:  # one cache line: the flutes' sums
                 for j in range(5):
-                    buf[b, j] = plain[slot, within, j]
+                    buf[j, b] = plain[slot, within, j]
                 continue
             h = combo_of[k, profile_id[row]]
             if h >= 0 and fz >= unclipped[k]:
                 at = tooth * per_tooth + within
                 for j in range(11):
-                    buf[b, j] = combined[h, at, j]
+                    buf[j, b] = combined[h, at, j]
                 continue
             for f in range(n_flutes):  # (copied, not a view: no reference counting per sample)
                 for j in range(5):
@@ -967,7 +984,7 @@ def _moments_block(k, s0, count, store, plain, machine_slot, profile_id, positio
             total = 0.0
             for f in range(n_flutes):
                 total += acc[f, j]
-            buf[b, j] = total
+            buf[j, b] = total
         if flutes_differ:
             c_s = 0.0
             c_sc = 0.0
@@ -985,12 +1002,12 @@ def _moments_block(k, s0, count, store, plain, machine_slot, profile_id, positio
                 w_0 += w * acc[f, 0]
                 w_s += w * acc[f, 1]
                 w_c += w * acc[f, 2]
-            buf[b, 5] = c_s
-            buf[b, 6] = c_sc
-            buf[b, 7] = c_ss
-            buf[b, 8] = w_0
-            buf[b, 9] = w_s
-            buf[b, 10] = w_c
+            buf[5, b] = c_s
+            buf[6, b] = c_sc
+            buf[7, b] = c_ss
+            buf[8, b] = w_0
+            buf[9, b] = w_s
+            buf[10, b] = w_c
 
 
 # --------------------------------------------------------------------------- material removal

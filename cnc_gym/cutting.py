@@ -227,8 +227,10 @@ class EdgeCoefficients:
     def table(self, n: int) -> np.ndarray:
         """(n, 8) the coefficients of each of n machines, columns in ``FIELDS`` order (a
         single set is repeated; a :meth:`per_machine` set gives its rows)."""
-        return np.ascontiguousarray(np.column_stack([np.broadcast_to(np.asarray(getattr(self, f), dtype=float).reshape(-1), (n,))
-                                                     for f in self.FIELDS]))
+        out = np.empty((n, len(self.FIELDS)))
+        for j, name in enumerate(self.FIELDS):
+            out[:, j] = np.asarray(getattr(self, name), dtype=float).reshape(-1)
+        return out
 
     @staticmethod
     def per_machine(coefficients: "list[EdgeCoefficients]") -> "EdgeCoefficients":
@@ -310,36 +312,38 @@ def _edge_forces(moments, flute_terms, f_z, dz, k, vb, e_f, e_n, frame, radius, 
     n, n_samp = f_z.shape
     flutes_differ = flute_terms.shape[1] > 0
     block = LOOKUP_BLOCK
-    mom = np.zeros((block, 11))
-    forces = np.empty((block, 5))
+    mom = np.zeros((11, block))
+    forces = np.empty((5, block))
     for m in range(n):
         for s0 in range(0, n_samp, block):
             count = min(block, n_samp - s0)
-            for b in range(count):
-                for j in range(5):
-                    mom[b, j] = moments[j, m, s0 + b]
-                if flutes_differ:
-                    for j in range(6):
-                        mom[b, 5 + j] = flute_terms[j, m, s0 + b]
+            for j in range(5):
+                for b in range(count):
+                    mom[j, b] = moments[j, m, s0 + b]
+            if flutes_differ:
+                for j in range(6):
+                    for b in range(count):
+                        mom[5 + j, b] = flute_terms[j, m, s0 + b]
             _forces_block(mom, count, flutes_differ, f_z, dz, k, m, vb, e_f, e_n, frame, s0, forces)
+            for j in range(5):
+                for b in range(count):
+                    out[j, m, s0 + b] = forces[j, b]
             for b in range(count):
-                for j in range(5):
-                    out[j, m, s0 + b] = forces[b, j]
-                out[5, m, s0 + b] = radius * forces[b, 3]
+                out[5, m, s0 + b] = radius * forces[3, b]
 
 
 @inner
 def _forces_block(mom, count, flutes_differ, f_z, dz, k, m, vb, e_f, e_n, frame, s0, out):  # pragma: no cover
     """The linear-edge forces (``mechanistic_forces``) of machine m's samples s0 .. s0 +
-    count - 1 from their moments mom[b, 0:5] and flute terms mom[b, 5:11] (used when
+    count - 1 from their moments mom[0:5, b] and flute terms mom[5:11, b] (used when
     ``flutes_differ``), feed per tooth f_z, machine m's coefficients k[m], wear land vb and
-    feed frame e_f, e_n at frame[m, s]: out[b] = fx, fy, axial, tangential, radial."""
+    feed frame e_f, e_n at frame[m, s]: out[:, b] = fx, fy, axial, tangential, radial."""
     k_tc, k_rc, k_ac, k_te0, k_re0, k_ae = k[m, 0], k[m, 1], k[m, 2], k[m, 3], k[m, 4], k[m, 5]
     sigma, mu = k[m, 6], k[m, 7]
     mu_sigma = mu * sigma  # K_te(VB + delta) - K_te(VB) = mu sigma delta
     for b in range(count):
         s = s0 + b
-        s0_, s_s, s_c, s_ss, s_sc = mom[b, 0], mom[b, 1], mom[b, 2], mom[b, 3], mom[b, 4]
+        s0_, s_s, s_c, s_ss, s_sc = mom[0, b], mom[1, b], mom[2, b], mom[3, b], mom[4, b]
         land = sigma * vb[m, s]
         k_te = k_te0 + mu * land  # K_te(VB) = K_te + mu_VB sigma_VB VB
         k_re = k_re0 + land  # K_re(VB) = K_re + sigma_VB VB
@@ -352,7 +356,7 @@ def _forces_block(mom, count, flutes_differ, f_z, dz, k, m, vb, e_f, e_n, frame,
         r_cos = dz * (k_rc * c * s_sc + k_re * s_c)  # sum dF_r cos(phi)
         r_sin = dz * (k_rc * c * s_ss + k_re * s_s)  # sum dF_r sin(phi)
         if flutes_differ:
-            c_s, c_sc, c_ss, w_0, w_s, w_c = mom[b, 5], mom[b, 6], mom[b, 7], mom[b, 8], mom[b, 9], mom[b, 10]
+            c_s, c_sc, c_ss, w_0, w_s, w_c = mom[5, b], mom[6, b], mom[7, b], mom[8, b], mom[9, b], mom[10, b]
             tangential = tangential + dz * (k_tc * c_s + mu_sigma * w_0)
             radial = radial + dz * (k_rc * c_s + sigma * w_0)
             axial = axial + dz * k_ac * c_s
@@ -363,11 +367,11 @@ def _forces_block(mom, count, flutes_differ, f_z, dz, k, m, vb, e_f, e_n, frame,
         f_feed = -(t_cos + r_sin)  # dF_f = -dF_t cos(phi) - dF_r sin(phi)
         f_norm = t_sin - r_cos  # dF_n = dF_t sin(phi) - dF_r cos(phi)
         p = frame[m, s]
-        out[b, 0] = f_feed * e_f[m, p, 0] + f_norm * e_n[m, p, 0]
-        out[b, 1] = f_feed * e_f[m, p, 1] + f_norm * e_n[m, p, 1]
-        out[b, 2] = axial
-        out[b, 3] = tangential
-        out[b, 4] = radial
+        out[0, b] = f_feed * e_f[m, p, 0] + f_norm * e_n[m, p, 0]
+        out[1, b] = f_feed * e_f[m, p, 1] + f_norm * e_n[m, p, 1]
+        out[2, b] = axial
+        out[3, b] = tangential
+        out[4, b] = radial
 
 
 def lookup_forces(lookup: EngagementLookup, coefficients: np.ndarray, vb: np.ndarray, radius: float,
@@ -397,8 +401,8 @@ def _lookup_forces(store, plain, machine_slot, profile_id, position, m, rows, in
     n, n_samp = theta.shape
     block = LOOKUP_BLOCK
     acc = np.empty((chip.shape[1], 5))
-    mom = np.empty((block, 11))
-    forces = np.empty((block, 5))
+    mom = np.empty((11, block))
+    forces = np.empty((5, block))
     unclipped = _unclipped(chip)
     for i in range(n):
         for s0 in range(0, n_samp, block):
@@ -407,13 +411,17 @@ def _lookup_forces(store, plain, machine_slot, profile_id, position, m, rows, in
                            sin_o, cos_o, z, flute, f_z, theta, chip, wear, flutes_differ, combo_of, combined, unclipped,
                            acc, mom)
             _forces_block(mom, count, flutes_differ, f_z, dz, k, i, vb, e_f, e_n, position, s0, forces)
+            row, at = r0 + i, c0 + s0
             for b in range(count):
-                at = c0 + s0 + b
-                torque[r0 + i, at] = radius * forces[b, 3]
-                tangential[r0 + i, at] = forces[b, 3]
-                radial[r0 + i, at] = forces[b, 4]
-                fx[r0 + i, at] = forces[b, 0]
-                fy[r0 + i, at] = forces[b, 1]
+                torque[row, at + b] = radius * forces[3, b]
+            for b in range(count):
+                tangential[row, at + b] = forces[3, b]
+            for b in range(count):
+                radial[row, at + b] = forces[4, b]
+            for b in range(count):
+                fx[row, at + b] = forces[0, b]
+            for b in range(count):
+                fy[row, at + b] = forces[1, b]
 
 
 def mean_slot_torque(coefficients: EdgeCoefficients, flutes: int, axial_depth, feed_per_tooth, radius, vb=0.0,

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cnc_gym._jit import kernel
 from cnc_gym.contact import EngagementProfile
 from cnc_gym.trajectory import CUT
 
@@ -81,3 +82,19 @@ def segment_plans(samples, toolpath, flutes: int, omega: float, resolution: floa
         raise RuntimeError(f"the segments' samples {[(p.cols.start, p.cols.stop) for p in plans]} do not tile the "
                            f"pass's {samples.t.size} samples")
     return plans
+
+
+def spread(position: np.ndarray, cols: slice, per_position: tuple, into: tuple) -> None:
+    """Per-position values onto the segment's samples: ``into[i][:, cols] =
+    per_position[i][:, position]`` for every pair, (N, M) -> (N, S_seg), in one compiled
+    pass (numpy's gathers cost ~0.1 ms each on a 35 k-sample pass). Arrays of one dtype
+    family per pair (float into float, bool into bool)."""
+    for values, out in zip(per_position, into):
+        _spread(position, cols.start, values, out)
+
+
+@kernel
+def _spread(position, c0, values, out):  # pragma: no cover - compiled
+    for k in range(values.shape[0]):
+        for s in range(position.size):
+            out[k, c0 + s] = values[k, position[s]]

@@ -42,7 +42,7 @@ from cnc_gym.cutting import EdgeCoefficients, lookup_forces, physical_beta, thes
 from cnc_gym.machine_state import MachineState, as_list, objects
 from cnc_gym.machines import MACHINES, FeedDrive, Machine, get_machine  # noqa: F401 (re-exported)
 from cnc_gym.materials import MM, Material, Tool
-from cnc_gym.pass_plan import PartState, SegmentPlan, segment_plans
+from cnc_gym.pass_plan import PartState, SegmentPlan, segment_plans, spread
 from cnc_gym.program import MAX_BATCH_SAMPLES, MAX_PASS_SAMPLES, MachiningProgram, check_pass_size  # noqa: F401
 from cnc_gym.realism import Realism, ToolDraws
 from cnc_gym.results import PartGroup, PassResult, RunResult
@@ -530,10 +530,8 @@ class MachiningSimulator:
             clock_pos[k] = clock[k] + np.concatenate([[0.0], np.cumsum(step)[:-1]])
             vb_pos[k] = law.vb_at_clock(clock_pos[k])
             clock[k] = clock[k] + np.cumsum(step)[-1]  # the same rounding as clock_pos
-        fields["vb"][:, cols] = vb_pos[:, position]
-        fields["clock"][:, cols] = clock_pos[:, position]
-        fields["depth"][:, cols] = depth[:, position]
-        contact[:, cols] = in_contact[:, position]
+        spread(position, cols, (vb_pos, clock_pos, np.ascontiguousarray(depth, dtype=float), np.ascontiguousarray(in_contact)),
+               (fields["vb"], fields["clock"], fields["depth"], contact))
         if not plan.cut or not in_contact.any():
             return clock
         theta = theta0[:, None] + omega * samples.t[cols][None, :]

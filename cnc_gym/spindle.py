@@ -446,21 +446,22 @@ def _closed_loop(a, b, c, d, kt, reference, disturbance, mode, x0, speed, curren
             m = 1 if mode[k, t] else 0
             u0 = reference[k, t]
             u1 = disturbance[k, t]
-            am, bm, cm, dm = a[m], b[m], c[m], d[m]
-            y0 = _row(cm, dm, 0, u0, u1, x0_, x1, x2, x3, x4)
-            y1 = _row(cm, dm, 1, u0, u1, x0_, x1, x2, x3, x4)
-            y2 = _row(cm, dm, 2, u0, u1, x0_, x1, x2, x3, x4)
-            y4 = _row(cm, dm, 4, u0, u1, x0_, x1, x2, x3, x4)
+            # (the mode's matrices indexed in place: a view a[m] per sample costs its
+            # reference counting, more than the row's arithmetic)
+            y0 = _row(c, d, m, 0, u0, u1, x0_, x1, x2, x3, x4)
+            y1 = _row(c, d, m, 1, u0, u1, x0_, x1, x2, x3, x4)
+            y2 = _row(c, d, m, 2, u0, u1, x0_, x1, x2, x3, x4)
+            y4 = _row(c, d, m, 4, u0, u1, x0_, x1, x2, x3, x4)
             speed[k, t] = y0
             current[k, t] = y1
             voltage[k, t] = y2
             torque[k, t] = kt * y1
             t_ref[k, t] = y4
-            x0_, x1, x2, x3, x4 = (_row(am, bm, 0, u0, u1, x0_, x1, x2, x3, x4),
-                                   _row(am, bm, 1, u0, u1, x0_, x1, x2, x3, x4),
-                                   _row(am, bm, 2, u0, u1, x0_, x1, x2, x3, x4),
-                                   _row(am, bm, 3, u0, u1, x0_, x1, x2, x3, x4),
-                                   _row(am, bm, 4, u0, u1, x0_, x1, x2, x3, x4))
+            x0_, x1, x2, x3, x4 = (_row(a, b, m, 0, u0, u1, x0_, x1, x2, x3, x4),
+                                   _row(a, b, m, 1, u0, u1, x0_, x1, x2, x3, x4),
+                                   _row(a, b, m, 2, u0, u1, x0_, x1, x2, x3, x4),
+                                   _row(a, b, m, 3, u0, u1, x0_, x1, x2, x3, x4),
+                                   _row(a, b, m, 4, u0, u1, x0_, x1, x2, x3, x4))
         final[k, 0] = x0_
         final[k, 1] = x1
         final[k, 2] = x2
@@ -488,14 +489,15 @@ def _extremes(t_ref, voltage, speed, reference, out):  # pragma: no cover - comp
 
 
 @inner
-def _row(m, u_gain, i, u0, u1, x0, x1, x2, x3, x4):  # pragma: no cover - compiled
-    """Row i of M x + G u: (G_i0 u0 + G_i1 u1) + M_i0 x0 + ... + M_i4 x4, summed in that order."""
-    v = u_gain[i, 0] * u0 + u_gain[i, 1] * u1
-    v += m[i, 0] * x0
-    v += m[i, 1] * x1
-    v += m[i, 2] * x2
-    v += m[i, 3] * x3
-    v += m[i, 4] * x4
+def _row(m, u_gain, mode, i, u0, u1, x0, x1, x2, x3, x4):  # pragma: no cover - compiled
+    """Row i of M x + G u of mode ``mode`` (M = m[mode], G = u_gain[mode]):
+    (G_i0 u0 + G_i1 u1) + M_i0 x0 + ... + M_i4 x4, summed in that order."""
+    v = u_gain[mode, i, 0] * u0 + u_gain[mode, i, 1] * u1
+    v += m[mode, i, 0] * x0
+    v += m[mode, i, 1] * x1
+    v += m[mode, i, 2] * x2
+    v += m[mode, i, 3] * x3
+    v += m[mode, i, 4] * x4
     return v
 
 

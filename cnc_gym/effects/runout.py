@@ -31,6 +31,9 @@ class RunoutEffect(Effect):
     spec_type = Runout
     tool_draws = {"runout": (0.0, 0.0)}  # (offset e [m], phase lambda [rad])
     draw_rank = 0
+    #: (key, chip loads) of the last call: a tool's runout is the same every pass (read as
+    #: one local tuple, so threads sharing the effect never mix a key with another's loads)
+    _last = None
 
     def draw(self, spec, rng, channels) -> dict:
         return {"runout": (float(rng.uniform(*spec.offset_range)), float(rng.uniform(0.0, 2 * np.pi)))}
@@ -48,7 +51,12 @@ class RunoutEffect(Effect):
         runout = st.effects["runout"]
         if not np.any(runout[:, 0] != 0.0):
             return None
-        return runout_chip_load(runout[:, 0], runout[:, 1], flutes)
+        key = (runout.tobytes(), flutes)
+        cached = self._last
+        if cached is None or cached[0] != key:
+            cached = (key, runout_chip_load(runout[:, 0], runout[:, 1], flutes))
+            self._last = cached
+        return cached[1].copy()
 
     def bound_draws(self, spec) -> dict:
         return {"runout": (spec.offset_range[1], 0.0)}
