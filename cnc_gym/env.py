@@ -259,6 +259,7 @@ class _Episodes:
         self.jobs = self.scenario.job_scenarios()  # one scenario per job of the mix (or the scenario)
         self.parts = [job.part() for job in self.jobs]
         self.steps = np.zeros(n, dtype=int)
+        self._info_memo: dict = {}  # (row, job) -> (the tool's EpisodeParams, its static info)
         # the size of a pass is checked before anything is allocated
         check_pass_size([job.program() for job in self.jobs], self.scenario.sample_rate, n)
 
@@ -284,7 +285,7 @@ class _Episodes:
 
     def next_job(self, row: int) -> int:
         """The job of machine ``row``'s next part."""
-        return int(self.sim.state_row(row).job[0])
+        return int(self.sim.state_row(row, part=False).job[0])
 
     def observation(self, cut, row: int) -> np.ndarray:
         """Observation of machine ``row`` after ``cut`` = (PassResult, its row there, job)
@@ -327,8 +328,7 @@ class _Episodes:
             "tool_life_used": float(res.tool_life_used[r, -1]) if res is not None else 0.0,
             "pass_index": int(self.steps[row]),
             "cutting_time": float(sim.cut_time[row]),
-            "scenario": {**self.jobs[job].parameters(), "job": job, **self.realism.info(), **self.params[row].as_info(),
-                         **self.part_info(row)},
+            "scenario": {**self._static_info(row, job), **self.part_info(row)},
         }
         if record_signals and res is not None:
             info["signals"] = {name: getattr(res, name)[r].copy() for name in
@@ -338,9 +338,19 @@ class _Episodes:
             info["signals"]["t"] = res.t.copy()
         return info
 
+    def _static_info(self, row: int, job: int) -> dict:
+        """The scenario's, the realism's and the tool's draws for ``info`` (fixed over an
+        episode: built once per tool and job, handed out as a fresh copy)."""
+        params = self.params[row]
+        memo = self._info_memo.get((row, job))
+        if memo is None or memo[0] is not params:
+            memo = (params, {**self.jobs[job].parameters(), "job": job, **self.realism.info(), **params.as_info()})
+            self._info_memo[(row, job)] = memo
+        return {key: list(value) if isinstance(value, list) else value for key, value in memo[1].items()}
+
     def part_info(self, row: int) -> dict:
         """The per-part and per-pass draws of machine ``row`` now (truth, for ``info``)."""
-        st = self.sim.state_row(row)
+        st = self.sim.state_row(row, part=False)
         out = {}
         for effect, _ in self.realism.active():
             out.update(effect.pass_info(st))

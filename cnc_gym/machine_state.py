@@ -79,11 +79,13 @@ class MachineState:
     def n(self) -> int:
         return int(self.vb.shape[0])
 
-    def take(self, rows) -> "MachineState":
-        """A copy of machines ``rows`` (object fields: the same objects)."""
+    def take(self, rows, *, part: bool = True) -> "MachineState":
+        """A copy of machines ``rows`` (object fields: the same objects); ``part=False``
+        leaves out the parts' Z-maps (``heights`` empty), e.g. for reading the draws."""
         rows = np.asarray(rows, dtype=int)
-        return MachineState(**{f.name: getattr(self, f.name)[rows].copy() for f in dataclass_fields(self)
-                               if f.name != "effects"},
+        return MachineState(**{f.name: (getattr(self, f.name)[rows].copy() if part or f.name != "heights"
+                                        else np.zeros((rows.size, 0, 0)))
+                               for f in dataclass_fields(self) if f.name != "effects"},
                             effects={name: value[rows].copy() for name, value in self.effects.items()})
 
     def put(self, rows, part: "MachineState") -> None:

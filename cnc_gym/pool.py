@@ -54,10 +54,10 @@ class MachinePool:
     vb_limit = property(lambda self: self._gather("vb_limit"))
     cut_time = property(lambda self: self._gather("cut_time"))
 
-    def state_row(self, row: int) -> MachineState:
-        """A copy of global machine ``row``'s state (one row)."""
+    def state_row(self, row: int, part: bool = True) -> MachineState:
+        """A copy of global machine ``row``'s state (one row; ``part=False``: without its Z-map)."""
         ((sim, local, _),) = self._split([row])
-        return sim.state_row(int(local[0]))
+        return sim.state_row(int(local[0]), part=part)
 
     def reset_machines(self, rows, **per_row) -> None:
         """``MachiningSimulator.reset_machines`` on global rows; list arguments follow ``rows``."""

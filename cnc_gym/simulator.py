@@ -228,9 +228,9 @@ class MachiningSimulator:
     wear_laws = property(lambda self: list(self.state.wear_laws), doc="the machines' wear laws")
     sensors = property(lambda self: list(self.state.sensors), doc="the machines' sensor chains")
 
-    def state_row(self, row: int) -> MachineState:
-        """A copy of machine ``row``'s state (one row)."""
-        return self.state.take([row])
+    def state_row(self, row: int, part: bool = True) -> MachineState:
+        """A copy of machine ``row``'s state (one row; ``part=False``: without its Z-map)."""
+        return self.state.take([row], part=part)
 
     @property
     def zmap(self) -> ZMap:
@@ -374,6 +374,9 @@ class MachiningSimulator:
         groups = []
         for j in np.unique(jobs):
             where = np.flatnonzero(jobs == j)
+            if where.size == self.n and np.array_equal(rows, np.arange(self.n)):  # every machine, in order
+                groups.append(PartGroup(int(j), rows, self._run_pass(self.state, list(rngs))))
+                continue
             part = self.state.take(rows[where])
             groups.append(PartGroup(int(j), rows[where], self._run_pass(part, [rngs[i] for i in where])))
             self.state.put(rows[where], part)
