@@ -18,7 +18,7 @@ from cnc_gym.trajectory import (
     TrapezoidalProfile,
 )
 
-__version__ = "0.3.0"
+__version__ = "0.4.0.dev0"
 
 #: Registered episode limit of CNCMill-v0: a safety cap above every scenario's pass budget
 #: (the env truncates itself at the scenario's budget, 1000 passes for steel-slot).

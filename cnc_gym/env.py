@@ -512,6 +512,9 @@ class CNCMillingEnv(gym.Env):
     ---------------
     The id stays ``CNCMill-v0``; the history is by package version (CHANGELOG.md).
 
+    * cnc-gym 0.4.0 (unreleased, CNCMill-v0): the sensor noise is drawn by ``cnc_gym.noise``
+      (same distribution, another stream): a seed gives other episodes than under 0.3.0.
+      Spaces, observations' layout, rewards and ``info`` keys are unchanged.
     * cnc-gym 0.3.0 (CNCMill-v0): the features observation has 28 entries with the default
       channels (0.1.0: 20). Entries 0-19 are unchanged; appended are ``torque.air_mean``,
       ``torque.rev_energy``, ``speed.air_mean``, ``speed.rev_energy``, ``current.air_mean``,
@@ -743,6 +746,8 @@ class CNCMillMaintenanceEnv(CNCMillingEnv):
     ---------------
     The id stays ``CNCMillMaintenance-v0``; the history is by package version (CHANGELOG.md).
 
+    * cnc-gym 0.4.0 (unreleased, CNCMillMaintenance-v0): CNCMill-v0's noise stream of 0.4.0
+      (a seed gives other episodes than under 0.3.0); everything else unchanged.
     * cnc-gym 0.3.0 (CNCMillMaintenance-v0): the observation is CNCMill-v0's of 0.3.0 (28
       features with the default channels, ``realism="shop"`` by default, the recalibrated
       wear law; see :class:`CNCMillingEnv`), so scores differ from 0.1.0's. The reward

@@ -325,3 +325,23 @@ def test_a_release_without_test_tools_has_empty_test_tables_of_the_same_schema(t
     assert data.test.schema.field("torque.mean").metadata[b"unit"] == b"N m"
     assert data.test_labels.schema.names == ["tool_id", "scenario", "pass", "vb", "soh", "rul_passes", "rul_seconds"]
     assert data.test.schema.metadata[b"cnc_gym.table"] == b"test"
+
+
+def test_an_interrupted_generation_of_another_version_is_not_resumed(tmp_path):
+    """A partial release started by another cnc-gym (other numbers per seed) is refused by
+    name and version, not mixed into this version's tools."""
+    import json
+
+    import cnc_gym
+    from cnc_gym.datasets import release
+
+    out = tmp_path / "old"
+    spec_kwargs = dict(track="shop", scenarios="steel-slot", tools=2, seed=3, wear_scale=20.0, sample_rate=2000.0)
+    assert release._prepare(out, release.DatasetSpec(**spec_kwargs)) == "new"
+    request_file = out / release.PARTIAL / release.REQUEST
+    request = json.loads(request_file.read_text())
+    assert request["cnc_gym"] == cnc_gym.__version__
+    request["cnc_gym"] = "0.3.0"
+    request_file.write_text(json.dumps(request))
+    with pytest.raises(datasets.DatasetError, match=r"started by cnc-gym 0\.3\.0, this is " + cnc_gym.__version__):
+        datasets.generate(out, **spec_kwargs)

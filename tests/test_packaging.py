@@ -115,7 +115,7 @@ def test_wheel_holds_what_the_code_reads_at_run_time(release):
 def test_metadata_version_and_console_script(release):
     pyproject = tomllib.loads((ROOT / "pyproject.toml").read_text())
     assert pyproject["project"]["dynamic"] == ["version"]
-    assert release["metadata"]["Version"] == cnc_gym.__version__ == "0.3.0"
+    assert release["metadata"]["Version"] == cnc_gym.__version__ == "0.4.0.dev0"
     assert release["sdist"].name == f"cnc_gym-{cnc_gym.__version__}.tar.gz"
     assert "cnc-gym = cnc_gym.cli:main" in release["entry_points"]
     assert pyproject["project"]["scripts"] == {"cnc-gym": "cnc_gym.cli:main"}
@@ -134,8 +134,11 @@ def test_sdist_holds_the_sources_tests_docs_and_changelog(release):
 def test_changelog_has_this_version():
     text = (ROOT / "CHANGELOG.md").read_text()
     assert "Keep a Changelog" in text and "Semantic Versioning" in text
-    assert f"## [{cnc_gym.__version__}] - " in text
-    assert "## [0.1.0] - " in text
+    if ".dev" in cnc_gym.__version__:  # a development version: its changes are under Unreleased
+        assert "## [Unreleased]\n\n###" in text
+    else:
+        assert f"## [{cnc_gym.__version__}] - " in text
+    assert "## [0.3.0] - " in text and "## [0.1.0] - " in text
 
 
 @pytest.mark.parametrize("old, new", [("agents", "cnc_gym.agents"), ("benchmarks", "cnc_gym.benchmarks")])

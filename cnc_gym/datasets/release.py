@@ -355,7 +355,11 @@ def _clean_temporaries(root: Path) -> None:
 def _prepare(out: Path, spec: DatasetSpec) -> str:
     """Check ``out``: "complete" (this release is there), "resume" or "new"; ``DatasetError``
     for a directory that holds something else."""
-    request = {"format": FORMAT, "format_version": FORMAT_VERSION, "spec": spec.as_dict()}
+    import cnc_gym
+
+    # the package version too: a generation interrupted under another cnc-gym (other
+    # physics, other numbers per seed) is not resumed into this one
+    request = {"format": FORMAT, "format_version": FORMAT_VERSION, "spec": spec.as_dict(), "cnc_gym": cnc_gym.__version__}
     if (out / MANIFEST).exists():
         manifest = _read_manifest(out)
         if manifest.get("spec") != spec.as_dict():
@@ -369,6 +373,10 @@ def _prepare(out: Path, spec: DatasetSpec) -> str:
         except (OSError, ValueError) as error:
             raise DatasetError(f"{partial / REQUEST}: unreadable request of an interrupted generation ({error}); "
                                f"remove {partial} to start over") from None
+        if previous.get("cnc_gym") != request["cnc_gym"] and {**previous, "cnc_gym": None} == {**request, "cnc_gym": None}:
+            raise DatasetError(f"{partial / REQUEST}: the interrupted generation in {out} was started by cnc-gym "
+                               f"{previous.get('cnc_gym')}, this is {request['cnc_gym']} (other numbers per seed); "
+                               f"remove {partial} to start over, or finish it with that version")
         if previous != request:
             raise DatasetError(f"{partial / REQUEST}: the interrupted generation in {out} was started with other "
                                f"arguments ({previous.get('spec')}); rerun with those or choose another directory")
