@@ -97,8 +97,8 @@ def _next(state):  # pragma: no cover - compiled
 
 
 @inner
-def _uniform(state):  # pragma: no cover - compiled
-    """A double in [0, 1) from the top 53 bits."""
+def uniform(state):  # pragma: no cover - compiled
+    """A double in [0, 1) from the top 53 bits of the next draw (``state`` advanced)."""
     return (_next(state) >> _U(11)) * (1.0 / 9007199254740992.0)
 
 
@@ -117,11 +117,11 @@ def _slow(state, bits, k, w, f):  # pragma: no cover - compiled
             return x
         if idx == 0:  # the tail beyond r (Marsaglia 1964)
             while True:
-                xx = -np.log1p(-_uniform(state)) / r
-                yy = -np.log1p(-_uniform(state))
+                xx = -np.log1p(-uniform(state)) / r
+                yy = -np.log1p(-uniform(state))
                 if yy + yy > xx * xx:
                     return -(r + xx) if (magnitude >> _U(8)) & _U(1) else r + xx
-        if (f[idx - 1] - f[idx]) * _uniform(state) + f[idx] < np.exp(-0.5 * x * x):
+        if (f[idx - 1] - f[idx]) * uniform(state) + f[idx] < np.exp(-0.5 * x * x):
             return x
         bits = _next(state)
 
@@ -161,10 +161,27 @@ def _fill(state, out):  # pragma: no cover - compiled
     fill_standard_normal(state, out)
 
 
-def standard_normal(state: np.ndarray, size: int) -> np.ndarray:
-    """``size`` standard normals from ``state`` (a :func:`new_state`, advanced in place)."""
+@kernel
+def _fill_uniform(state, out):  # pragma: no cover - compiled
+    for i in range(out.size):
+        out[i] = uniform(state)
+
+
+def _checked(state: np.ndarray) -> np.ndarray:
     if not (isinstance(state, np.ndarray) and state.dtype == np.uint64 and state.shape == (4,)):
         raise ValueError(f"state must be a (4,) uint64 array from noise.new_state, got {state!r}")
+    return state
+
+
+def uniforms(state: np.ndarray, size: int) -> np.ndarray:
+    """``size`` doubles in [0, 1) from ``state`` (a :func:`new_state`, advanced in place)."""
     out = np.empty(int(size))
-    _fill(state, out)
+    _fill_uniform(_checked(state), out)
+    return out
+
+
+def standard_normal(state: np.ndarray, size: int) -> np.ndarray:
+    """``size`` standard normals from ``state`` (a :func:`new_state`, advanced in place)."""
+    out = np.empty(int(size))
+    _fill(_checked(state), out)
     return out

@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cnc_gym._jit import kernel
-from cnc_gym.noise import fill_standard_normal, new_state, seed_from
+from cnc_gym._jit import inner, kernel
+from cnc_gym.noise import fill_standard_normal, new_state, seed_from, uniform
 
 from cnc_gym._validation import finite_scalar, lookup
 
@@ -111,9 +111,10 @@ class SensorModel:
         the previous reading: zero-order hold)
     channels : the channel names, in order (``sensors.CHANNELS``)
 
-    The draws of one pass happen in a fixed order from the machine's Generator: the noise
-    of each channel, then the random-walk steps, then outliers and dropouts; an effect whose
-    parameter is zero draws nothing, so a chain without them reproduces a plain one exactly.
+    The draws of one pass come from the noise stream of one seed drawn from the machine's
+    Generator (``cnc_gym.noise``), in a fixed order (:func:`measure_machines`); an effect
+    whose parameter is zero draws nothing, so a chain without them reproduces a plain one
+    exactly.
     """
 
     noise_std: tuple = tuple(CHANNELS[c].noise_std for c in DEFAULT_CHANNELS)
@@ -163,82 +164,85 @@ class SensorModel:
         ``(sensed, walk_end)``. The walk is drawn once per pass and channel at the pass's end
         (std ``walk_std`` sqrt(duration)) and interpolated linearly over the pass.
 
-        The draws come from ``rng`` in a fixed order (one seed of the noise's stream, walk
-        steps, then per channel the outliers and the dropouts); the white noise of every
-        channel and sample is drawn from that seed's stream inside the compiled chain
-        (``cnc_gym.noise``: xoshiro256** and a ziggurat, ~2x numpy's speed); the arithmetic is one compiled pass
-        (:func:`_sensor_chain`): y = g x + b + d t + sigma z + walk, outliers added (a
-        sample hit twice takes the last spike), dropped samples holding the last reading,
-        then quantised to the nearest step (ties to even).
+        Machine k's draws come from one 64-bit seed drawn from ``rng`` (machine after
+        machine, ``cnc_gym.noise.seed_from``); the chain is :func:`measure_machines`.
         """
         true = np.asarray(true, dtype=float)
         if true.ndim != 3 or true.shape[0] != self.n_channels:
             raise ValueError(f"true must have shape ({self.n_channels}, N, S), got {true.shape}")
-        n_ch, n, n_samp = true.shape
-        time = np.ascontiguousarray(np.broadcast_to(np.asarray(time, dtype=float), (n, n_samp)))
-        state = new_state(seed_from(rng))  # the noise's stream (cnc_gym.noise), drawn in the kernel
-        walk_start = np.zeros((n, n_ch)) if walk is None else np.array(walk, dtype=float, copy=True)
-        walk_end = walk_start.copy()
-        walking = walk is not None and any(w > 0 for w in self.walk_std)
-        if walking:
-            duration = np.maximum(time[:, -1] - time[:, 0], 0.0) if n_samp > 1 else np.zeros(n)
-            for c in range(n_ch):
-                if self.walk_std[c] > 0:
-                    walk_end[:, c] = walk_start[:, c] + self.walk_std[c] * np.sqrt(duration) * rng.standard_normal(n)
-        size = n * n_samp
-        hits, spikes, lost = [], [], []
-        for c in range(n_ch):
-            if self.outlier_rate > 0:
-                h = rng.integers(0, size, rng.poisson(self.outlier_rate * size))
-                hits.append(h)
-                spikes.append(self.outlier_size[c] * rng.choice((-1.0, 1.0), h.size))
-            else:
-                hits.append(np.zeros(0, np.int64))
-                spikes.append(np.zeros(0))
-            if self.dropout_rate > 0 and size > 1:
-                lost.append(rng.integers(1, size, rng.poisson(self.dropout_rate * size)))
-            else:
-                lost.append(np.zeros(0, np.int64))
-        out = np.empty_like(true)
-        params = np.array([self.gain, self.bias, self.drift, self.noise_std, self.quantization], dtype=float)
-        walk_mode = 2 if walking else (1 if walk is not None else 0)
-        hit_values, hit_at = _ragged(hits, np.int64)
-        spike_values, _ = _ragged(spikes, float)  # one spike per hit: the hits' offsets
-        lost_values, lost_at = _ragged(lost, np.int64)
-        _sensor_chain(np.ascontiguousarray(true), time, params, state, walk_start, walk_end, walk_mode,
-                      hit_values, hit_at, spike_values, lost_values, lost_at, out)
-        return out if walk is None else (out, walk_end)
+        seeds = np.array([seed_from(rng) for _ in range(true.shape[1])], dtype=np.uint64)
+        return measure_machines([self] * true.shape[1], true, time, seeds, walk)
 
 
-def _ragged(parts, dtype):
-    """(values, offsets) of a list of 1-D arrays: part c is values[offsets[c]:offsets[c + 1]]."""
-    sizes = [len(p) for p in parts]
-    values = np.concatenate([np.asarray(p, dtype=dtype) for p in parts]) if sum(sizes) else np.zeros(0, dtype=dtype)
-    return values, np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+def measure_machines(models, true, time, seeds, walk=None):
+    """The sensor chains of N machines in one compiled pass: machine k's chain ``models[k]``
+    (one channel list for all), its draws from the noise stream of ``seeds[k]``
+    (``cnc_gym.noise``), so a machine's numbers are those of a run of it alone.
+
+    true (C, N, S) and time (N, S) as in :meth:`SensorModel.measure`; returns ``sensed`` or,
+    with ``walk`` (N, C), ``(sensed, walk_end)``. Per machine the stream gives, in order: the
+    random-walk step of each channel with ``walk_std`` > 0 (only with ``walk``), then per
+    channel its white noise (every sample, if ``noise_std`` > 0), its outliers and its
+    dropped samples. Outliers and drops hit each sample independently with their rate (the
+    gaps between hits are geometric: a few uniforms, not one per sample); an outlier adds
+    +-``outlier_size`` (fair sign), a dropped sample (never the first) holds the reading
+    before it. Then y = g x + b + d t + sigma z + walk, outliers added, drops held, quantised
+    to the nearest step (ties to even). A parameter that is zero draws nothing, so a chain
+    without an effect reproduces one that never had it.
+    """
+    true = np.asarray(true, dtype=float)
+    n_ch, n, n_samp = true.shape
+    models = list(models)
+    if len(models) != n or not all(isinstance(m, SensorModel) for m in models):
+        raise ValueError(f"models must be {n} SensorModels, one per machine")
+    channels = models[0].channels
+    if n_ch != len(channels) or any(m.channels != channels for m in models):
+        raise ValueError(f"every machine's chain must measure the channels of true ({n_ch}), got "
+                         f"{sorted({m.channels for m in models})}")
+    seeds = np.asarray(seeds)
+    if seeds.shape != (n,) or seeds.dtype != np.uint64:
+        raise ValueError(f"seeds must be {n} uint64 noise seeds, got {seeds!r}")
+    time = np.ascontiguousarray(np.broadcast_to(np.asarray(time, dtype=float), (n, n_samp)))
+    params = np.empty((n, 7, n_ch))
+    rates = np.empty((n, 2))
+    for k, m in enumerate(models):
+        params[k] = (m.gain, m.bias, m.drift, m.noise_std, m.quantization, m.walk_std, m.outlier_size)
+        rates[k] = (m.outlier_rate, m.dropout_rate)
+    states = np.empty((n, 4), np.uint64)
+    for k in range(n):
+        states[k] = new_state(seeds[k])
+    walk_start = np.zeros((n, n_ch)) if walk is None else np.array(walk, dtype=float, copy=True)
+    if walk_start.shape != (n, n_ch) or not np.all(np.isfinite(walk_start)):
+        raise ValueError(f"walk must be finite ({n}, {n_ch}) offsets, got {np.shape(walk)}")
+    walk_end = walk_start.copy()
+    out = np.empty_like(true)
+    _sensor_chain(np.ascontiguousarray(true), time, params, rates, states, walk is not None, walk_start, walk_end, out)
+    return out if walk is None else (out, walk_end)
 
 
 @kernel
-def _sensor_chain(true, time, params, state, walk_start, walk_end, walk_mode, hits, hit_at, spikes, lost, lost_at,
-                  out):  # pragma: no cover - compiled
-    """The sensor chain's arithmetic for C channels of N machines (``SensorModel.measure``).
-    params (5, C): gain, bias, drift, noise std, quantisation step; ``state``: the noise's
-    xoshiro256** state (``cnc_gym.noise``), standard normals drawn channel by channel,
-    machine by machine, sample by sample (channels without noise draw none). walk_mode 0: no walk
-    argument, 1: constant offsets ``walk_start``, 2: from ``walk_start`` to ``walk_end``
-    linearly over each machine's pass. Outliers ``hits``/``spikes`` and dropped samples
-    ``lost`` index a channel's (N S) samples flattened, channel c at [at[c], at[c + 1])."""
+def _sensor_chain(true, time, params, rates, states, walking, walk_start, walk_end, out):  # pragma: no cover
+    """:func:`measure_machines`'s arithmetic and draws. params (N, 7, C): gain, bias, drift,
+    noise std, quantisation step, walk std, outlier size; rates (N, 2): outlier and dropout
+    probabilities per sample; states (N, 4): each machine's noise stream (advanced)."""
     n_ch, n, n_samp = true.shape
     noise = np.zeros(n_samp)
-    for c in range(n_ch):
-        gain, bias, drift, sigma, step = params[0, c], params[1, c], params[2, c], params[3, c], params[4, c]
-        for k in range(n):
-            if sigma > 0:
-                fill_standard_normal(state, noise)
-            t0 = time[k, 0]
-            duration = max(time[k, n_samp - 1] - t0, 0.0) if n_samp > 1 else 0.0
-            span = duration if duration > 0 else 1.0
+    kept = np.ones(n_samp, dtype=np.bool_)
+    for k in range(n):
+        state = states[k]
+        t0 = time[k, 0]
+        duration = max(time[k, n_samp - 1] - t0, 0.0) if n_samp > 1 else 0.0
+        span = duration if duration > 0 else 1.0
+        for c in range(n_ch):  # the walks' steps first
+            if walking and params[k, 5, c] > 0:
+                walk_end[k, c] = walk_start[k, c] + params[k, 5, c] * np.sqrt(duration) * _normal_one(state)
+        for c in range(n_ch):
+            gain, bias, drift, sigma, step = params[k, 0, c], params[k, 1, c], params[k, 2, c], params[k, 3, c], params[k, 4, c]
             w0 = walk_start[k, c]
             dw = walk_end[k, c] - w0
+            interpolate = walking and params[k, 5, c] > 0
+            if sigma > 0:
+                fill_standard_normal(state, noise)
             for s in range(n_samp):
                 v = true[c, k, s]
                 if gain != 1.0:
@@ -246,30 +250,49 @@ def _sensor_chain(true, time, params, state, walk_start, walk_end, walk_mode, hi
                 v = v + bias + drift * time[k, s]
                 if sigma > 0:
                     v = v + sigma * noise[s]
-                if walk_mode == 2:
+                if interpolate:
                     v += w0 + dw * ((time[k, s] - t0) / span)
-                elif walk_mode == 1:
+                elif walking:
                     v += w0
                 out[c, k, s] = v
-        flat = out[c].reshape(n * n_samp)
-        before = np.empty(hit_at[c + 1] - hit_at[c])
-        for i in range(before.size):  # spikes add to the values before any spike (numpy's a[i] += x)
-            before[i] = flat[hits[hit_at[c] + i]]
-        for i in range(before.size):
-            flat[hits[hit_at[c] + i]] = before[i] + spikes[hit_at[c] + i]
-        if lost_at[c + 1] > lost_at[c]:
-            kept = np.ones(n * n_samp, dtype=np.bool_)
-            for i in range(lost_at[c], lost_at[c + 1]):
-                kept[lost[i]] = False
-            last = 0
-            for s in range(n * n_samp):  # a dropped sample holds the last reading that arrived
-                if kept[s]:
-                    last = s
-                else:
-                    flat[s] = flat[last]
-        if step > 0:
-            for s in range(n * n_samp):
-                flat[s] = np.rint(flat[s] / step) * step
+            p = rates[k, 0]
+            if p > 0:  # outliers: geometric gaps between the hit samples
+                size = params[k, 6, c]
+                i = _next_hit(state, p, -1)
+                while i < n_samp:
+                    out[c, k, i] += -size if uniform(state) < 0.5 else size
+                    i = _next_hit(state, p, i)
+            p = rates[k, 1]
+            if p > 0 and n_samp > 1:  # dropped samples hold the last reading that arrived
+                i = _next_hit(state, p, 0)
+                while i < n_samp:
+                    kept[i] = False
+                    i = _next_hit(state, p, i)
+                last = 0
+                for s in range(n_samp):
+                    if kept[s]:
+                        last = s
+                    else:
+                        out[c, k, s] = out[c, k, last]
+                        kept[s] = True
+            if step > 0:
+                for s in range(n_samp):
+                    out[c, k, s] = np.rint(out[c, k, s] / step) * step
+
+
+@inner
+def _next_hit(state, p, i):  # pragma: no cover - compiled
+    """The next sample after ``i`` hit by a per-sample event of probability p: i + 1 + a
+    geometric number of misses, floor(log(1 - u) / log(1 - p))."""
+    gap = np.floor(np.log1p(-uniform(state)) / np.log1p(-p))
+    return i + 1 + np.int64(min(gap, 9.0e18))
+
+
+@inner
+def _normal_one(state):  # pragma: no cover - compiled
+    one = np.empty(1)
+    fill_standard_normal(state, one)
+    return one[0]
 
 
 NOISELESS = SensorModel((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))

@@ -46,7 +46,9 @@ from cnc_gym.pass_plan import PartState, SegmentPlan, segment_plans, spread
 from cnc_gym.program import MAX_BATCH_SAMPLES, MAX_PASS_SAMPLES, MachiningProgram, check_pass_size  # noqa: F401
 from cnc_gym.realism import Realism, ToolDraws
 from cnc_gym.results import PartGroup, PassResult, RunResult
+from cnc_gym.noise import seed_from
 from cnc_gym.sensors import CHANNELS, DEFAULT_CHANNELS, NOISELESS, SensorModel, check_channels  # noqa: F401 (re-exported)
+from cnc_gym.sensors import measure_machines
 from cnc_gym.spindle import SpindleDrive, SpindleMotor
 from cnc_gym.trajectory import CUT, CircularPath, LinearPath
 from cnc_gym.wear import WearLaw
@@ -443,13 +445,7 @@ class MachiningSimulator:
         time = st.time[:, None] + samples.t[None, :]
         channels = cfg.channels
         true = np.stack([self._true_signal(name, response, fields, samples) for name in channels])
-        sensed = np.empty_like(true)
-        for k in range(n):  # each machine's own sensor chain, one Generator stream in order
-            chain = st.sensors[k]
-            if chain.channels != channels:
-                raise ValueError(f"machine {k}'s sensor chain measures {chain.channels}, the simulator {channels}")
-            sensed[:, k : k + 1], st.sensor_walk[k : k + 1] = chain.measure(true[:, k : k + 1], time[k : k + 1], rngs[k],
-                                                                              walk=st.sensor_walk[k : k + 1])
+        sensed = self._sense(st, true, time, rngs)
         cutting_time = contact.sum(axis=1) * dt
         st.time[:] = st.time + samples.t[-1] + dt
         st.cut_time[:] = st.cut_time + cutting_time
@@ -643,6 +639,18 @@ class MachiningSimulator:
             return
         for k in range(st.n):
             st.job[k] = rngs[k].choice(len(self.programs), p=self.job_weights)
+
+    def _sense(self, st: MachineState, true: np.ndarray, time: np.ndarray, rngs) -> np.ndarray:
+        """(C, N, S) sensed signals: every machine's own chain (``st.sensors``), its draws
+        from one seed of its own Generator, all machines in one compiled pass
+        (``sensors.measure_machines``); ``st.sensor_walk`` carried over."""
+        channels = self.config.channels
+        for k, chain in enumerate(st.sensors):
+            if chain.channels != channels:
+                raise ValueError(f"machine {k}'s sensor chain measures {chain.channels}, the simulator {channels}")
+        seeds = np.array([seed_from(g) for g in rngs], dtype=np.uint64)
+        sensed, st.sensor_walk[:] = measure_machines(list(st.sensors), true, time, seeds, walk=st.sensor_walk)
+        return sensed
 
     def _true_signal(self, name: str, response, fields, samples) -> np.ndarray:
         """(N, S) true value of channel ``name`` (``sensors.CHANNELS``) over the pass."""

@@ -76,6 +76,33 @@ def test_sensor_chain_equals_the_numpy_chain_bit_for_bit():
                                   measure(plain, true, time, np.random.default_rng(2)))
 
 
+def test_sensor_chains_of_a_batch_are_each_machine_alone():
+    """measure_machines: machines with different chains in one call give what each gives
+    alone with its seed (and machine 1's seed changes only machine 1's numbers)."""
+    from cnc_gym.sensors import SensorModel, measure_machines
+
+    names = ("torque", "speed", "current")
+    chains = [SensorModel.for_channels(names, walk_std=(0.01, 0.0, 0.02), outlier_rate=2e-3, outlier_size=(5.0, 1.0, 2.0),
+                                       dropout_rate=1e-2),
+              SensorModel.for_channels(names, noise_scale=2.0, gain=(1.02, 1.0, 0.98)),
+              SensorModel.for_channels(names)]
+    true = 50 + 10 * np.random.default_rng(0).standard_normal((3, 3, SAMPLES))
+    time = 100 + np.arange(SAMPLES)[None] / 5000.0 + np.array([[0.0], [7.0], [3.0]])
+    walk = np.array([[0.1, 0.0, 0.3], [-0.2, 0.0, 0.1], [0.0, 0.0, 0.0]])
+    seeds = np.array([11, 12, 13], dtype=np.uint64)
+    batch, end = measure_machines(chains, true, time, seeds, walk=walk)
+    for k in range(3):
+        alone, alone_end = measure_machines([chains[k]], true[:, k : k + 1], time[k : k + 1], seeds[k : k + 1],
+                                            walk=walk[k : k + 1])
+        np.testing.assert_array_equal(batch[:, k : k + 1], alone)
+        np.testing.assert_array_equal(end[k : k + 1], alone_end)
+    other, _ = measure_machines(chains, true, time, np.array([11, 99, 13], dtype=np.uint64), walk=walk)
+    assert np.array_equal(other[:, [0, 2]], batch[:, [0, 2]]) and not np.array_equal(other[:, 1], batch[:, 1])
+    assert end[0, 0] != walk[0, 0] and end[1, 0] == walk[1, 0]  # only a chain with a walk walks
+    with pytest.raises(ValueError, match="seeds"):
+        measure_machines(chains, true, time, np.array([1, 2, 3]))
+
+
 def test_features_equal_the_numpy_features():
     from cnc_gym.features import PartConditions, pass_features
     from oracle.features import pass_features as reference

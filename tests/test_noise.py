@@ -139,3 +139,11 @@ def test_ziggurat_layers_have_equal_areas():
     assert np.all(np.diff(x[1:]) > 0) and x[255] == noise.ZIGGURAT_R
     np.testing.assert_allclose(f[1:], np.exp(-0.5 * x[1:] ** 2), rtol=1e-14)
     assert abs(int(k[0]) / 0x000EF33D8025EF6A - 1) < 1e-10
+
+
+def test_uniforms_are_the_top_53_bits_of_the_stream():
+    state = noise.new_state(9)
+    u = noise.uniforms(state, 5000)
+    ref = _Reference(9)
+    np.testing.assert_array_equal(u, [ref.uniform() for _ in range(5000)])
+    assert state.tolist() == ref.s and 0.0 <= u.min() and u.max() < 1.0

@@ -115,15 +115,25 @@ def numpy_oracle():
     def stepwise(self, inputs, mode, x0):
         return drives.setdefault(id(self), (self, OracleDrive(self)))[1]._stepwise(inputs, mode, x0)
 
+    def sense(self, st, true, time, rngs):
+        import numpy as np
+
+        sensed = np.empty_like(true)
+        for k, chain in enumerate(st.sensors):  # each machine's chain on its own Generator
+            sensed[:, k : k + 1], st.sensor_walk[k : k + 1] = oracle_sensors.measure(
+                chain, true[:, k : k + 1], time[k : k + 1], rngs[k], walk=st.sensor_walk[k : k + 1])
+        return sensed
+
     saved = [(simulator_module, "engagement_lookup"), (simulator_module, "lookup_forces"),
              (SpindleDrive, "_loop"), (SpindleDrive, "_stepwise"), (SensorModel, "measure"),
-             (env_module, "pass_features")]
+             (simulator_module.MachiningSimulator, "_sense"), (env_module, "pass_features")]
     originals = [getattr(owner, name) for owner, name in saved]
     simulator_module.engagement_lookup = _DeferredLookup
     simulator_module.lookup_forces = _oracle_lookup_forces(tables, calls)
     SpindleDrive._loop = _counted(calls, "spindle", loop)
     SpindleDrive._stepwise = _counted(calls, "spindle", stepwise)
     SensorModel.measure = _counted(calls, "sensors", oracle_sensors.measure)
+    simulator_module.MachiningSimulator._sense = _counted(calls, "sensors", sense)
     env_module.pass_features = _counted(calls, "features", oracle_features.pass_features)
     try:
         yield calls
