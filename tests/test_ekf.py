@@ -201,25 +201,32 @@ def test_job_of_recognises_each_job_of_the_mix_and_refuses_a_stranger():
     assert EstimatorContext.from_scenario(get_scenario("steel-slot")).job_of(stranger) == 0  # one job: no question
 
 
-def test_honest_filter_tracks_a_shop_tool_and_v1_does_not():
-    """A shop-floor steel-slot life (every nuisance on): the honest filter's error stays within
-    a few of its own sigmas; cnc-gym 0.1's filter is off by tens of micrometres."""
-    env = gym.make("CNCMill-v0", scenario="steel-slot", realism="shop")
-    env.reset(seed=4)
+def test_honest_filter_tracks_shop_tools_and_v1_does_not():
+    """Six shop-floor steel-slot tools (every nuisance on), 120 passes each: the honest
+    filter's error pooled over the tools stays within a few of its own sigmas (RMS < 12 um,
+    90 % interval covering > 70 % of the passes); cnc-gym 0.1's filter is worse by more than
+    2x on average over the tools (one tool alone can go either way: on some, both track)."""
     ctx = EstimatorContext.from_scenario(get_scenario("steel-slot"), "shop")
-    honest, v1 = WearEKF(), WearEKF.v1()
-    honest.reset(ctx)
-    v1.reset(ctx)
-    errs, sig, errs_v1 = [], [], []
-    for _ in range(120):
-        obs, *_, info = env.step(np.zeros(1, np.float32))
-        for f in (honest, v1):
-            f.update(obs)
-        e = honest.estimate()
-        errs.append(e.vb - info["vb"])
-        sig.append(e.soh_std * ctx.vb_limit)
-        errs_v1.append(v1.estimate().vb - info["vb"])
+    errs, sig, rmse, rmse_v1 = [], [], [], []
+    for seed in range(6):
+        env = gym.make("CNCMill-v0", scenario="steel-slot", realism="shop")
+        env.reset(seed=seed)
+        honest, v1 = WearEKF(), WearEKF.v1()
+        honest.reset(ctx)
+        v1.reset(ctx)
+        tool, tool_v1 = [], []
+        for _ in range(120):
+            obs, *_, info = env.step(np.zeros(1, np.float32))
+            for f in (honest, v1):
+                f.update(obs)
+            e = honest.estimate()
+            tool.append(e.vb - info["vb"])
+            sig.append(e.soh_std * ctx.vb_limit)
+            tool_v1.append(v1.estimate().vb - info["vb"])
+        assert honest.kf.x.size == len(STATES)
+        errs += tool
+        rmse.append(np.sqrt(np.mean(np.square(tool))))
+        rmse_v1.append(np.sqrt(np.mean(np.square(tool_v1))))
     errs, sig = np.array(errs), np.array(sig)
-    assert honest.kf.x.size == len(STATES)
     assert np.sqrt(np.mean(errs**2)) < 12e-6 and np.mean(np.abs(errs) <= 1.645 * sig) > 0.7
-    assert np.sqrt(np.mean(np.square(errs_v1))) > 2 * np.sqrt(np.mean(errs**2))
+    assert np.mean(rmse_v1) > 2 * np.mean(rmse), (rmse, rmse_v1)
