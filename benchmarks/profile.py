@@ -9,10 +9,10 @@ stage, so nested calls are counted once, in their own stage):
 
 | stage | owner (compiled; the oracle's in tests/oracle/) |
 |---|---|
-| engagement | ``contact.engagement_moments`` (profiles, moment tables, per-flute terms) |
-| forces | ``cutting.mechanistic_forces`` and the wear-land rubbing |
-| spindle | ``spindle.SpindleDrive.simulate`` (the closed loop, limits, stall) |
-| sensors | ``sensors.SensorModel.measure`` |
+| engagement | ``contact.engagement_lookup`` (profiles, moment tables, usage, combined tables) |
+| lookup_forces | ``cutting.lookup_forces``: the moments and edge forces of every sample in one pass (oracle: 0.1's moments then forces) |
+| spindle | ``spindle.SpindleDrive.respond`` (the closed loop, limits, stall) |
+| sensors | ``simulator.MachiningSimulator._sense`` (every machine's sensor chain and its noise) |
 | features | ``features.pass_features`` |
 | other | the step less the stages: segment bookkeeping, wear integration, env, info |
 
@@ -39,13 +39,13 @@ from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks._io import machine_info, write_json
 from cnc_gym.benchmarks._oracle import wanted
 
-#: (stage, module file suffixes, function name) whose cumulative time is the stage's.
+#: (stage, ((module file suffix, function name), ...)) whose cumulative time is the stage's.
 STAGES = (
-    ("engagement", ("cnc_gym/contact.py", "oracle/pipeline.py"), "engagement_moments"),
-    ("forces", ("cnc_gym/cutting.py", "oracle/cutting.py"), "mechanistic_forces"),
-    ("spindle", ("cnc_gym/spindle.py",), "simulate"),
-    ("sensors", ("cnc_gym/sensors.py", "oracle/sensors.py"), "measure"),
-    ("features", ("cnc_gym/features.py", "oracle/features.py"), "pass_features"),
+    ("engagement", (("cnc_gym/contact.py", "engagement_lookup"),)),
+    ("lookup_forces", (("cnc_gym/cutting.py", "lookup_forces"), ("oracle/pipeline.py", "lookup_forces"))),
+    ("spindle", (("cnc_gym/spindle.py", "respond"),)),
+    ("sensors", (("cnc_gym/simulator.py", "_sense"), ("oracle/pipeline.py", "sense"))),
+    ("features", (("cnc_gym/features.py", "pass_features"), ("oracle/features.py", "pass_features"))),
 )
 CASES = (("steel-slot", "clean"), ("steel-slot", "shop"), ("nasa-cast-iron", "shop"), ("job-shop", "shop"))
 
@@ -76,9 +76,9 @@ def profile_case(scenario: str, realism: str, steps: int) -> dict:
     stats = pstats.Stats(profiler).stats
     total = sum(tt for (_, _, _), (_, _, tt, _, _) in stats.items())
     shares = {}
-    for stage, paths, name in STAGES:
+    for stage, owners in STAGES:
         shares[stage] = sum(ct for (file, _, func), (_, _, _, ct, _) in stats.items()
-                            if file.replace("\\", "/").endswith(paths) and func == name) / total
+                            if any(file.replace("\\", "/").endswith(path) and func == name for path, name in owners)) / total
     shares["other"] = max(1.0 - sum(shares.values()), 0.0)
     env.close()
     return {"step_ms_best": 1e3 * min(times), "step_ms_median": 1e3 * float(np.median(times)),

@@ -48,7 +48,7 @@ def _wear(d):
 
 
 def _simulator(d):
-    met = "" if d["target_met"] else " (not reached; docs/model.md §7.2)"
+    met = "" if d["target_met"] else " (not reached; docs/model.md §7.3)"
     oracle = d.get("numpy_oracle")
     before = (f"; numpy oracle (0.1's code) {oracle['real_time_factor']:.0f}, compiled **{oracle['speedup']:.1f}×**"
               if oracle else "")
@@ -82,7 +82,7 @@ def _throughput(d):
             f"≤ {t['single_step_ms_max']:g} ms a step; native ≥ 2× sync at 64, ≥ 1000 env-steps/s, ≥ 1.5× async; PPO ≤ "
             f"{100 * t['ppo_env_step_share_max']:.0f} %" + (f" (≤ {100 * t['ppo_zoo_env_step_share_max']:.0f} % with "
                                                              "`ppo.yml`'s kwargs)" if pz else "") + ": "
-            + ", ".join(f"{k} {'met' if v else 'missed'}" for k, v in met.items()) + " (docs/model.md §7.2)")
+            + ", ".join(f"{k} {'met' if v else 'missed'}" for k, v in met.items()) + " (docs/model.md §7.3)")
 
 
 def _realism(d):

@@ -278,8 +278,12 @@ def test_the_env_runs_a_gcode_program_and_a_mix_of_them(tmp_path):
     assert info["scenario"]["gcode"] == str(f)
     mix = gym.make("CNCMill-v0", scenario="job-shop", program=["slot", "pocket"], sample_rate=2000.0)
     mix.reset(seed=1)
-    names = {mix.step(np.zeros(1, np.float32))[4]["scenario"]["name"] for _ in range(6)}
-    assert names <= {"job-shop:gcode:slot", "job-shop:gcode:pocket"} and len(names) == 2
+    names = set()
+    for _ in range(30):  # jobs are drawn by weight after each part: both within 30 parts (P(miss) ~ 1e-9)
+        names.add(mix.step(np.zeros(1, np.float32))[4]["scenario"]["name"])
+        if len(names) == 2:
+            break
+    assert names == {"job-shop:gcode:slot", "job-shop:gcode:pocket"}
     with pytest.raises(ValueError, match="stock is for a G-code program"):
         gym.make("CNCMill-v0", stock=(0.04, 0.02, 0.02))
     with pytest.raises(ValueError, match="program must be a G-code file or one of the part library"):
