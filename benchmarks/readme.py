@@ -108,9 +108,11 @@ def _soh(d):
     tracks = d["tracks"]
     seeds = {name: len(T["seeds_completed"]) for name, T in tracks.items()}
     parts = ", ".join(f"{name} {T['wall_time_s'] / 60:.1f} min" for name, T in tracks.items())
+    lives = ("recorded lives from the cache" if d.get("config", {}).get("cache")
+             else "cold: every life recorded in the run")
     return ("`cnc-gym benchmark` (`benchmarks/soh.py`): SOH methods, tracks "
             + ", ".join(f"`{n}` ({k} seeds)" for n, k in seeds.items()),
-            f"tables below (generated); {d['wall_time_s'] / 60:.1f} min ({parts}; recorded lives from the cache, "
+            f"tables below (generated); {d['wall_time_s'] / 60:.1f} min ({parts}; {lives}, "
             f"see docs/model.md sec. 9)", "≤ 20 min, both tracks")
 
 
@@ -160,9 +162,12 @@ def _soak(d):
     target = d.get("target_steps", d["steps"])
     stopped = "" if d["steps"] >= target else f" (stopped at its wall budget; {target:.0e} is the target)"
     since = f" from {target // 10:.0e} steps to the end" if scen else ""
+    if scen and len(d.get("traced_memory_bytes", ())) <= 2:  # stopped before its first 10 % mark
+        memory = f"memory growth not measured (stopped before {target // 10:.0e} steps)"
+    else:
+        memory = f"memory growth{since} {d['memory_growth_bytes'] / 1e6:.2f} MB"
     return (f"`python -m cnc_gym.benchmarks.soak`: {d['steps']:.2g} random steps{where}, {d['episodes']} episodes{stopped}",
-            f"{d['bad_steps']} NaN/inf or out-of-space observations; memory growth{since} "
-            f"{d['memory_growth_bytes'] / 1e6:.2f} MB; {d['wall_s']:.0f} s",
+            f"{d['bad_steps']} NaN/inf or out-of-space observations; {memory}; {d['wall_s']:.0f} s",
             f"{target:.0e} steps, no NaN, no memory growth")
 
 
