@@ -2,21 +2,18 @@
 
     python -m cnc_gym.benchmarks.nasa_signals
 
-The data: ``smcDC`` of case 1, runs 1 and 2 (``cnc_gym.datasets.nasa_signals``: idle, PyPHM's
-in-cut window, outside it, time engaged). The twin: the first pass of ``CNCMill-v0`` with
-``scenario="nasa-cast-iron"`` as a user makes it (``record_signals=True``, seed 0), ``clean``
-and ``shop``: its sensed current at the simulation rate, and the same through the ``nasa``
-acquisition (``cnc_gym.acquisition``: a first-order low-pass of tau = 0.17 s, then 250 Hz) for
-the figure. Recorded per pass: the idle current (samples out of contact), the mean over
-contact, the full-engagement level (the highest 1-s moving mean) and its std through the
-``nasa`` acquisition within that second (beside the data's std within 1-s blocks of its window), the time in contact, and the RMS in
-three bands (~2 Hz, the revolution, the tooth passing; Welch) of the data's window and of the
-twin's three seconds around its full engagement at the simulation rate.
+The data: ``smcDC`` of case 1, runs 1 and 2 (``cnc_gym.datasets.nasa_signals``): PyPHM's
+in-cut window, and the spans the signal itself gives (``in_cut_statistics``: in the cut, out of
+it, idle), and the lines of its spectrum where the data has them (Welch, 4-s segments; each
+line's frequency is the spectrum's peak within +-15 % of the nominal one): the slow in-cut swing
+(~2 Hz), the spindle revolution, the tooth passing (6 inserts) and the 60 Hz mains.
 
-A trial (``--trial-length-mm``, default 178: NASA's workpiece was 483 x 178 x 51 mm, and the
-data's ~26 s engaged at 7.58 mm/s is the 178 mm side plus the cutter) runs the same with the
-blank that long, under a trial scenario name registered for the run only, and records the
-time and level near full engagement (>= 95 % of it, what PyPHM's window keeps of the data).
+The twin: the first pass of ``CNCMill-v0`` with ``scenario="nasa-cast-iron"`` and
+``acquisition="nasa"`` as a user makes it, ``shop`` and ``clean``: ``TOOLS`` drawn tools (seeds
+0..TOOLS-1; median and the 10-90 % range) and the nominal tool (``randomize=False``), each
+split by the data's rule. For seed 0 also the sensed current at the simulation rate
+(``record_signals=True``): the revolution and tooth lines of its full engagement, and the
+first-order low-pass time constant that would bring its tooth line down to the data's.
 
 Writes ``benchmarks/results/nasa_signals.json`` and ``docs/figures/nasa_signals.png``.
 """
@@ -33,128 +30,116 @@ import cnc_gym  # noqa: F401  (registers the envs)
 from cnc_gym.acquisition import get_acquisition
 from cnc_gym.benchmarks._io import FIGURES_DIR, RESULTS_DIR, machine_info, shown, write_json
 from cnc_gym.benchmarks._io import parser as benchmark_parser
-from cnc_gym.datasets.nasa_signals import NASA_SAMPLE_RATE, NASA_WINDOW, current_statistics, load_nasa_runs
+from cnc_gym.datasets.nasa_signals import (NASA_SAMPLE_RATE, NASA_WINDOW, current_statistics, in_cut_statistics,
+                                           load_nasa_runs)
 
 RESULTS = "nasa_signals.json"
 FIGURE = "nasa_signals.png"
-#: Bands [Hz] of the spectral comparison: the data's slow in-cut swing (~2 Hz), the spindle
-#: revolution (15.16 Hz at 95.2 rad/s), the tooth passing (6 inserts: 91 Hz).
-BANDS = {"2 Hz": 2.1, "revolution 15.2 Hz": 15.16, "tooth 91 Hz": 90.95}
-#: The twin's bands: its full engagement lasts ~3 s between ramps (a 60 mm blank), too short and
-#: too unsteady to hold a 2 Hz band, so only the revolution and the tooth passing.
-TWIN_BANDS = ("revolution 15.2 Hz", "tooth 91 Hz")
-BAND_HALF_WIDTH = 1.5
+SCENARIO = "nasa-cast-iron"
+TOOLS = 12
+#: Nominal line frequencies [Hz]: the data's slow in-cut swing, the spindle revolution (15.16 Hz
+#: at 200 m/min on the 70 mm cutter), the tooth passing (6 inserts), the US mains.
+LINES = {"2 Hz": 2.1, "revolution": 15.16, "tooth": 90.95, "mains 60 Hz": 60.0}
+SEARCH = 0.15  # a line's peak is searched within +-15 % of its nominal frequency
+BAND_HALF_WIDTH = 1.5  # [Hz] either side of the peak
+#: The issue's targets: in-cut mean within 5 % of 7.03 A, out of the cut within 10 % of 3.0 A,
+#: in-cut std within a factor 1.5 of 0.21 A, time in the cut within 20 % of 17.9 s.
+TARGETS = {"in_cut_mean": (7.03, 0.05), "out_of_cut_mean": (3.0, 0.10), "in_cut_s": (17.9, 0.20)}
+STD_TARGET = (0.21, 1.5)
 
 
-def band_rms(x, fs: float, bands=tuple(BANDS)) -> dict:
-    """RMS [A] of ``x`` (mean removed) in +-BAND_HALF_WIDTH around each of ``bands`` (names of
-    BANDS; Welch's method, 4-s segments or the whole signal)."""
+def line(x, fs: float, nominal: float) -> dict:
+    """The peak of ``x``'s spectrum (mean removed; Welch, 4-s segments) within +-SEARCH of
+    ``nominal`` [Hz], and the RMS [A] within +-BAND_HALF_WIDTH of it."""
     from scipy.integrate import trapezoid
     from scipy.signal import welch
 
     x = np.asarray(x, dtype=float)
     f, p = welch(x - x.mean(), fs=fs, nperseg=min(x.size, int(4 * fs)))
-    out = {}
-    for name in bands:
-        f0 = BANDS[name]
-        m = (f > f0 - BAND_HALF_WIDTH) & (f < f0 + BAND_HALF_WIDTH)
-        out[name] = float(np.sqrt(trapezoid(p[m], f[m]))) if f0 < fs / 2 and m.any() else None
-    return out
+    near = (f > nominal * (1 - SEARCH)) & (f < nominal * (1 + SEARCH))
+    if nominal >= fs / 2 or not near.any():
+        return {"frequency": None, "rms": None}
+    peak = float(f[near][np.argmax(p[near])])
+    band = (f > peak - BAND_HALF_WIDTH) & (f < peak + BAND_HALF_WIDTH)
+    return {"frequency": peak, "rms": float(np.sqrt(trapezoid(p[band], f[band])))}
 
 
-def twin_pass(realism: str, seed: int = 0, scenario: str = "nasa-cast-iron") -> dict:
-    """The sensed current of the first pass of ``scenario`` and its statistics."""
-    env = gym.make("CNCMill-v0", scenario=scenario, realism=realism, record_signals=True)
+def implied_tau(twin_rms: float, twin_frequency: float, data_rms: float) -> float | None:
+    """The time constant [s] of a first-order low-pass, |H(f)| = 1 / sqrt(1 + (2 pi f tau)^2),
+    that brings ``twin_rms`` at ``twin_frequency`` down to ``data_rms`` (None if the twin has less)."""
+    r = twin_rms / data_rms
+    return float(np.sqrt(r * r - 1.0) / (2 * np.pi * twin_frequency)) if r > 1 else None
+
+
+def first_pass(realism: str, seed: int, randomize: bool = True, record_signals: bool = False) -> dict:
+    env = gym.make("CNCMill-v0", scenario=SCENARIO, realism=realism, acquisition="nasa", randomize=randomize,
+                   record_signals=record_signals)
     env.reset(seed=seed)
-    _, _, _, _, info = env.step(np.zeros(1, np.float32))
+    return env.step(np.zeros(1, np.float32))[-1]
+
+
+def twin(realism: str, tools: int) -> dict:
+    """The in-cut statistics of ``tools`` drawn tools' and the nominal tool's first passes, and
+    seed 0's lines before and after the acquisition."""
+    rate = get_acquisition("nasa").rate
+    stats = [in_cut_statistics(first_pass(realism, seed)["acquired"]["current"], rate) for seed in range(tools)]
+    summary = {key: {"median": float(np.median([s[key] for s in stats])),
+                     "p10": float(np.percentile([s[key] for s in stats], 10)),
+                     "p90": float(np.percentile([s[key] for s in stats], 90))} for key in stats[0]}
+    nominal = first_pass(realism, 0, randomize=False)
+    info = first_pass(realism, 0, record_signals=True)
     s = info["signals"]
-    t, current, contact = s["t"], s["current"], s["contact"].astype(bool)
-    fs = 1.0 / (t[1] - t[0])
-    second = int(round(fs))
-    sums = np.concatenate([[0.0], np.cumsum(current)])
-    moving = (sums[second:] - sums[:-second]) / second  # every 1-s mean in one pass
-    k = int(np.argmax(moving))
-    nasa = get_acquisition("nasa")
-    factor = nasa.factor(fs)
-    slow = nasa.record(current, fs)
-    engaged = slow[k // factor:(k + second) // factor]
-    near_full = slow >= 0.95 * moving[k]  # what PyPHM's window keeps of the data: full engagement
-    steady = current[max(k - second, 0):k + 2 * second]  # three seconds around the best one
-    return {"realism": realism, "sample_rate": fs, "pass_s": float(t[-1] + 1.0 / fs), "vb_after_um": info["vb"] / 1e-6,
-            "idle_mean": float(current[~contact].mean()), "contact_mean": float(current[contact].mean()),
-            "full_engagement_mean": float(moving[k]), "full_engagement_std_nasa_acquisition": float(engaged.std()),
-            "contact_s": float(contact.sum() / fs),
-            "near_full_s": float(near_full.sum() / nasa.rate), "near_full_mean": float(slow[near_full].mean()),
-            "near_full_std": float(slow[near_full].std()), "band_rms_full_engagement": band_rms(steady, fs, TWIN_BANDS), "_t": t, "_slow": slow, "_first_contact": float(t[np.argmax(contact)])}
+    fs = 1.0 / (s["t"][1] - s["t"][0])
+    acquired = info["acquired"]
+    cut = in_cut_statistics(acquired["current"], rate)
+    a = int(cut["in_cut_start_s"] * fs)
+    b = a + int(cut["in_cut_s"] * fs)
+    raw = {name: line(s["current"][a:b], fs, LINES[name]) for name in ("revolution", "tooth")}
+    a, b = int(cut["in_cut_start_s"] * rate), int((cut["in_cut_start_s"] + cut["in_cut_s"]) * rate)
+    onset = float(acquired["current"][a:a + int(rate)].mean())  # the first second of full engagement
+    recorded = {name: line(acquired["current"][a:b], rate, f) for name, f in LINES.items()}
+    return {"realism": realism, "tools": tools, "drawn": summary, "per_tool_in_cut_mean": [s["in_cut_mean"] for s in stats],
+            "nominal": in_cut_statistics(nominal["acquired"]["current"], rate), "vb_after_pass_um": info["vb"] / 1e-6,
+            "seed0_onset_mean": onset,
+            "seed0_lines_sensed": raw, "seed0_lines_recorded": recorded, "sample_rate": fs,
+            "_t": acquired["t"], "_current": acquired["current"], "_nominal": nominal["acquired"]["current"],
+            "_start": cut["in_cut_start_s"]}
 
 
-def one_second_std(x, fs: float) -> float:
-    """The mean over whole 1-s blocks of the std within each: the spread a 1-s look sees (the
-    twin's full engagement lasts about that long)."""
-    n = int(round(fs))
-    x = np.asarray(x, dtype=float)
-    blocks = x[: x.size // n * n].reshape(-1, n)
-    if blocks.shape[0] == 0:
-        raise ValueError(f"x must hold at least one second ({n} samples), got {x.size}")
-    return float(blocks.std(axis=1).mean())
-
-
-def implied_lowpass(data_bands: dict, twin_bands: dict) -> dict:
-    """The time constant tau [s] of a first-order low-pass, |H(f)| = 1 / sqrt(1 + (2 pi f tau)^2),
-    that would bring the twin's band RMS down to the data's: tau = sqrt(r^2 - 1) / (2 pi f),
-    r = twin / data, per realism and band (the revolution and tooth bands; None where the twin
-    has less than the data)."""
+def targets(summary: dict) -> dict:
     out = {}
-    for realism, bands in twin_bands.items():
-        out[realism] = {}
-        for name in ("revolution 15.2 Hz", "tooth 91 Hz"):
-            r = bands[name] / data_bands[name]
-            out[realism][name] = float(np.sqrt(r * r - 1.0) / (2 * np.pi * BANDS[name])) if r > 1 else None
+    for key, (value, rel) in TARGETS.items():
+        got = summary[key]["median"]
+        out[key] = {"target": value, "tolerance": rel, "median": got, "met": bool(abs(got / value - 1) <= rel)}
+    value, factor = STD_TARGET
+    got = summary["in_cut_std"]["median"]
+    out["in_cut_std"] = {"target": value, "factor": factor, "median": got, "met": bool(value / factor <= got <= value * factor)}
     return out
 
 
-def trial_length(length_mm: float) -> list[dict]:
-    """:func:`twin_pass` on ``nasa-cast-iron`` with its blank ``length_mm`` long (everything
-    else the scenario's), registered under a trial name for this process only."""
-    from dataclasses import replace
-
-    from cnc_gym import scenarios
-
-    name = f"nasa-cast-iron-{length_mm:g}mm-trial"
-    scenarios.SCENARIOS[name] = replace(scenarios.SCENARIOS["nasa-cast-iron"], name=name, length=length_mm * 1e-3)
-    try:
-        return [{**twin_pass(realism, scenario=name), "length_mm": length_mm} for realism in ("clean", "shop")]
-    finally:
-        del scenarios.SCENARIOS[name]
-
-
-def plot(runs, twins, path: Path, trials=()) -> Path:
+def plot(runs, twins, path: Path) -> Path:
     from cnc_gym.figures import pyplot, save_figure
 
     plt = pyplot()
-
-    fig, axes = plt.subplots(3 if trials else 2, 1, figsize=(10, 9.6 if trials else 6.4), sharex=True, sharey=True)
+    fig, axes = plt.subplots(2, 1, figsize=(10, 6.8), sharex=True, sharey=True)
     for run in runs:
         x = run.signals["smcDC"]
-        t = np.arange(x.size) / NASA_SAMPLE_RATE
-        start = t[np.argmax(x > 1.6)]  # the current leaves its idle level: the cut begins
-        axes[0].plot(t - start, x, lw=0.7, label=f"NASA case 1 run {run.run} (smcDC, 250 Hz)")
-    for twin in twins:
-        t = np.arange(twin["_slow"].size) / NASA_SAMPLE_RATE
-        axes[1].plot(t - twin["_first_contact"], twin["_slow"], lw=0.7,
-                     label=f"twin nasa-cast-iron, {twin['realism']}, pass 1 (sensed, through the nasa acquisition: "
-                           "tau 0.17 s, 250 Hz)")
-    for twin in trials:
-        t = np.arange(twin["_slow"].size) / NASA_SAMPLE_RATE
-        axes[2].plot(t - twin["_first_contact"], twin["_slow"], lw=0.7,
-                     label=f"trial: the blank {twin['length_mm']:g} mm long, {twin['realism']}, pass 1 (nasa acquisition)")
+        start = in_cut_statistics(x)["in_cut_start_s"]
+        axes[0].plot(np.arange(x.size) / NASA_SAMPLE_RATE - start, x, lw=0.6,
+                     label=f"NASA case 1 run {run.run} (smcDC, 250 Hz)")
+    for t in twins:
+        axes[1].plot(t["_t"] - t["_start"], t["_current"], lw=0.6,
+                     label=f"twin {SCENARIO}, {t['realism']}, seed 0, pass 1 (acquisition='nasa')")
+    t = twins[0]
+    axes[1].plot(t["_t"] - t["_start"], t["_nominal"], lw=0.6, color="k", alpha=0.6,
+                 label=f"twin, {t['realism']}, nominal tool (randomize=False)")
     for ax in axes:
-        ax.axhspan(7.03 * 0.95, 7.03 * 1.05, color="grey", alpha=0.2, label="7.03 A ± 5 % (run 1, in-cut window)")
+        ax.axhspan(7.03 * 0.95, 7.03 * 1.05, color="grey", alpha=0.2, label="7.03 A ± 5 % (run 1, in the cut)")
         ax.set_ylabel("spindle motor current [A]")
         ax.legend(fontsize=7, loc="upper right")
-    axes[-1].set_xlabel("time from the first contact [s]")
+    axes[-1].set_xlabel("time from the start of full engagement [s]")
     axes[0].set_title("Spindle current: NASA case 1 (cast iron, a_p 1.5 mm, 0.5 mm/rev, 200 m/min) and the twin at "
-                      "its conditions", fontsize=10)
+                      "its conditions, same sampling", fontsize=10)
     fig.tight_layout()
     return save_figure(fig, path)  # atomic: a reader never sees half a PNG
 
@@ -163,36 +148,42 @@ def main(argv=None) -> int:
     parser = benchmark_parser(__spec__, __doc__)
     parser.add_argument("--out", default=str(RESULTS_DIR), help=f"folder of {RESULTS} (default {RESULTS_DIR})")
     parser.add_argument("--figure", default=str(FIGURES_DIR / FIGURE))
-    parser.add_argument("--trial-length-mm", type=float, default=178.0,
-                        help="also run nasa-cast-iron with a blank this long (NASA's workpiece side the cutter "
-                             "crosses: 178 mm of 483 x 178 x 51 mm); 0 = no trial")
+    parser.add_argument("--tools", type=int, default=TOOLS, help=f"drawn tools per realism (default {TOOLS})")
     args = parser.parse_args(argv)
     started = time.perf_counter()
     runs = load_nasa_runs()
-    data = {f"run {r.run}": {**current_statistics(r.signals["smcDC"]),
-                             "window_std_1s": one_second_std(r.signals["smcDC"][NASA_WINDOW[0]:NASA_WINDOW[1]],
-                                                             NASA_SAMPLE_RATE),
-                             "band_rms_window": band_rms(r.signals["smcDC"][NASA_WINDOW[0]:NASA_WINDOW[1]],
-                                                         NASA_SAMPLE_RATE)} for r in runs}
-    twins = [twin_pass(realism) for realism in ("clean", "shop")]
-    trials = trial_length(args.trial_length_mm) if args.trial_length_mm > 0 else []
-    figure = plot(runs, twins, Path(args.figure), trials)
-    implied = implied_lowpass(data["run 1"]["band_rms_window"], {t["realism"]: t["band_rms_full_engagement"] for t in twins})
+    data = {}
+    for r in runs:
+        x = r.signals["smcDC"]
+        cut = in_cut_statistics(x)
+        a, b = int(cut["in_cut_start_s"] * NASA_SAMPLE_RATE), int((cut["in_cut_start_s"] + cut["in_cut_s"]) * NASA_SAMPLE_RATE)
+        data[f"run {r.run}"] = {"pyphm_window": current_statistics(x), "found": cut,
+                                "onset_mean": float(x[a:a + int(NASA_SAMPLE_RATE)].mean()),
+                                "lines_in_cut": {name: line(x[a:b], NASA_SAMPLE_RATE, f) for name, f in LINES.items()},
+                                "mains_idle": line(x[:NASA_WINDOW[0] // 2], NASA_SAMPLE_RATE, LINES["mains 60 Hz"])}
+    twins = [twin(realism, args.tools) for realism in ("shop", "clean")]
+    figure = plot(runs, twins, Path(args.figure))
+    tooth = data["run 1"]["lines_in_cut"]["tooth"]["rms"]
+    implied = {t["realism"]: implied_tau(t["seed0_lines_sensed"]["tooth"]["rms"], t["seed0_lines_sensed"]["tooth"]["frequency"],
+                                         tooth) for t in twins}
     result = {"data": data, "twin": {t["realism"]: {k: v for k, v in t.items() if not k.startswith("_")} for t in twins},
-              "implied_first_order_tau_s": implied,
-              "trial": {t["realism"]: {k: v for k, v in t.items() if not k.startswith("_")} for t in trials}, "figure": shown(figure), "wall_s": time.perf_counter() - started, "machine": machine_info()}
+              "targets": {t["realism"]: targets(t["drawn"]) for t in twins},
+              "implied_first_order_tau_s_from_tooth_line": implied, "acquisition": repr(get_acquisition("nasa")),
+              "figure": shown(figure), "wall_s": time.perf_counter() - started, "machine": machine_info()}
     for name, d in data.items():
-        print(f"NASA {name}: idle {d['idle_mean']:.2f} A, in-cut window {d['window_mean']:.2f} ± {d['window_std']:.2f} A "
-              f"over {d['window_s']:.1f} s (within 1 s: {d['window_std_1s']:.2f}), engaged {d['engaged_s']:.1f} s; band rms {d['band_rms_window']}")
+        f, lines = d["found"], d["lines_in_cut"]
+        print(f"NASA {name}: in the cut {f['in_cut_mean']:.2f} ± {f['in_cut_std']:.2f} A over {f['in_cut_s']:.1f} s, "
+              f"out {f['out_of_cut_mean']:.2f} A, idle {f['idle_mean']:.2f} A; lines "
+              + ", ".join(f"{k} {v['frequency']:.2f} Hz {v['rms']:.3f} A" for k, v in lines.items()))
     for name, t in result["twin"].items():
-        print(f"twin {name}: idle {t['idle_mean']:.2f} A, contact mean {t['contact_mean']:.2f} A, full engagement "
-              f"{t['full_engagement_mean']:.2f} ± {t['full_engagement_std_nasa_acquisition']:.2f} A, contact {t['contact_s']:.1f} s "
-              f"of a {t['pass_s']:.1f} s pass; band rms {t['band_rms_full_engagement']}")
-    for name, t in result["trial"].items():
-        print(f"trial {t['length_mm']:g} mm blank, {name}: near full engagement {t['near_full_mean']:.2f} ± "
-              f"{t['near_full_std']:.2f} A over {t['near_full_s']:.1f} s, contact {t['contact_s']:.1f} s of a "
-              f"{t['pass_s']:.1f} s pass, idle {t['idle_mean']:.2f} A")
-    print(f"first-order low-pass that the data's band RMS imply [s]: {implied}")
+        d = t["drawn"]
+        print(f"twin {name} ({t['tools']} tools, median [p10, p90]): " + ", ".join(
+            f"{k} {d[k]['median']:.2f} [{d[k]['p10']:.2f}, {d[k]['p90']:.2f}]"
+            for k in ("in_cut_mean", "in_cut_std", "in_cut_s", "out_of_cut_mean", "idle_mean"))
+            + f"; nominal tool in the cut {t['nominal']['in_cut_mean']:.2f} A; recorded lines "
+            + ", ".join(f"{k} {v['rms']:.3f}" for k, v in t["seed0_lines_recorded"].items() if v["rms"] is not None))
+        print(f"  targets: {result['targets'][name]}")
+    print(f"first-order tau the tooth line implies [s]: {implied}")
     path = write_json(RESULTS, result, Path(args.out))
     print(f"wrote {path} and {figure} ({result['wall_s']:.0f} s)")
     return 0

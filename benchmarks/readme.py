@@ -62,20 +62,22 @@ def _wear_shape(d):
 
 
 def _nasa_signals(d):
-    run = d["data"]["run 1"]
-    c, s = d["twin"]["clean"], d["twin"]["shop"]
-    trial = ""
-    if d.get("trial"):
-        tc, ts = d["trial"]["clean"], d["trial"]["shop"]
-        trial = (f"; trial with a {tc['length_mm']:g} mm blank: {tc['near_full_mean']:.2f} / {ts['near_full_mean']:.2f} A "
-                 f"over {tc['near_full_s']:.1f} s near full engagement")
-    return ("`python -m cnc_gym.benchmarks.nasa_signals` (the first `nasa-cast-iron` pass beside NASA case 1 run 1's "
-            "`smcDC`; `docs/figures/nasa_signals.png`)",
-            f"mean over the cut {c['contact_mean']:.2f} / {s['contact_mean']:.2f} A (clean / shop) vs the data's in-cut "
-            f"{run['window_mean']:.2f} A; at full engagement {c['full_engagement_mean']:.2f} / "
-            f"{s['full_engagement_mean']:.2f} A; idle {c['idle_mean']:.2f} / {s['idle_mean']:.2f} vs {run['idle_mean']:.2f} A; "
-            f"in contact {c['contact_s']:.1f} s vs {run['engaged_s']:.1f} s engaged" + trial,
-            "in-cut mean within 5 % of 7.03 A, time in the cut within 20 % (issue 25)")
+    run = d["data"]["run 1"]["found"]
+    t = {name: d["twin"][name]["drawn"] for name in ("shop", "clean")}
+    tools = d["twin"]["shop"]["tools"]
+    met = {name: sum(v["met"] for v in d["targets"][name].values()) for name in ("shop", "clean")}
+
+    def both(key):
+        return f"{t['shop'][key]['median']:.2f} / {t['clean'][key]['median']:.2f}"
+
+    return ("`python -m cnc_gym.benchmarks.nasa_signals` (the first `nasa-cast-iron` pass, `acquisition=\"nasa\"`, "
+            f"median of {tools} drawn tools, shop / clean, beside NASA case 1 run 1's `smcDC`; "
+            "`docs/figures/nasa_signals.png`)",
+            f"in the cut {both('in_cut_mean')} A vs {run['in_cut_mean']:.2f}, std {both('in_cut_std')} vs "
+            f"{run['in_cut_std']:.2f} A, {both('in_cut_s')} s; out of the cut {both('out_of_cut_mean')} A; idle "
+            f"{both('idle_mean')} vs {run['idle_mean']:.2f} A (targets met: shop {met['shop']} / 4, clean {met['clean']} / 4)",
+            "in the cut within 5 % of 7.03 A, std within 1.5x of 0.21 A, time within 20 % of 17.9 s, out of the cut "
+            "within 10 % of 3.0 A (issue 25)")
 
 
 def _simulator(d):

@@ -12,13 +12,23 @@ at t_k -- the zero-order hold shifted by one sample, so the output has no extra 
 Powell & Workman, *Digital Control of Dynamic Systems*, 3rd ed., 1998, sec. 6.3), started at its steady state
 y_0 = x_0, then every ``factor``-th sample kept, ``factor = rate_in / rate`` an integer.
 
-``ACQUISITIONS["nasa"]``: the NASA milling data set's 250 Hz (Agogino & Goebel 2007) with
-tau = 0.17 s. The data set does not document its filter; tau is what the data imply
-(``python -m cnc_gym.benchmarks.nasa_signals``, docs/model.md sec. 6.4): case 1's in-cut
-``smcDC`` holds 0.003 A at the tooth-passing frequency (91 Hz) and 0.042 A at the revolution
-(15.2 Hz), where the twin's unfiltered current has 0.32-0.35 A and 0.52 A (``shop``); a
-first-order low-pass brings both down to the data with tau = 0.19-0.21 s and 0.13 s, and 0.17 s
-is the middle. A hypothesis from two bands of one run, not a documented part of the set.
+A mains line picked up after the filter (the cable to the converter) is added to the channels
+named in ``hum_channels``: sqrt(2) ``hum`` sin(2 pi ``hum_frequency`` t), t from the first
+recorded sample (its phase is not known; 0 at the pass's start).
+
+``ACQUISITIONS["nasa"]``: the NASA milling data set's 250 Hz (Agogino & Goebel 2007), a
+first-order low-pass of tau = 0.010 s (corner 16 Hz) and a 60 Hz line of 0.087 A RMS on the
+current. The data set documents neither; both are what case 1's ``smcDC`` shows
+(``python -m cnc_gym.benchmarks.nasa_signals``, docs/model.md sec. 6.4):
+
+* the line: 0.086-0.087 A RMS at 60.0 Hz (the US mains), the same before the cut and in it
+  (runs 1 and 2), so it does not pass through the motor: pickup after the filter;
+* the filter: in the cut the tooth passing (6 inserts) sits at 81.75 Hz with 0.033-0.034 A;
+  the twin's sensed current holds 0.18-0.19 A at its 91 Hz over the same span (``shop`` /
+  ``clean``), and a first-order low-pass brings that down to the data's with tau = 0.0095-0.0101
+  s. The revolution line cannot set tau: it holds the runout draw (``shop``: 0.53 A before the
+  filter, the data 0.095 A after it). A hypothesis from one line of one run, not a documented
+  part of the set; a steeper filter with a higher corner fits the tooth line as well.
 """
 
 from __future__ import annotations
@@ -37,11 +47,22 @@ class Acquisition:
     name: str
     rate: float
     tau: float = 0.0
+    hum: float = 0.0
+    hum_frequency: float = 60.0
+    hum_channels: tuple = ("current",)
     source: str = ""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "rate", finite_scalar("rate", self.rate, positive=True))
         object.__setattr__(self, "tau", finite_scalar("tau", self.tau, nonnegative=True))
+        object.__setattr__(self, "hum", finite_scalar("hum", self.hum, nonnegative=True))
+        object.__setattr__(self, "hum_frequency", finite_scalar("hum_frequency", self.hum_frequency, positive=True))
+        if self.hum_frequency >= self.rate / 2.0:
+            raise ValueError(f"hum_frequency={self.hum_frequency} Hz must be below the Nyquist frequency "
+                             f"{self.rate / 2.0} Hz of rate={self.rate} Hz")
+        if isinstance(self.hum_channels, str) or not all(isinstance(c, str) for c in self.hum_channels):
+            raise ValueError(f"hum_channels must be a tuple of channel names, got {self.hum_channels!r}")
+        object.__setattr__(self, "hum_channels", tuple(self.hum_channels))
 
     def factor(self, rate_in: float) -> int:
         """The integer decimation factor from ``rate_in`` [Hz]; ``ValueError`` if it is not one."""
@@ -61,6 +82,23 @@ class Acquisition:
         y = x if self.tau == 0.0 else _lowpass(x, np.exp(-1.0 / (rate_in * self.tau)))
         return y[..., ::factor].copy()
 
+    def record_channels(self, signals: dict, rate_in: float) -> dict:
+        """Every channel of ``signals`` (name -> (..., S) at ``rate_in`` [Hz]) as this chain
+        records it (:meth:`record`), the mains line added to ``hum_channels``, and ``"t"``: the
+        recorded samples' times [s] from the first."""
+        if not isinstance(signals, dict) or not signals:
+            raise ValueError(f"signals must be a non-empty dict of channel -> samples, got {type(signals).__name__}")
+        out = {name: self.record(x, rate_in) for name, x in signals.items()}
+        n = next(iter(out.values())).shape[-1]
+        t = np.arange(n) / self.rate
+        if self.hum > 0.0:
+            line = np.sqrt(2.0) * self.hum * np.sin(2.0 * np.pi * self.hum_frequency * t)
+            for name in self.hum_channels:
+                if name in out:
+                    out[name] = out[name] + line
+        out["t"] = t
+        return out
+
     def gain(self, frequency) -> np.ndarray:
         """|H| of the low-pass of the continuous model, 1 / sqrt(1 + (2 pi f tau)^2)."""
         f = real_array("frequency", frequency, finite=True)
@@ -79,12 +117,17 @@ def _lowpass(x: np.ndarray, a: float) -> np.ndarray:
 
 #: Recording chains by name.
 ACQUISITIONS: dict[str, Acquisition] = {
-    "nasa": Acquisition("nasa", 250.0, 0.17, source="NASA milling data set: 250 Hz (Agogino & Goebel 2007); "
-                        "tau = 0.17 s implied by case 1's smcDC band RMS (docs/model.md sec. 6.4)"),
+    "nasa": Acquisition("nasa", 250.0, tau=0.010, hum=0.087, hum_frequency=60.0, hum_channels=("current",),
+                        source="NASA milling data set: 250 Hz (Agogino & Goebel 2007); tau = 0.010 s from case 1's "
+                               "smcDC tooth line, 60 Hz line 0.087 A RMS measured before and in the cut "
+                               "(docs/model.md sec. 6.4)"),
 }
 
 
-def get_acquisition(name: str) -> Acquisition:
-    if name not in ACQUISITIONS:
+def get_acquisition(name) -> Acquisition:
+    """``name`` in :data:`ACQUISITIONS`, or an :class:`Acquisition` itself."""
+    if isinstance(name, Acquisition):
+        return name
+    if not isinstance(name, str) or name not in ACQUISITIONS:
         raise ValueError(f"acquisition must be one of {sorted(ACQUISITIONS)}, got {name!r}")
     return ACQUISITIONS[name]

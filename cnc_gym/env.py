@@ -79,6 +79,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from cnc_gym._validation import finite_scalar, flag, positive_int
+from cnc_gym.acquisition import get_acquisition
 from cnc_gym.features import PATH_IDS, FeatureLayout, conditions_vector, layout, pass_features
 from cnc_gym.materials import MATERIALS, get_tool
 from cnc_gym.realism import DEFAULT_REALISM, EdgeHazard, Realism, ToolDraws, get_realism
@@ -232,7 +233,7 @@ class _Episodes:
     def __init__(self, n: int, scenario: str, noise: float, randomize: bool, obs_mode: str, window: int,
                  pass_budget: int | None = None, wear_scale: float = 1.0, workers: int = 1,
                  sample_rate: float | None = None, realism=DEFAULT_REALISM, channels=DEFAULT_CHANNELS,
-                 program=None, stock=None) -> None:
+                 program=None, stock=None, acquisition=None) -> None:
         _check_choice("obs_mode", obs_mode, OBS_MODES)
         noise = finite_scalar("noise", noise, nonnegative=True)
         window = positive_int("window", window)
@@ -252,6 +253,9 @@ class _Episodes:
         if sample_rate is not None:
             self.scenario = replace(self.scenario, sample_rate=finite_scalar("sample_rate", sample_rate, positive=True))
         self.wear_scale = finite_scalar("wear_scale", wear_scale, positive=True)
+        self.acquisition = None if acquisition is None else get_acquisition(acquisition)
+        if self.acquisition is not None:
+            self.acquisition.factor(self.scenario.sample_rate)  # ValueError unless an integer decimation
         # default: one block per core (the kernels release the GIL, so blocks run in parallel)
         self.workers = min(default_workers() if workers is None else positive_int("workers", workers), n)
         self.sim: MachinePool | None = None
@@ -336,6 +340,9 @@ class _Episodes:
                                 "tangential", "normal")}
             info["signals"].update({name: sig[r].copy() for name, sig in res.signals.items()})
             info["signals"]["t"] = res.t.copy()
+        if self.acquisition is not None and res is not None:
+            info["acquired"] = self.acquisition.record_channels({name: sig[r] for name, sig in res.signals.items()},
+                                                                self.scenario.sample_rate)
         return info
 
     def _static_info(self, row: int, job: int) -> dict:
@@ -507,6 +514,10 @@ class CNCMillingEnv(gym.Env):
         cut it instead of the scenario's program (``cnc_gym.gcode``, ``scenarios.gcode_scenario``)
     stock : (length, width, height) [m] of the block the program cuts (its corner at the
         program's origin, its top at z = height); default the scenario's block
+    acquisition : None (default), a name in ``cnc_gym.acquisition.ACQUISITIONS`` (``"nasa"``:
+        the NASA milling data set's 250 Hz, its low-pass and mains line) or an ``Acquisition``:
+        every pass's sensed channels as that chain records them in ``info["acquired"]``
+        (channel -> samples, and ``"t"`` [s]), to set beside a measured signal
 
     Version History
     ---------------
@@ -514,7 +525,10 @@ class CNCMillingEnv(gym.Env):
 
     * cnc-gym 0.4.0 (unreleased, CNCMill-v0): the sensor noise is drawn by ``cnc_gym.noise``
       (same distribution, another stream): a seed gives other episodes than under 0.3.0.
-      Spaces, observations' layout, rewards and ``info`` keys are unchanged.
+      The nasa-cast-iron and nasa-steel blanks are 178 mm long (0.3.0: 60 mm; NASA's
+      workpiece side), so their passes hold a steady full engagement, last 34 s (0.3.0:
+      19 s) and their tools live fewer passes. New argument ``acquisition`` (``info["acquired"]``).
+      Spaces, observations' layout, rewards and the other ``info`` keys are unchanged.
     * cnc-gym 0.3.0 (CNCMill-v0): the features observation has 28 entries with the default
       channels (0.1.0: 20). Entries 0-19 are unchanged; appended are ``torque.air_mean``,
       ``torque.rev_energy``, ``speed.air_mean``, ``speed.rev_energy``, ``current.air_mean``,
@@ -543,7 +557,7 @@ class CNCMillingEnv(gym.Env):
                  randomize: bool = True, record_signals: bool = False, window: int = DEFAULT_WINDOW,
                  pass_budget: int | None = None, wear_scale: float = 1.0, sample_rate: float | None = None,
                  realism=DEFAULT_REALISM, channels=DEFAULT_CHANNELS, scenarios=(),
-                 render_mode: str | None = None, program=None, stock=None) -> None:
+                 render_mode: str | None = None, program=None, stock=None, acquisition=None) -> None:
         super().__init__()
         if render_mode is not None:
             _check_choice("render_mode", render_mode, self.metadata["render_modes"])
@@ -551,7 +565,7 @@ class CNCMillingEnv(gym.Env):
         self.record_signals = flag("record_signals", record_signals)
         self._kwargs = dict(noise=noise, randomize=randomize, obs_mode=obs_mode, window=window, pass_budget=pass_budget,
                             wear_scale=wear_scale, sample_rate=sample_rate, realism=realism, channels=channels,
-                            program=program, stock=stock)
+                            program=program, stock=stock, acquisition=acquisition)
         self._core = _Episodes(1, scenario, **self._kwargs)
         self._default_scenario = scenario
         if isinstance(scenarios, str) or not isinstance(scenarios, (tuple, list)):
@@ -810,7 +824,7 @@ class _NativeVectorEnv(VectorEnv):
                  workers: int | None = None, sample_rate: float | None = None, max_episode_steps: int | None = None,
                  realism=DEFAULT_REALISM, channels=DEFAULT_CHANNELS,
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, render_mode: str | None = None,
-                 program=None, stock=None, **kwargs) -> None:
+                 program=None, stock=None, acquisition=None, **kwargs) -> None:
         if isinstance(num_envs, bool) or int(num_envs) != num_envs or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         self.num_envs = int(num_envs)
@@ -823,7 +837,8 @@ class _NativeVectorEnv(VectorEnv):
         self.render_mode = render_mode
         self.record_signals = flag("record_signals", record_signals)
         self._core = _Episodes(self.num_envs, scenario, noise, randomize, obs_mode, window, pass_budget, wear_scale,
-                               workers, sample_rate, realism, channels, program=program, stock=stock)
+                               workers, sample_rate, realism, channels, program=program, stock=stock,
+                               acquisition=acquisition)
         limit = None if max_episode_steps is None else positive_int("max_episode_steps", max_episode_steps)
         self._rule = self._make_rule(limit)
         lo, hi = observation_bounds(self._core)

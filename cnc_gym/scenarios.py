@@ -226,6 +226,12 @@ class Scenario:
 
 
 NASA_OMEGA = 200.0 / 60.0 / 0.035  # 200 m/min on the 70 mm face mill [rad/s]
+#: The nasa scenarios' blank length along the feed [m]: NASA's workpiece was 483 x 178 x 51 mm
+#: (Agogino & Goebel 2007) and case 1's current is engaged for ~26 s at 7.58 mm/s, the 178 mm
+#: side plus the ramps, so the cutter crosses the 178 mm side; steady full engagement then lasts
+#: ~19 s of a 34 s pass (the data's in-cut window: 17.9 s). cnc-gym 0.3.0 had 60 mm, shorter
+#: than the cutter: passes of entry and exit (docs/model.md sec. 6.4).
+NASA_BLANK_LENGTH = 178 * MM
 
 #: The job-shop scenario's job mix (Ø20 mm carbide end mill, C45): cutting speeds 108-150
 #: m/min and feeds 0.05-0.10 mm/tooth, within a tool maker's range for coated carbide in
@@ -252,10 +258,10 @@ SCENARIOS: dict[str, Scenario] = {
                  width=20 * MM, wear_life_factor=3.0, pass_budget=2000),
         Scenario("nasa-cast-iron", "NASA milling conditions: face milling cast iron", "face-mill-70-6", "nasa-cast-iron",
                  "cast_iron", "nasa-mc510v", "slot", NASA_OMEGA, feed_per_tooth=0.5 * MM / 6, depth=1.5 * MM,
-                 length=60 * MM, width=70 * MM, resolution=0.5 * MM, pass_budget=1000),
+                 length=NASA_BLANK_LENGTH, width=70 * MM, resolution=0.5 * MM, pass_budget=1000),
         Scenario("nasa-steel", "NASA milling conditions: face milling steel J45", "face-mill-70-6", "nasa-steel",
                  "steel", "nasa-mc510v", "slot", NASA_OMEGA, feed_per_tooth=0.25 * MM / 6, depth=0.75 * MM,
-                 length=60 * MM, width=70 * MM, resolution=0.5 * MM, pass_budget=1000),
+                 length=NASA_BLANK_LENGTH, width=70 * MM, resolution=0.5 * MM, pass_budget=1000),
         Scenario("thesis", "the thesis's Table 4.1 run with its beta model", "thesis-d20", "C45", "steel", "thesis",
                  "thesis", 200.0, resolution=0.5 * MM, load_model="thesis", pass_budget=200),
         Scenario("job-shop", "Ø20 mm carbide 4-flute on C45: a job mix of slots, side milling and pockets",

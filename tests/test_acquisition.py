@@ -41,7 +41,31 @@ def test_steady_state_start_constant_and_batch_shapes():
     assert Acquisition("raw", 250.0).record(np.arange(40.0), 5000.0).tolist() == [0.0, 20.0]
 
 
+def test_channels_get_the_mains_line_after_the_filter():
+    acq = get_acquisition("nasa")
+    fs = 5000.0
+    x = np.full(5 * int(fs), 1.4)
+    out = acq.record_channels({"current": x, "torque": x}, fs)
+    assert out["t"].tolist() == (np.arange(1250) / 250.0).tolist()
+    assert np.allclose(out["torque"], 1.4, rtol=0, atol=1e-12)  # the line is on the current only
+    line = out["current"] - 1.4
+    # 60 Hz sampled at 250 Hz over 5 s (300 whole periods): its RMS is the preset's 0.087 A
+    assert np.sqrt(np.mean(line ** 2)) == pytest.approx(0.087, rel=1e-9)
+    spectrum = np.abs(np.fft.rfft(line))
+    assert np.fft.rfftfreq(line.size, 1 / 250.0)[np.argmax(spectrum)] == pytest.approx(60.0)
+    assert Acquisition("raw", 250.0).record_channels({"current": x}, fs)["current"].tolist() == [1.4] * 1250
+    assert get_acquisition(acq) is acq
+
+
 def test_refusals_name_the_field():
+    with pytest.raises(ValueError, match="hum must be non-negative, got -0.1"):
+        Acquisition("x", rate=250.0, hum=-0.1)
+    with pytest.raises(ValueError, match="hum_frequency=130"):
+        Acquisition("x", rate=250.0, hum_frequency=130.0)
+    with pytest.raises(ValueError, match="hum_channels"):
+        Acquisition("x", rate=250.0, hum_channels="current")
+    with pytest.raises(ValueError, match="signals must be"):
+        Acquisition("x", rate=250.0).record_channels({}, 5000.0)
     with pytest.raises(ValueError, match="rate"):
         Acquisition("x", rate=0.0)
     with pytest.raises(ValueError, match="tau"):

@@ -132,7 +132,7 @@ def test_features_equal_the_numpy_features():
 
 
 #: Wear-rate factors that end a life within ~40 passes (nasa-steel's passes are long).
-WEAR_SCALE = {"nasa-steel": 2.0, "job-shop": 5.0}  # job-shop: its contour part wears ~25 µm a part (issue 14)
+WEAR_SCALE = {"nasa-steel": 2.0, "job-shop": 5.0, "nasa-cast-iron": 8.0}  # job-shop: its contour part wears ~25 µm a part (issue 14); nasa-cast-iron: its 178 mm pass ~60 µm
 
 
 def _life(scenario, realism, seed, steps):

@@ -328,6 +328,12 @@ def _reproduce_0_1(monkeypatch, Path):
     ref = np.load(Path(__file__).parent / "data" / "clean_reference_0.1.npz")
     laws = {"steel-slot": _law(ref, "steel_slot"), "nasa-cast-iron": _law(ref, "nasa_cast_iron")}
     monkeypatch.setattr(Scenario, "wear_law", lambda self: laws[self.name])
+    # 0.1's nasa-cast-iron blank was 60 mm long (0.4: NASA's 178 mm side)
+    from dataclasses import replace
+
+    from cnc_gym import scenarios
+    monkeypatch.setitem(scenarios.SCENARIOS, "nasa-cast-iron",
+                        replace(scenarios.SCENARIOS["nasa-cast-iron"], length=60e-3))
     for name in laws:
         key = name.replace("-", "_")
         env = gym.make("CNCMill-v0", scenario=name, realism="clean")

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from cnc_gym.datasets import nasa_data_dir
-from cnc_gym.datasets.nasa_signals import NASA_SIGNALS_FILE, current_statistics, load_nasa_runs
+from cnc_gym.datasets.nasa_signals import NASA_SIGNALS_FILE, current_statistics, in_cut_statistics, load_nasa_runs
 
 
 @pytest.fixture(scope="module")
@@ -32,6 +32,35 @@ def test_current_statistics_of_the_two_runs(runs):
     # outside the window: idle, entry and exit ramps together -- not a no-load level
     assert s1["outside_window_mean"] == pytest.approx(3.864, abs=0.002)
     assert 25.5 < s1["engaged_s"] < 26.5 and 25.9 < s2["engaged_s"] < 26.7
+
+
+def test_in_cut_statistics_find_the_cut_from_the_signal(runs):
+    s1, s2 = (in_cut_statistics(r.signals["smcDC"]) for r in runs)
+    assert s1["in_cut_mean"] == pytest.approx(7.026, abs=0.005) and s2["in_cut_mean"] == pytest.approx(7.166, abs=0.005)
+    assert s1["in_cut_std"] == pytest.approx(0.209, abs=0.003) and s2["in_cut_std"] == pytest.approx(0.206, abs=0.003)
+    # PyPHM's window (samples 2496-6976: 9.98-27.9 s) lies inside the span found
+    for s in (s1, s2):
+        assert s["in_cut_start_s"] <= 2496 / 250 and s["in_cut_start_s"] + s["in_cut_s"] >= 6976 / 250
+        assert 20.5 < s["in_cut_s"] < 21.2
+    assert s1["out_of_cut_mean"] == pytest.approx(3.267, abs=0.005) and s2["out_of_cut_mean"] == pytest.approx(3.360, abs=0.005)
+    assert s1["idle_mean"] == pytest.approx(1.426, abs=0.005) and s1["idle_std"] < 0.11
+
+
+def test_in_cut_statistics_of_a_synthetic_trapezoid():
+    fs = 250.0
+    t = np.arange(9000) / fs
+    x = np.interp(t, [0, 4, 8, 28, 32, 36], [1.0, 1.0, 5.0, 5.0, 1.0, 1.0])  # ramps of 4 s, 20 s at 5 A
+    s = in_cut_statistics(x, fs)
+    # the centred 1-s mean reaches 95 % of 5 A 0.2 s after the ramp's 4.75 A point (7.8 s)
+    assert s["in_cut_mean"] == pytest.approx(5.0, abs=0.01) and s["full_engagement_mean"] == pytest.approx(5.0)
+    assert s["in_cut_start_s"] == pytest.approx(7.8, abs=0.01) and s["in_cut_s"] == pytest.approx(20.4, abs=0.02)
+    assert s["idle_mean"] == pytest.approx(1.0, abs=0.02) and s["idle_std"] < 0.05
+    with pytest.raises(ValueError, match="no cut"):
+        in_cut_statistics(np.ones(9000))
+    with pytest.raises(ValueError, match="at least 3 s"):
+        in_cut_statistics(np.ones(500))
+    with pytest.raises(ValueError, match="level"):
+        in_cut_statistics(x, fs, level=1.2)
 
 
 def test_statistics_of_a_synthetic_trapezoid():

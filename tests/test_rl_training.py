@@ -17,7 +17,7 @@ from dataclasses import replace  # noqa: E402
 from cnc_gym.scenarios import get_scenario  # noqa: E402
 
 SCENARIO = "nasa-steel"
-SHORT = {"wear_scale": 4.0, "sample_rate": 1000.0}
+SHORT = {"wear_scale": 1.8, "sample_rate": 1000.0}
 SMALL = {"n_steps": 16, "batch_size": 32, "n_epochs": 2}
 
 

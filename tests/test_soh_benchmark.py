@@ -315,7 +315,7 @@ def test_the_clairvoyant_is_at_or_below_every_filter_on_a_noiseless_tool():
         # until a flute chips (an event no draw tells; seed 5's tool chips in its last pass) it is within 1.5 um
         clean = tool.draws["chips"] == 0
         err = (tracks["clairvoyant"].vb - tool.vb[1:])[clean]
-        assert clean.sum() >= 20 and np.sqrt(np.mean(err**2)) < 1.5e-6
+        assert clean.sum() >= 8 and np.sqrt(np.mean(err**2)) < 1.5e-6
 
 
 def test_the_robustness_profile_has_one_row_per_nuisance(monkeypatch):

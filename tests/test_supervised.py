@@ -29,7 +29,7 @@ Z_90 = 1.6449
 
 @pytest.fixture(scope="module")
 def tools() -> ToolSet:
-    return record_tools(SCENARIO, N_TOOLS, seed=0, num_envs=N_TOOLS, wear_scale=3.0, sample_rate=1000.0)
+    return record_tools(SCENARIO, N_TOOLS, seed=0, num_envs=N_TOOLS, wear_scale=1.3, sample_rate=1000.0)
 
 
 @pytest.fixture(scope="module")

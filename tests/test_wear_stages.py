@@ -70,23 +70,3 @@ def test_nominal_stages_of_a_scenario_and_the_bootstrap_interval():
     assert s["break_in_ratio"] > 3.0  # the cast-iron preset's fast break-in (docs/model.md sec. 5)
     lo, hi = median_interval(np.arange(1.0, 21.0), np.random.default_rng(0))
     assert lo < 10.5 < hi and 5.0 < lo and hi < 16.0
-
-
-def test_band_rms_and_the_implied_low_pass():
-    """A sinusoid's band RMS is its amplitude / sqrt(2); the low-pass implied by a band ratio
-    is the one whose gain gives that ratio back."""
-    from cnc_gym.acquisition import Acquisition
-    from cnc_gym.benchmarks.nasa_signals import BANDS, band_rms, implied_lowpass, one_second_std
-
-    fs = 5000.0
-    t = np.arange(int(12 * fs)) / fs
-    x = 0.5 * np.sin(2 * np.pi * BANDS["tooth 91 Hz"] * t) + 0.1 * np.sin(2 * np.pi * BANDS["revolution 15.2 Hz"] * t)
-    bands = band_rms(x, fs)
-    assert bands["tooth 91 Hz"] == pytest.approx(0.5 / np.sqrt(2), rel=0.02)
-    assert bands["revolution 15.2 Hz"] == pytest.approx(0.1 / np.sqrt(2), rel=0.02)
-    assert bands["2 Hz"] < 1e-3
-    tau = implied_lowpass({"revolution 15.2 Hz": 0.01, "tooth 91 Hz": 0.02}, {"x": bands})["x"]
-    for name, data in (("revolution 15.2 Hz", 0.01), ("tooth 91 Hz", 0.02)):
-        assert bands[name] * float(Acquisition("t", 250.0, tau[name]).gain(BANDS[name])) == pytest.approx(data, rel=1e-9)
-    assert implied_lowpass({"tooth 91 Hz": 1.0, "revolution 15.2 Hz": 1.0}, {"x": bands})["x"]["tooth 91 Hz"] is None
-    assert one_second_std(np.tile([0.0, 1.0], 250), 250.0) == pytest.approx(0.5)

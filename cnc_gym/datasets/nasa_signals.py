@@ -17,6 +17,15 @@ needs:
 
 Numbers of the two runs (tests/test_nasa_signals.py): idle 1.42 / 1.41 A (std 0.10), window
 7.03 / 7.17 A (std 0.21), outside the window 3.86 / 3.98 A, engaged 25.9 / 26.2 s.
+
+:func:`in_cut_statistics` finds the spans from the signal alone, so that a twin pass (which has
+no PyPHM window) and a run are split by one rule: *in the cut* is the longest stretch whose
+centred 1-s mean is at least 95 % of the highest 1-s mean (the full engagement), *out of the
+cut* every other sample of the record, *idle* the samples whose 1-s mean is within 5 % of the
+span between the lowest and the highest 1-s mean above the lowest. On the two runs: in the cut
+7.03 / 7.17 A (std 0.21 / 0.21) over 20.8 / 20.9 s (PyPHM's window lies inside it), out of the
+cut 3.27 / 3.36 A, idle 1.43 / 1.43 A. The out-of-cut mean depends on how much of the record
+lies before and after the cut (NASA's records: 36 s; a twin pass: the pass).
 """
 
 from __future__ import annotations
@@ -98,3 +107,40 @@ def current_statistics(current, sample_rate: float = NASA_SAMPLE_RATE, window=NA
             "window_std": float(w.std()), "window_s": (w1 - w0) / sample_rate,
             "outside_window_mean": float(outside.mean()) if outside.size else None,
             "engaged_s": float((x > half).sum() / sample_rate)}
+
+
+def _moving_mean(x: np.ndarray, n: int) -> np.ndarray:
+    """The centred ``n``-sample mean at every sample (NaN where the window does not fit)."""
+    sums = np.concatenate([[0.0], np.cumsum(x)])
+    out = np.full(x.size, np.nan)
+    out[n // 2:n // 2 + x.size - n + 1] = (sums[n:] - sums[:-n]) / n
+    return out
+
+
+def in_cut_statistics(current, sample_rate: float = NASA_SAMPLE_RATE, level: float = 0.95) -> dict:
+    """In-cut, out-of-cut and idle statistics of a current record [A] sampled at
+    ``sample_rate`` [Hz], the spans found from the signal (see the module docstring): in the
+    cut, the longest stretch whose centred 1-s mean is >= ``level`` x the highest 1-s mean."""
+    x = real_array("current", current, finite=True)
+    sample_rate = finite_scalar("sample_rate", sample_rate, positive=True)
+    level = finite_scalar("level", level, positive=True)
+    if level >= 1.0:
+        raise ValueError(f"level must be in (0, 1), got {level}")
+    second = int(round(sample_rate))
+    if x.ndim != 1 or x.size < 3 * second:
+        raise ValueError(f"current must be 1-D and hold at least 3 s ({3 * second} samples), got shape {x.shape}")
+    moving = _moving_mean(x, second)
+    full, low = np.nanmax(moving), np.nanmin(moving)
+    if not full > low:
+        raise ValueError("current has no cut: its 1-s mean is constant")
+    inside = np.where(np.isnan(moving), False, moving >= level * full)
+    edges = np.diff(np.r_[0, inside.astype(np.int8), 0])
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    k = int(np.argmax(ends - starts))
+    a, b = int(starts[k]), int(ends[k])
+    idle = np.where(np.isnan(moving), False, moving <= low + 0.05 * (full - low))
+    outside = np.r_[x[:a], x[b:]]
+    return {"in_cut_mean": float(x[a:b].mean()), "in_cut_std": float(x[a:b].std()), "in_cut_s": (b - a) / sample_rate,
+            "in_cut_start_s": a / sample_rate, "full_engagement_mean": float(full),
+            "out_of_cut_mean": float(outside.mean()) if outside.size else None,
+            "idle_mean": float(x[idle].mean()), "idle_std": float(x[idle].std()), "idle_s": float(idle.sum() / sample_rate)}
