@@ -27,11 +27,12 @@ import gymnasium as gym
 import numpy as np
 
 import cnc_gym  # noqa: F401  (registers the envs)
+from cnc_gym.scenarios import get_scenario
 from cnc_gym.acquisition import get_acquisition
 from cnc_gym.benchmarks._io import FIGURES_DIR, RESULTS_DIR, machine_info, shown, write_json
 from cnc_gym.benchmarks._io import parser as benchmark_parser
-from cnc_gym.datasets.nasa_signals import (NASA_SAMPLE_RATE, NASA_WINDOW, current_statistics, in_cut_statistics,
-                                           load_nasa_runs)
+from cnc_gym.acquisition import Acquisition
+from cnc_gym.datasets.nasa_signals import NASA_IDLE, NASA_SAMPLE_RATE, current_statistics, in_cut_statistics, load_nasa_runs
 
 RESULTS = "nasa_signals.json"
 FIGURE = "nasa_signals.png"
@@ -65,10 +66,9 @@ def line(x, fs: float, nominal: float) -> dict:
 
 
 def implied_tau(twin_rms: float, twin_frequency: float, data_rms: float) -> float | None:
-    """The time constant [s] of a first-order low-pass, |H(f)| = 1 / sqrt(1 + (2 pi f tau)^2),
-    that brings ``twin_rms`` at ``twin_frequency`` down to ``data_rms`` (None if the twin has less)."""
-    r = twin_rms / data_rms
-    return float(np.sqrt(r * r - 1.0) / (2 * np.pi * twin_frequency)) if r > 1 else None
+    """The time constant [s] of the first-order low-pass (``Acquisition.gain``) that brings
+    ``twin_rms`` at ``twin_frequency`` down to ``data_rms`` (None if the twin has less)."""
+    return Acquisition.tau_for_gain(data_rms / twin_rms, twin_frequency)
 
 
 def first_pass(realism: str, seed: int, randomize: bool = True, record_signals: bool = False) -> dict:
@@ -88,14 +88,12 @@ def twin(realism: str, tools: int) -> dict:
                      "p90": float(np.percentile([s[key] for s in stats], 90))} for key in stats[0]}
     nominal = first_pass(realism, 0, randomize=False)
     info = first_pass(realism, 0, record_signals=True)
-    s = info["signals"]
-    fs = 1.0 / (s["t"][1] - s["t"][0])
+    fs = get_scenario(SCENARIO).sample_rate
+    factor = get_acquisition("nasa").factor(fs)
     acquired = info["acquired"]
     cut = in_cut_statistics(acquired["current"], rate)
-    a = int(cut["in_cut_start_s"] * fs)
-    b = a + int(cut["in_cut_s"] * fs)
-    raw = {name: line(s["current"][a:b], fs, LINES[name]) for name in ("revolution", "tooth")}
-    a, b = int(cut["in_cut_start_s"] * rate), int((cut["in_cut_start_s"] + cut["in_cut_s"]) * rate)
+    a, b = cut["in_cut_start"], cut["in_cut_stop"]  # the same span at 5 kHz: samples factor * a to factor * b
+    raw = {name: line(info["signals"]["current"][factor * a:factor * b], fs, LINES[name]) for name in ("revolution", "tooth")}
     onset = float(acquired["current"][a:a + int(rate)].mean())  # the first second of full engagement
     recorded = {name: line(acquired["current"][a:b], rate, f) for name, f in LINES.items()}
     return {"realism": realism, "tools": tools, "drawn": summary, "per_tool_in_cut_mean": [s["in_cut_mean"] for s in stats],
@@ -107,6 +105,7 @@ def twin(realism: str, tools: int) -> dict:
 
 
 def targets(summary: dict) -> dict:
+    """Each of issue 25's targets against the twin's medians (``summary``: key -> {"median": ...})."""
     out = {}
     for key, (value, rel) in TARGETS.items():
         got = summary[key]["median"]
@@ -115,6 +114,13 @@ def targets(summary: dict) -> dict:
     got = summary["in_cut_std"]["median"]
     out["in_cut_std"] = {"target": value, "factor": factor, "median": got, "met": bool(value / factor <= got <= value * factor)}
     return out
+
+
+def same_rule(data: dict, summary: dict) -> dict:
+    """The twin's medians over the data's mean of both runs, each split by ``in_cut_statistics``'
+    one rule (the issue's targets compare with PyPHM's window and its 3.0 A instead)."""
+    return {key: summary[key]["median"] / float(np.mean([run["found"][key] for run in data.values()])) - 1.0
+            for key in ("in_cut_mean", "in_cut_std", "in_cut_s", "out_of_cut_mean", "idle_mean")}
 
 
 def plot(runs, twins, path: Path) -> Path:
@@ -133,8 +139,10 @@ def plot(runs, twins, path: Path) -> Path:
     t = twins[0]
     axes[1].plot(t["_t"] - t["_start"], t["_nominal"], lw=0.6, color="k", alpha=0.6,
                  label=f"twin, {t['realism']}, nominal tool (randomize=False)")
+    value, rel = TARGETS["in_cut_mean"]
     for ax in axes:
-        ax.axhspan(7.03 * 0.95, 7.03 * 1.05, color="grey", alpha=0.2, label="7.03 A ± 5 % (run 1, in the cut)")
+        ax.axhspan(value * (1 - rel), value * (1 + rel), color="grey", alpha=0.2,
+                   label=f"{value} A ± {100 * rel:.0f} % (run 1, in the cut)")
         ax.set_ylabel("spindle motor current [A]")
         ax.legend(fontsize=7, loc="upper right")
     axes[-1].set_xlabel("time from the start of full engagement [s]")
@@ -156,11 +164,11 @@ def main(argv=None) -> int:
     for r in runs:
         x = r.signals["smcDC"]
         cut = in_cut_statistics(x)
-        a, b = int(cut["in_cut_start_s"] * NASA_SAMPLE_RATE), int((cut["in_cut_start_s"] + cut["in_cut_s"]) * NASA_SAMPLE_RATE)
+        a, b = cut["in_cut_start"], cut["in_cut_stop"]
         data[f"run {r.run}"] = {"pyphm_window": current_statistics(x), "found": cut,
                                 "onset_mean": float(x[a:a + int(NASA_SAMPLE_RATE)].mean()),
                                 "lines_in_cut": {name: line(x[a:b], NASA_SAMPLE_RATE, f) for name, f in LINES.items()},
-                                "mains_idle": line(x[:NASA_WINDOW[0] // 2], NASA_SAMPLE_RATE, LINES["mains 60 Hz"])}
+                                "mains_idle": line(x[NASA_IDLE[0]:NASA_IDLE[1]], NASA_SAMPLE_RATE, LINES["mains 60 Hz"])}
     twins = [twin(realism, args.tools) for realism in ("shop", "clean")]
     figure = plot(runs, twins, Path(args.figure))
     tooth = data["run 1"]["lines_in_cut"]["tooth"]["rms"]
@@ -168,6 +176,7 @@ def main(argv=None) -> int:
                                          tooth) for t in twins}
     result = {"data": data, "twin": {t["realism"]: {k: v for k, v in t.items() if not k.startswith("_")} for t in twins},
               "targets": {t["realism"]: targets(t["drawn"]) for t in twins},
+              "twin_over_data_same_rule": {t["realism"]: same_rule(data, t["drawn"]) for t in twins},
               "implied_first_order_tau_s_from_tooth_line": implied, "acquisition": repr(get_acquisition("nasa")),
               "figure": shown(figure), "wall_s": time.perf_counter() - started, "machine": machine_info()}
     for name, d in data.items():
@@ -183,6 +192,7 @@ def main(argv=None) -> int:
             + f"; nominal tool in the cut {t['nominal']['in_cut_mean']:.2f} A; recorded lines "
             + ", ".join(f"{k} {v['rms']:.3f}" for k, v in t["seed0_lines_recorded"].items() if v["rms"] is not None))
         print(f"  targets: {result['targets'][name]}")
+        print(f"  twin / data - 1, both split by one rule: {result['twin_over_data_same_rule'][name]}")
     print(f"first-order tau the tooth line implies [s]: {implied}")
     path = write_json(RESULTS, result, Path(args.out))
     print(f"wrote {path} and {figure} ({result['wall_s']:.0f} s)")

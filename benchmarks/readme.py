@@ -75,7 +75,8 @@ def _nasa_signals(d):
             "`docs/figures/nasa_signals.png`)",
             f"in the cut {both('in_cut_mean')} A vs {run['in_cut_mean']:.2f}, std {both('in_cut_std')} vs "
             f"{run['in_cut_std']:.2f} A, {both('in_cut_s')} s; out of the cut {both('out_of_cut_mean')} A; idle "
-            f"{both('idle_mean')} vs {run['idle_mean']:.2f} A (targets met: shop {met['shop']} / 4, clean {met['clean']} / 4)",
+            f"{both('idle_mean')} vs {run['idle_mean']:.2f} A (targets met: shop {met['shop']} / {len(d['targets']['shop'])}, "
+            f"clean {met['clean']} / {len(d['targets']['clean'])})",
             "in the cut within 5 % of 7.03 A, std within 1.5x of 0.21 A, time within 20 % of 17.9 s, out of the cut "
             "within 10 % of 3.0 A (issue 25)")
 

@@ -102,7 +102,7 @@ MAX_SEEDS = SCENARIO_STRIDE // SEED_STRIDE
 MAX_SHIFTS = 100
 #: Version of the recorded lives in a ``--cache`` folder (part of the file name): bump it when
 #: the simulator or the recording changes, so that stale lives are not reused.
-CACHE_VERSION = 5  # 4: float64 edge points (issue 12), G-code job-shop (issue 14); 5: cnc_gym.noise (issue 23)
+CACHE_VERSION = 6  # 4: float64 edge points (issue 12), G-code job-shop (issue 14); 5: cnc_gym.noise (issue 23); 6: the nasa scenarios' 178 mm blank (issue 25)
 Z_90 = 1.6449
 ALPHA = 0.2  # alpha of the alpha-lambda accuracy and the prognostic horizon
 LAMBDA_START = 0.5  # the last half of life

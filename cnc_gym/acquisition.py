@@ -60,9 +60,12 @@ class Acquisition:
         if self.hum_frequency >= self.rate / 2.0:
             raise ValueError(f"hum_frequency={self.hum_frequency} Hz must be below the Nyquist frequency "
                              f"{self.rate / 2.0} Hz of rate={self.rate} Hz")
-        if isinstance(self.hum_channels, str) or not all(isinstance(c, str) for c in self.hum_channels):
-            raise ValueError(f"hum_channels must be a tuple of channel names, got {self.hum_channels!r}")
-        object.__setattr__(self, "hum_channels", tuple(self.hum_channels))
+        from cnc_gym.sensors import check_channels
+
+        try:
+            object.__setattr__(self, "hum_channels", check_channels(self.hum_channels) if self.hum_channels else ())
+        except ValueError as err:
+            raise ValueError(f"hum_channels: {err}") from None
 
     def factor(self, rate_in: float) -> int:
         """The integer decimation factor from ``rate_in`` [Hz]; ``ValueError`` if it is not one."""
@@ -72,12 +75,13 @@ class Acquisition:
             raise ValueError(f"rate_in={rate_in} Hz is not an integer multiple of the acquisition's {self.rate} Hz")
         return int(round(factor))
 
-    def record(self, signal, rate_in: float) -> np.ndarray:
+    def record(self, signal, rate_in: float, name: str = "signal") -> np.ndarray:
         """``signal`` (..., S) sampled at ``rate_in`` [Hz] as this chain records it: (..., ceil(S / factor))
-        samples at :attr:`rate` (eq. A1, then every factor-th sample, the first included)."""
-        x = real_array("signal", signal, finite=True)
+        samples at :attr:`rate` (eq. A1, then every factor-th sample, the first included);
+        errors name it ``name``."""
+        x = real_array(name, signal, finite=True)
         if x.ndim < 1 or x.shape[-1] == 0:
-            raise ValueError(f"signal must have at least one sample on its last axis, got shape {x.shape}")
+            raise ValueError(f"{name} must have at least one sample on its last axis, got shape {x.shape}")
         factor = self.factor(rate_in)
         y = x if self.tau == 0.0 else _lowpass(x, np.exp(-1.0 / (rate_in * self.tau)))
         return y[..., ::factor].copy()
@@ -88,7 +92,7 @@ class Acquisition:
         recorded samples' times [s] from the first."""
         if not isinstance(signals, dict) or not signals:
             raise ValueError(f"signals must be a non-empty dict of channel -> samples, got {type(signals).__name__}")
-        out = {name: self.record(x, rate_in) for name, x in signals.items()}
+        out = {name: self.record(x, rate_in, name=f"signals[{name!r}]") for name, x in signals.items()}
         n = next(iter(out.values())).shape[-1]
         t = np.arange(n) / self.rate
         if self.hum > 0.0:
@@ -103,6 +107,14 @@ class Acquisition:
         """|H| of the low-pass of the continuous model, 1 / sqrt(1 + (2 pi f tau)^2)."""
         f = real_array("frequency", frequency, finite=True)
         return 1.0 / np.sqrt(1.0 + (2.0 * np.pi * f * self.tau) ** 2)
+
+    @staticmethod
+    def tau_for_gain(gain: float, frequency: float) -> float | None:
+        """The tau [s] whose :meth:`gain` at ``frequency`` [Hz] is ``gain``: the inverse,
+        sqrt(1 / gain^2 - 1) / (2 pi f); None for a gain >= 1 (no low-pass attenuates by it)."""
+        gain = finite_scalar("gain", gain, positive=True)
+        frequency = finite_scalar("frequency", frequency, positive=True)
+        return None if gain >= 1.0 else float(np.sqrt(1.0 / gain ** 2 - 1.0) / (2.0 * np.pi * frequency))
 
 
 def _lowpass(x: np.ndarray, a: float) -> np.ndarray:

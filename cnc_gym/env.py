@@ -255,7 +255,11 @@ class _Episodes:
         self.wear_scale = finite_scalar("wear_scale", wear_scale, positive=True)
         self.acquisition = None if acquisition is None else get_acquisition(acquisition)
         if self.acquisition is not None:
-            self.acquisition.factor(self.scenario.sample_rate)  # ValueError unless an integer decimation
+            try:
+                self.acquisition.factor(self.scenario.sample_rate)
+            except ValueError:
+                raise ValueError(f"acquisition={self.acquisition.name!r} samples at {self.acquisition.rate} Hz: "
+                                 f"sample_rate={self.scenario.sample_rate} Hz must be an integer multiple of it") from None
         # default: one block per core (the kernels release the GIL, so blocks run in parallel)
         self.workers = min(default_workers() if workers is None else positive_int("workers", workers), n)
         self.sim: MachinePool | None = None
@@ -794,6 +798,9 @@ class CNCMillMaintenanceEnv(CNCMillingEnv):
     breakage_penalty = property(lambda self: self.costs.breakage_penalty)
 
 
+#: ``info`` entries that hold a pass's per-sample arrays (their length is the pass's).
+PER_SAMPLE_INFO = ("signals", "acquired")
+
 #: The autoreset modes of the native vector envs (gymnasium's ``AutoresetMode``).
 AUTORESET_MODES = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)
 
@@ -948,6 +955,32 @@ class _NativeVectorEnv(VectorEnv):
             if info is not None:
                 out = self._add_info(out, info, k)
         return out
+
+    def _add_info(self, vector_infos: dict, env_info: dict, env_num: int) -> dict:
+        """Gymnasium's ``_add_info``, except for the per-sample records (``signals``,
+        ``acquired``): (num_envs, S) arrays while every sub-env's pass has S samples, else an
+        object array of each sub-env's own (S_k,) array (job mixes, parts of other lengths)."""
+        records = {key: value for key, value in env_info.items() if key in PER_SAMPLE_INFO and isinstance(value, dict)}
+        vector_infos = super()._add_info(vector_infos, {k: v for k, v in env_info.items() if k not in records}, env_num)
+        for key, record in records.items():
+            batched = vector_infos.get(key, {})
+            for name, row in record.items():
+                array, mask = batched.get(name), batched.get(f"_{name}", np.zeros(self.num_envs, dtype=bool))
+                if array is None:
+                    array = np.zeros((self.num_envs, *row.shape), dtype=row.dtype)
+                elif array.dtype != object and array.shape[1:] != row.shape:
+                    ragged = np.full(self.num_envs, None, dtype=object)
+                    for j in np.flatnonzero(mask):
+                        ragged[j] = array[j]
+                    array = ragged
+                array[env_num] = row
+                mask[env_num] = True
+                batched[name], batched[f"_{name}"] = array, mask
+            vector_infos[key] = batched
+            outer = vector_infos.get(f"_{key}", np.zeros(self.num_envs, dtype=bool))
+            outer[env_num] = True
+            vector_infos[f"_{key}"] = outer
+        return vector_infos
 
     def render(self):
         """The sub-envs' frames: a tuple of (H, W, 3) uint8 arrays (``render_mode="rgb_array"``),

@@ -227,10 +227,11 @@ class Scenario:
 
 NASA_OMEGA = 200.0 / 60.0 / 0.035  # 200 m/min on the 70 mm face mill [rad/s]
 #: The nasa scenarios' blank length along the feed [m]: NASA's workpiece was 483 x 178 x 51 mm
-#: (Agogino & Goebel 2007) and case 1's current is engaged for ~26 s at 7.58 mm/s, the 178 mm
-#: side plus the ramps, so the cutter crosses the 178 mm side; steady full engagement then lasts
-#: ~19 s of a 34 s pass (the data's in-cut window: 17.9 s). cnc-gym 0.3.0 had 60 mm, shorter
-#: than the cutter: passes of entry and exit (docs/model.md sec. 6.4).
+#: (Agogino & Goebel 2007); case 1's current holds its full level for 20.8 s, which is the
+#: 178 mm side less the cutter's 35 mm entry at the feed the data's own lines give (the spindle at
+#: 13.6 Hz, 0.5 mm/rev: 6.8 mm/s, 21 s). At the published 200 m/min (15.16 Hz) the twin holds it
+#: 19.1 s of a 34 s pass. cnc-gym 0.3.0 had 60 mm, shorter than the cutter: passes of entry and
+#: exit (docs/model.md sec. 6.4).
 NASA_BLANK_LENGTH = 178 * MM
 
 #: The job-shop scenario's job mix (Ø20 mm carbide end mill, C45): cutting speeds 108-150

@@ -30,6 +30,10 @@ def test_sinusoid_is_attenuated_by_the_gain():
         assert amplitude == pytest.approx(float(acq.gain(f)), rel=0.02)
     # the corner frequency 1 / (2 pi tau) passes 1 / sqrt(2)
     assert float(acq.gain(1.0 / (2 * np.pi * acq.tau))) == pytest.approx(2 ** -0.5)
+    # the inverse: the tau whose gain at f is g
+    tau = Acquisition.tau_for_gain(0.1, 91.0)
+    assert float(Acquisition("t", 250.0, tau).gain(91.0)) == pytest.approx(0.1, rel=1e-12)
+    assert Acquisition.tau_for_gain(1.0, 91.0) is None
 
 
 def test_steady_state_start_constant_and_batch_shapes():
@@ -64,6 +68,12 @@ def test_refusals_name_the_field():
         Acquisition("x", rate=250.0, hum_frequency=130.0)
     with pytest.raises(ValueError, match="hum_channels"):
         Acquisition("x", rate=250.0, hum_channels="current")
+    with pytest.raises(ValueError, match="hum_channels.*'Current'"):
+        Acquisition("x", rate=250.0, hum_channels=("Current",))  # a typo is refused, not ignored
+    with pytest.raises(ValueError, match="hum_channels"):
+        Acquisition("x", rate=250.0, hum_channels=5)
+    with pytest.raises(ValueError, match="signals\\['current'\\]"):
+        Acquisition("x", rate=250.0).record_channels({"current": np.r_[1.0, np.nan]}, 500.0)
     with pytest.raises(ValueError, match="signals must be"):
         Acquisition("x", rate=250.0).record_channels({}, 5000.0)
     with pytest.raises(ValueError, match="rate"):

@@ -35,21 +35,42 @@ def test_acquired_channels_are_the_nasa_recording(first_passes):
     acquired = first_passes[0]["acquired"]
     assert set(acquired) == {"torque", "speed", "current", "t"}
     assert np.allclose(np.diff(acquired["t"]), 1.0 / 250.0)
-    # a 34.2-s pass (the 178 mm blank, 70 mm cutter, 7.58 mm/s) recorded at 250 Hz
-    assert acquired["current"].shape == (8554,) and acquired["t"][-1] == pytest.approx(34.21, abs=0.01)
+    # a 34.2-s pass recorded at 250 Hz: the 178 mm blank and the 70 mm cutter's entry and exit at
+    # 7.58 mm/s (0.5 mm/rev at 15.16 rev/s), 1 s of approach and 4.5 s of retract
+    assert acquired["current"].shape == acquired["t"].shape and acquired["t"][-1] == pytest.approx(34.21, abs=0.01)
     assert "acquired" not in gym.make("CNCMill-v0", scenario="nasa-cast-iron").reset(seed=0)[1]
 
 
 def test_in_cut_current_reads_like_case_1(first_passes):
+    """Issue 25's four targets (``benchmarks/nasa_signals.TARGETS``) on the ``shop`` medians. The
+    std target holds for the wrong reason (docs/model.md sec. 6.4: the runout's revolution line is
+    4x the data's, the data's 2 Hz swing has no twin counterpart); the in-cut mean by 0.4 %."""
+    from cnc_gym.benchmarks.nasa_signals import targets
+
     stats = [in_cut_statistics(info["acquired"]["current"], ACQUISITIONS["nasa"].rate) for info in first_passes]
-    median = {key: float(np.median([s[key] for s in stats])) for key in stats[0]}
-    assert median["in_cut_mean"] == pytest.approx(7.03, rel=0.05)
-    assert median["out_of_cut_mean"] == pytest.approx(3.0, rel=0.10)
-    assert 0.21 / 1.5 <= median["in_cut_std"] <= 0.21 * 1.5
-    assert median["in_cut_s"] == pytest.approx(17.9, rel=0.20)
-    # the no-load current of the MC-510V preset against the data's 1.42 A before the cut
-    assert median["idle_mean"] == pytest.approx(1.42, rel=0.05)
-    assert all(info["vb"] < 0.1e-3 for info in first_passes)  # VB ~ 0: the first pass of a fresh tool
+    median = {key: {"median": float(np.median([s[key] for s in stats]))} for key in stats[0]}
+    got = targets(median)
+    assert all(t["met"] for t in got.values()), got
+    # the no-load current of the MC-510V preset against the data's 1.43 A before the cut
+    assert median["idle_mean"]["median"] == pytest.approx(1.43, rel=0.05)
+    # the first pass of a fresh tool: VB from 0 to ~60 um (the calibrated break-in)
+    assert all(0.03e-3 < info["vb"] < 0.1e-3 for info in first_passes)
+
+
+def test_vector_env_batches_passes_of_other_lengths():
+    """A job mix's parts differ in length: the per-sample records of such a step are object
+    arrays of each sub-env's own pass (a (num_envs, S) array when the lengths agree)."""
+    vec = CNCMillingVectorEnv(3, scenario="job-shop", acquisition="nasa", record_signals=True, sample_rate=1000.0)
+    vec.reset(seed=[0, 1, 2])
+    lengths = set()
+    for _ in range(3):
+        info = vec.step(np.zeros((3, 1), np.float32))[-1]
+        for key in ("acquired", "signals"):
+            rows = info[key]["current"]
+            assert info[f"_{key}"].all() and len(rows) == 3
+            lengths |= {np.shape(row) for row in rows}
+        assert [np.shape(r) for r in info["acquired"]["current"]] == [np.shape(r) for r in info["acquired"]["t"]]
+    assert len(lengths) > 2  # the test saw passes of several lengths
 
 
 def test_vector_env_records_the_same_acquisition(first_passes):
@@ -63,14 +84,15 @@ def test_vector_env_records_the_same_acquisition(first_passes):
 def test_acquisition_refusals_name_the_field():
     with pytest.raises(ValueError, match="acquisition must be one of"):
         gym.make("CNCMill-v0", scenario="nasa-cast-iron", acquisition="phm")
-    with pytest.raises(ValueError, match="integer multiple"):
+    with pytest.raises(ValueError, match="sample_rate=4100.0 Hz must be an integer multiple"):
         gym.make("CNCMill-v0", scenario="nasa-cast-iron", acquisition="nasa", sample_rate=4100.0)
 
 
-def test_nasa_acquisition_reproduces_the_data_lines():
-    """The ``nasa`` acquisition's two parameters against the data they come from: the tooth
-    line of a ``clean`` pass (tau) and the 60 Hz line (the pickup), within the span in the cut;
-    the data: 0.033 / 0.034 A at 81.75 Hz and 0.086 A at 60 Hz (runs 1 / 2)."""
+def test_nasa_acquisition_regression_on_the_pass_it_was_read_from():
+    """A regression check, not a validation: tau was read off this very pass (seed 0,
+    ``clean``: its tooth line against the data's 0.033 / 0.034 A at 81.75 Hz) and the 60 Hz
+    line is the preset's own 0.087 A (the data: 0.086 A). It pins the chain's arithmetic on the
+    env: the span's 5 kHz samples, the decimation and where the line is added."""
     from cnc_gym.benchmarks.nasa_signals import line
 
     env = gym.make("CNCMill-v0", scenario="nasa-cast-iron", realism="clean", acquisition="nasa", record_signals=True)
@@ -78,13 +100,14 @@ def test_nasa_acquisition_reproduces_the_data_lines():
     info = env.step(np.zeros(1, np.float32))[-1]
     current = info["acquired"]["current"]
     cut = in_cut_statistics(current)
-    a = int(cut["in_cut_start_s"] * 250)
-    span = current[a:a + int(cut["in_cut_s"] * 250)]
+    a, b = cut["in_cut_start"], cut["in_cut_stop"]
+    span = current[a:b]
+    assert current.size == -(-info["signals"]["t"].size // 20)  # every 20th of the 5 kHz samples, the first kept
     tooth, mains = line(span, 250.0, 90.95), line(span, 250.0, 60.0)
     assert tooth["frequency"] == pytest.approx(91.0, abs=0.5) and tooth["rms"] == pytest.approx(0.0335, rel=0.15)
     assert mains["frequency"] == 60.0 and mains["rms"] == pytest.approx(0.086, rel=0.05)
     # without the filter (the sensed current at 5 kHz over the same span) the line is ~6x the data's
-    assert 0.15 < line(info["signals"]["current"][a * 20:(a + span.size) * 20], 5000.0, 90.95)["rms"] < 0.25
+    assert 0.15 < line(info["signals"]["current"][a * 20:b * 20], 5000.0, 90.95)["rms"] < 0.25
 
 
 def test_line_search_and_the_implied_low_pass():

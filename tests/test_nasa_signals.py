@@ -51,9 +51,11 @@ def test_in_cut_statistics_of_a_synthetic_trapezoid():
     t = np.arange(9000) / fs
     x = np.interp(t, [0, 4, 8, 28, 32, 36], [1.0, 1.0, 5.0, 5.0, 1.0, 1.0])  # ramps of 4 s, 20 s at 5 A
     s = in_cut_statistics(x, fs)
-    # the centred 1-s mean reaches 95 % of 5 A 0.2 s after the ramp's 4.75 A point (7.8 s)
+    # the centred 1-s mean reaches 95 % of 5 A at ~7.79 s (the ramp's own 4.75 A point: 7.75 s;
+    # the window's half in the plateau lifts the mean)
     assert s["in_cut_mean"] == pytest.approx(5.0, abs=0.01) and s["full_engagement_mean"] == pytest.approx(5.0)
     assert s["in_cut_start_s"] == pytest.approx(7.8, abs=0.01) and s["in_cut_s"] == pytest.approx(20.4, abs=0.02)
+    assert s["in_cut_stop"] - s["in_cut_start"] == round(s["in_cut_s"] * fs) and abs(s["in_cut_start"] - 7.8 * fs) <= 1
     assert s["idle_mean"] == pytest.approx(1.0, abs=0.02) and s["idle_std"] < 0.05
     with pytest.raises(ValueError, match="no cut"):
         in_cut_statistics(np.ones(9000))
@@ -61,6 +63,10 @@ def test_in_cut_statistics_of_a_synthetic_trapezoid():
         in_cut_statistics(np.ones(500))
     with pytest.raises(ValueError, match="level"):
         in_cut_statistics(x, fs, level=1.2)
+    with pytest.raises(ValueError, match="sample_rate must be at least 1 Hz"):
+        in_cut_statistics(x, 0.4)
+    with pytest.raises(ValueError, match="positive level"):
+        in_cut_statistics(-x, fs)
 
 
 def test_statistics_of_a_synthetic_trapezoid():

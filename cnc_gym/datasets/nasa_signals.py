@@ -120,12 +120,15 @@ def _moving_mean(x: np.ndarray, n: int) -> np.ndarray:
 def in_cut_statistics(current, sample_rate: float = NASA_SAMPLE_RATE, level: float = 0.95) -> dict:
     """In-cut, out-of-cut and idle statistics of a current record [A] sampled at
     ``sample_rate`` [Hz], the spans found from the signal (see the module docstring): in the
-    cut, the longest stretch whose centred 1-s mean is >= ``level`` x the highest 1-s mean."""
+    cut, the longest stretch whose centred 1-s mean is >= ``level`` x the highest 1-s mean:
+    samples ``in_cut_start`` to ``in_cut_stop`` (end exclusive)."""
     x = real_array("current", current, finite=True)
     sample_rate = finite_scalar("sample_rate", sample_rate, positive=True)
     level = finite_scalar("level", level, positive=True)
     if level >= 1.0:
         raise ValueError(f"level must be in (0, 1), got {level}")
+    if sample_rate < 1.0:
+        raise ValueError(f"sample_rate must be at least 1 Hz (a 1-s mean needs a sample), got {sample_rate}")
     second = int(round(sample_rate))
     if x.ndim != 1 or x.size < 3 * second:
         raise ValueError(f"current must be 1-D and hold at least 3 s ({3 * second} samples), got shape {x.shape}")
@@ -133,6 +136,8 @@ def in_cut_statistics(current, sample_rate: float = NASA_SAMPLE_RATE, level: flo
     full, low = np.nanmax(moving), np.nanmin(moving)
     if not full > low:
         raise ValueError("current has no cut: its 1-s mean is constant")
+    if not full > 0.0:
+        raise ValueError(f"current must reach a positive level in the cut, its highest 1-s mean is {full}")
     inside = np.where(np.isnan(moving), False, moving >= level * full)
     edges = np.diff(np.r_[0, inside.astype(np.int8), 0])
     starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
@@ -141,6 +146,6 @@ def in_cut_statistics(current, sample_rate: float = NASA_SAMPLE_RATE, level: flo
     idle = np.where(np.isnan(moving), False, moving <= low + 0.05 * (full - low))
     outside = np.r_[x[:a], x[b:]]
     return {"in_cut_mean": float(x[a:b].mean()), "in_cut_std": float(x[a:b].std()), "in_cut_s": (b - a) / sample_rate,
-            "in_cut_start_s": a / sample_rate, "full_engagement_mean": float(full),
+            "in_cut_start_s": a / sample_rate, "in_cut_start": a, "in_cut_stop": b, "full_engagement_mean": float(full),
             "out_of_cut_mean": float(outside.mean()) if outside.size else None,
             "idle_mean": float(x[idle].mean()), "idle_std": float(x[idle].std()), "idle_s": float(idle.sum() / sample_rate)}
