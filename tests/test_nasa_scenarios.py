@@ -43,8 +43,9 @@ def test_acquired_channels_are_the_nasa_recording(first_passes):
 
 def test_in_cut_current_reads_like_case_1(first_passes):
     """Issue 25's four targets (``benchmarks/nasa_signals.TARGETS``) on the ``shop`` medians. The
-    std target holds for the wrong reason (docs/model.md sec. 6.4: the runout's revolution line is
-    4x the data's, the data's 2 Hz swing has no twin counterpart); the in-cut mean by 0.4 %."""
+    std holds by another composition than the data's (docs/model.md sec. 6.4: the drawn runout's
+    revolution line, where the data's largest part is a 2 Hz swing the twin lacks); the in-cut
+    mean by 0.4 %."""
     from cnc_gym.benchmarks.nasa_signals import targets
 
     stats = [in_cut_statistics(info["acquired"]["current"], ACQUISITIONS["nasa"].rate) for info in first_passes]
