@@ -82,12 +82,13 @@ def twin(realism: str, tools: int) -> dict:
     """The in-cut statistics of ``tools`` drawn tools' and the nominal tool's first passes, and
     seed 0's lines before and after the acquisition."""
     rate = get_acquisition("nasa").rate
-    stats = [in_cut_statistics(first_pass(realism, seed)["acquired"]["current"], rate) for seed in range(tools)]
+    passes = [first_pass(realism, seed, record_signals=seed == 0) for seed in range(tools)]  # seed 0 also at 5 kHz
+    stats = [in_cut_statistics(p["acquired"]["current"], rate) for p in passes]
     summary = {key: {"median": float(np.median([s[key] for s in stats])),
                      "p10": float(np.percentile([s[key] for s in stats], 10)),
                      "p90": float(np.percentile([s[key] for s in stats], 90))} for key in stats[0]}
     nominal = first_pass(realism, 0, randomize=False)
-    info = first_pass(realism, 0, record_signals=True)
+    info = passes[0]
     fs = get_scenario(SCENARIO).sample_rate
     factor = get_acquisition("nasa").factor(fs)
     acquired = info["acquired"]
