@@ -85,7 +85,7 @@ def main(version: str) -> int:
           f"a source checkout is on sys.path: {sys.path}")
     imports(version)
     envs()
-    command("demo", "--episodes", "1", "--out", "demo")
+    command("demo", "--out", "demo")
     check(any(Path("demo").glob("*.png")), "cnc-gym demo wrote no figure")
     command("dataset", "--out", "dataset", "--scenarios", "steel-slot", "--tools", "2", "--wear-scale", "20",
             "--no-progress")

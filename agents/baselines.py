@@ -1,12 +1,18 @@
-"""Baselines of the SOH benchmark: the open-loop Taylor prior and maintenance policies.
+"""Baselines of the SOH benchmark: the open-loop Taylor prior and the simple maintenance
+policies, and what every method is given (``EstimatorContext``).
 
-Every estimator has one interface, so a benchmark treats them alike:
+Every estimator implements ``cnc_gym.agents.protocols.Estimator``, every maintenance policy
+``cnc_gym.agents.protocols.MaintenancePolicy`` (one signature each):
 
-* ``reset(context)`` -- a new tool; ``context`` is what the machine's controller knows
-  (``EstimatorContext``: the scenario's nominal conditions and wear law -- never the
-  episode's randomized truth);
+* ``reset(context, first_observation=None)`` -- a new tool; ``context`` is what the machine's
+  controller knows (``EstimatorContext``: the scenario's nominal conditions and wear law and
+  the observation's ``FeatureLayout`` -- never the episode's randomized truth);
 * ``update(observation)`` -- after each pass, with the env's observation only;
 * ``estimate()`` -> ``Estimate(soh, soh_std, vb, rul_passes, rul_seconds)``.
+
+Features are read by name from ``context.layout`` (``EstimatorContext.require`` refuses a
+layout that lacks one a method needs, naming it), so a method works with every channel set
+the env offers.
 """
 
 from __future__ import annotations
@@ -16,15 +22,21 @@ from functools import lru_cache
 
 import numpy as np
 
-from cnc_gym.features import DEFAULT_LAYOUT, conditions_vector
+from cnc_gym.features import DEFAULT_LAYOUT, FeatureLayout, conditions_vector
 from cnc_gym.realism import Realism, get_realism
 from cnc_gym.scenarios import Scenario
 from cnc_gym.wear import WearLaw
 
-#: Index of the cumulative engaged cutting time in CNCMill-v0's feature observation.
-CUT_TIME_FEATURE = DEFAULT_LAYOUT.index("cutting_time")
+Z_90 = 1.6449  # the standard normal's 95 % quantile: a two-sided 90 % interval is +-Z_90 sigma
+
+#: The cumulative engaged cutting time [s] (a feature of every layout).
+CUT_TIME = "cutting_time"
 #: The features that name a part's program (what the CNC runs): a job is recognised by them.
-PROGRAM_FEATURES = tuple(DEFAULT_LAYOUT.index(n) for n in ("spindle_speed", "feed", "depth", "radial_depth", "path_id"))
+PROGRAM = ("spindle_speed", "feed", "depth", "radial_depth", "path_id")
+#: Their positions in the *default* layout (kept for code that builds default observations;
+#: methods read ``context.layout`` by name).
+CUT_TIME_FEATURE = DEFAULT_LAYOUT.index(CUT_TIME)
+PROGRAM_FEATURES = tuple(DEFAULT_LAYOUT.index(n) for n in PROGRAM)
 
 
 @dataclass(frozen=True)
@@ -46,18 +58,39 @@ class EstimatorContext:
     vb_limit: float  # m
     scenario: Scenario | None = None  # the nominal scenario (program, tool, material, machine)
     realism: Realism = Realism.off()  # the published spreads of the nuisances
+    layout: FeatureLayout = DEFAULT_LAYOUT  # the observation's features, by name
 
     def __post_init__(self) -> None:
         if not isinstance(self.realism, Realism):
             raise ValueError(f"realism must be a cnc_gym.realism.Realism, got {type(self.realism).__name__}")
+        if not isinstance(self.layout, FeatureLayout):
+            raise ValueError(f"layout must be a cnc_gym.features.FeatureLayout, got {type(self.layout).__name__}")
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario, realism: Realism | str = "clean") -> "EstimatorContext":
+    def from_scenario(cls, scenario: Scenario, realism: Realism | str = "clean",
+                      layout: FeatureLayout = DEFAULT_LAYOUT) -> "EstimatorContext":
         from cnc_gym.materials import get_tool
 
         tool = get_tool(scenario.tool)
         return cls(scenario.wear_law(), scenario.spindle_speed * tool.geometry.radius, scenario.feed_per_tooth,
-                   scenario.depth, tool.vb_limit, scenario, get_realism(realism))
+                   scenario.depth, tool.vb_limit, scenario, get_realism(realism), layout)
+
+    @classmethod
+    def from_env(cls, env) -> "EstimatorContext":
+        """The nominal knowledge of a ``CNCMill-v0`` / ``CNCMillMaintenance-v0`` (or its vector
+        env): its scenario, its realism's published spreads and its observation's layout."""
+        core = env.unwrapped
+        scenario, realism = core.nominal
+        return cls.from_scenario(scenario, realism, core.feature_layout)
+
+    def require(self, names, who: str) -> np.ndarray:
+        """Positions of features ``names`` in ``layout``; a ``ValueError`` naming every
+        missing one (and ``who`` needs them) when the layout lacks any."""
+        missing = [n for n in names if n not in self.layout.names]
+        if missing:
+            raise ValueError(f"{who} needs the features {missing}, which this observation's layout (channels "
+                             f"{list(self.layout.channels)}) does not have")
+        return np.array([self.layout.index(n) for n in names], dtype=int)
 
     @property
     def jobs(self) -> tuple[Scenario, ...]:
@@ -68,12 +101,13 @@ class EstimatorContext:
 
     def job_of(self, observation) -> int:
         """The job of the part an observation comes from, recognised by its programmed
-        conditions (``PROGRAM_FEATURES``: the program is the controller's own knowledge); 0
-        without a job mix. ``ValueError`` when no job of the mix has those conditions."""
+        conditions (``PROGRAM``, read by name: the program is the controller's own
+        knowledge); 0 without a job mix. ``ValueError`` when no job of the mix has those
+        conditions."""
         jobs = self.jobs
         if len(jobs) <= 1:
             return 0
-        seen = np.asarray(observation, dtype=float)[list(PROGRAM_FEATURES)]
+        seen = np.asarray(observation, dtype=float)[self.require(PROGRAM, "EstimatorContext.job_of")]
         known = _program_table(self.scenario)
         scale = np.maximum(np.abs(known).max(axis=0), 1e-12)
         distance = np.abs((known - seen) / scale).max(axis=1)
@@ -131,7 +165,8 @@ class TaylorPrior:
         self.rate_std = rate_spread / np.sqrt(3.0)
         self.context: EstimatorContext | None = None
 
-    def reset(self, context: EstimatorContext) -> None:
+    def reset(self, context: EstimatorContext, first_observation=None) -> None:
+        self._cut = int(context.require((CUT_TIME,) + (PROGRAM if len(context.jobs) > 1 else ()), "TaylorPrior")[0])
         self.context = context
         self._rates = context.clock_rates()
         self._rate = float(self._rates[0])
@@ -143,7 +178,10 @@ class TaylorPrior:
         if self.context is None:
             raise RuntimeError("call reset(context) before update()")
         obs = np.asarray(observation)
-        cut_time = float(obs[CUT_TIME_FEATURE])
+        if obs.shape != (self.context.layout.size,):
+            raise ValueError(f"observation must have the context layout's {self.context.layout.size} features, "
+                             f"got shape {obs.shape}")
+        cut_time = float(obs[self._cut])
         dt = max(cut_time - self._time, 0.0)
         self._pass_time = max(dt, self._pass_time)
         self._time = cut_time
@@ -169,56 +207,72 @@ class TaylorPrior:
 
 
 # --------------------------------------------------------------------------- maintenance policies
+# cnc_gym.agents.protocols.MaintenancePolicy: reset(context) at a shift's start; act(observation,
+# new_tool) -> 0 (continue) / 1 (replace) after every observation, the shift's first (the first
+# tool's reset observation) included; new_tool: the observation is a new tool's first pass (the
+# last action replaced the tool, or the step before the last reported a breakage).
+
+def threshold_rule(soh: float, previous_soh: float | None, soh_std: float, threshold: float) -> int:
+    """Replace when the lower end of the 90 % interval of the SOH after the next pass -- the
+    SOH less the last pass's drop (the next pass wears like the last), less 1.645 SOH std
+    where there is one -- is at or below ``threshold``."""
+    drop = max(previous_soh - soh, 0.0) if previous_soh is not None else 0.0
+    spread = Z_90 * soh_std if np.isfinite(soh_std) else 0.0
+    return int(soh - drop - spread <= threshold)
+
 
 class FixedIntervalPolicy:
-    """Replace the tool every ``interval`` passes (Discrete action 1), else continue (0)."""
+    """Replace the tool once it has cut ``interval`` passes."""
 
     def __init__(self, interval: int) -> None:
-        if int(interval) != interval or interval < 1:
+        if isinstance(interval, bool) or int(interval) != interval or interval < 1:
             raise ValueError(f"interval must be a positive integer, got {interval!r}")
         self.interval = int(interval)
-        self._since = 0
+        self._passes: int | None = None
 
-    def reset(self) -> None:
-        self._since = 0
+    def reset(self, context: EstimatorContext | None = None) -> None:
+        self._passes = None
 
-    def act(self, estimate: Estimate | None = None) -> int:
-        if self._since >= self.interval:
-            self._since = 0
-            return 1
-        self._since += 1
-        return 0
+    def act(self, observation, new_tool: bool) -> int:
+        if self._passes is None:
+            self._passes = 0  # the shift's first observation: a new tool's reset observation
+        else:
+            self._passes = 1 if new_tool else self._passes + 1
+        return int(self._passes >= self.interval)
 
 
 class ThresholdPolicy:
-    """Replace when an estimator's SOH falls to ``threshold`` (e.g. a margin above 0)."""
+    """An estimator (``Estimator``) with a replacement threshold on its SOH (``threshold_rule``):
+    a fresh estimator state for every tool, updated with every pass's observation (a repeated
+    observation -- a replayed tool kept past its recorded end -- is not taken twice)."""
 
-    def __init__(self, threshold: float) -> None:
+    def __init__(self, estimator, threshold: float) -> None:
         if not np.isfinite(threshold) or not 0 <= threshold < 1:
             raise ValueError(f"threshold must lie in [0, 1), got {threshold!r}")
+        self.estimator = estimator
         self.threshold = float(threshold)
+        self.context: EstimatorContext | None = None
 
-    def act(self, estimate: Estimate) -> int:
-        return int(estimate.soh <= self.threshold)
-
-
-class OraclePolicy:
-    """Perfect knowledge of VB: replace when the next pass would end beyond the VB limit,
-    predicting the next pass's wear by the last one's (the maintenance oracle)."""
-
-    def __init__(self, vb_limit: float) -> None:
-        self.vb_limit = float(vb_limit)
+    def reset(self, context: EstimatorContext) -> None:
+        self.context = context
         self._last = None
-        self._growth = 0.0
+        self._state = None  # (SOH, the SOH before it, SOH std) of the current tool's last update
 
-    def reset(self) -> None:
-        self._last, self._growth = None, 0.0
-
-    def act(self, true_vb: float) -> int:
-        if self._last is not None:
-            self._growth = max(true_vb - self._last, 0.0)
-        self._last = true_vb
-        if true_vb + self._growth >= self.vb_limit:
-            self._last = None
-            return 1
-        return 0
+    def act(self, observation, new_tool: bool) -> int:
+        if self.context is None:
+            raise RuntimeError("call reset(context) before act()")
+        obs = np.asarray(observation)
+        if self._last is None:  # the shift's first tool, its reset observation
+            self.estimator.reset(self.context, first_observation=obs)
+            self._last = obs.copy()
+            return 0
+        if new_tool:
+            self.estimator.reset(self.context)
+            self._state = None
+        elif self._state is not None and np.array_equal(obs, self._last):
+            return threshold_rule(*self._state, self.threshold)
+        self._last = obs.copy()
+        self.estimator.update(obs)
+        e = self.estimator.estimate()
+        self._state = (e.soh, None if self._state is None else self._state[0], e.soh_std)
+        return threshold_rule(*self._state, self.threshold)

@@ -34,6 +34,7 @@ import numpy as np
 from cnc_gym.agents.baselines import Estimate, EstimatorContext
 from cnc_gym.agents.episodes import ToolLife, ToolSet
 from cnc_gym.agents.ekf import WearEKF
+from cnc_gym.features import DEFAULT_LAYOUT
 from cnc_gym.realism import get_realism
 from cnc_gym.scenarios import get_scenario
 
@@ -71,6 +72,9 @@ class BeliefFeatures:
         """A new tool; the augmented ``first_observation`` (its reset observation), if given."""
         self.filter.reset(context)
         self._last = None
+        # the agents were trained on the default layout's features: read them by name
+        self._columns = (None if not self.keep_features or context.layout == DEFAULT_LAYOUT
+                         else context.require(DEFAULT_LAYOUT.names, "BeliefFeatures"))
         return None if first_observation is None else self._augment(first_observation)
 
     def __call__(self, observation) -> np.ndarray:
@@ -87,7 +91,8 @@ class BeliefFeatures:
         belief = belief_vector(self.filter.estimate())
         if not self.keep_features:
             return belief
-        return np.concatenate([np.asarray(observation, dtype=np.float32), belief])
+        obs = np.asarray(observation, dtype=np.float32)
+        return np.concatenate([obs if self._columns is None else obs[self._columns], belief])
 
 
 def context_for(scenario: str, realism) -> EstimatorContext:
@@ -135,7 +140,8 @@ class BeliefEstimator:
     def reset(self, context: EstimatorContext, first_observation=None) -> None:
         if first_observation is None:
             raise ValueError("BeliefEstimator needs the reset observation (first_observation=...)")
-        self.agent.reset(context, first_observation=self.belief.reset(context, first_observation))
+        first = self.belief.reset(context, first_observation)
+        self.agent.reset(replace(context, layout=DEFAULT_LAYOUT), first_observation=first)  # the augmented layout
 
     def update(self, observation) -> None:
         self.agent.update(self.belief(observation))
@@ -155,29 +161,39 @@ class BeliefPolicy:
     the nominal knowledge of the scenario it runs on.
 
     The maintenance envs never show a new tool's reset observation after the shift's first:
-    after a replacement the next observation is the new tool's first pass (the filter restarts,
-    then takes it), and the observation of a pass on which the tool broke is the broken tool's
-    (its filter takes it; the next pass is a new tool's first). ``act(observation, replaced,
-    broke)`` is told which: ``replaced`` -- the last action replaced the tool; ``broke`` -- the
-    env reported a breakage on this pass (the event, not the wear)."""
+    after a replacement, or after a pass on which the tool broke (that pass's observation is
+    the broken tool's), the next observation is the new tool's first pass: ``act(observation,
+    new_tool=True)`` restarts the filter, which then takes it."""
 
-    def __init__(self, agent, context: EstimatorContext, make_filter=WearEKF) -> None:
+    benchmark_kind = "policy"
+
+    def __init__(self, agent, context: EstimatorContext | None = None, make_filter=WearEKF) -> None:
         self.agent = agent
         self.context = context
         self.belief = BeliefFeatures(make_filter, _keeps_features(agent))
-        self._broken = False
+        self._started = False
+
+    def reset(self, context: EstimatorContext) -> None:
+        """A new shift (``cnc_gym.agents.protocols.MaintenancePolicy``) on ``context``'s scenario."""
+        self.context = context
+        self._started = False
 
     def start_history(self, first_observation) -> None:
         """The shift's first tool and its reset observation."""
-        self._broken = False
+        if self.context is None:
+            raise RuntimeError("call reset(context) before the shift's first observation")
+        self._started = True
         self.agent.start_history(self.belief.reset(self.context, first_observation))
 
     def act_first(self):
         return self.agent.act_first()
 
-    def act(self, observation, replaced: bool = False, broke: bool = False):
-        """The action after ``observation`` (class docstring for ``replaced`` and ``broke``)."""
-        if replaced or self._broken:
+    def act(self, observation, new_tool: bool = False) -> int:
+        """The action after ``observation`` (class docstring): the shift's first observation
+        starts the history; ``new_tool`` (a new tool's first pass) restarts the filter."""
+        if not self._started:
+            self.start_history(observation)
+            return int(self.act_first())
+        if new_tool:
             self.belief.reset(self.context)
-        self._broken = bool(broke)
-        return self.agent.act(self.belief(observation))
+        return int(self.agent.act(self.belief(observation)))

@@ -45,7 +45,7 @@ from functools import lru_cache
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
-from cnc_gym.agents.baselines import CUT_TIME_FEATURE, Estimate, EstimatorContext
+from cnc_gym.agents.baselines import CUT_TIME, Estimate, EstimatorContext
 from cnc_gym.features import DEFAULT_LAYOUT, pass_features
 from cnc_gym.realism import EdgeHazard, ToolDraws
 from cnc_gym.scenarios import Scenario, build_simulator, episode
@@ -53,9 +53,11 @@ from cnc_gym.scenarios import Scenario, build_simulator, episode
 #: The filter's states (``WearEKF``) and the central finite-difference steps of its Jacobians.
 STATES = ("vb_n", "k", "s", "e_c", "e_e", "g_b", "g_a")
 FD_STEP = np.array([1e-8, 1e-5, 1e-5, 1e-5, 1e-5, 1e-4, 1e-4])
-#: Measured features: mean in-cut torque, its air-cut level and the tooth-passing energy.
-TORQUE_MEAN_FEATURE, TOOTH_ENERGY_FEATURE = DEFAULT_LAYOUT.index("torque.mean"), DEFAULT_LAYOUT.index("torque.tooth_energy")
-TORQUE_AIR_FEATURE = DEFAULT_LAYOUT.index("torque.air_mean")
+#: Measured features, read by name: mean in-cut torque, the tooth-passing energy and the
+#: torque's air-cut level; and their positions in the default layout.
+MEASURED = ("torque.mean", "torque.tooth_energy", "torque.air_mean")
+DEFAULT_COLUMNS = np.array([DEFAULT_LAYOUT.index(n) for n in MEASURED])
+TORQUE_MEAN_FEATURE, TOOTH_ENERGY_FEATURE, TORQUE_AIR_FEATURE = (int(k) for k in DEFAULT_COLUMNS)
 #: Calibration grid of the pass model: VB / VB_lim from 0 to this, and this many points.
 CALIBRATION_VB_MAX, CALIBRATION_VB_POINTS, CALIBRATION_S_POINTS = 1.3, 5, 3
 #: Passes per calibration machine (each starts at another spindle angle).
@@ -157,12 +159,13 @@ class PassModel:
         return self.clock_rate * max(1.0 + self.clock_slope * (strength - 1.0), K_FLOOR)
 
 
-def measured(observation: np.ndarray, referenced: bool = False) -> np.ndarray:
+def measured(observation: np.ndarray, referenced: bool = False, columns: np.ndarray = DEFAULT_COLUMNS) -> np.ndarray:
     """The filter's measurement from a CNCMill-v0 feature observation: [mean in-cut torque
-    (less the part's air-cut mean when ``referenced``), sqrt(tooth-passing energy)]."""
-    obs = np.asarray(observation, dtype=float)
-    torque = obs[TORQUE_MEAN_FEATURE] - (obs[TORQUE_AIR_FEATURE] if referenced else 0.0)
-    return np.array([torque, np.sqrt(max(obs[TOOTH_ENERGY_FEATURE], 0.0))])
+    (less the part's air-cut mean when ``referenced``), sqrt(tooth-passing energy)];
+    ``columns``: the positions of ``MEASURED`` in the observation's layout."""
+    mean, energy, air = np.asarray(observation, dtype=float)[columns]
+    torque = mean - (air if referenced else 0.0)
+    return np.array([torque, np.sqrt(max(energy, 0.0))])
 
 
 @lru_cache(maxsize=256)
@@ -458,9 +461,17 @@ class WearEKF:
         self.edges = [edge_models(sc, settings.strength_range, j) for j in jobs] if settings.edge_std > 0 else None
         self.model = self.models[0]
 
-    def reset(self, context: EstimatorContext) -> None:
+    def _read_layout(self, context: EstimatorContext) -> None:
+        """The positions of the features the filter reads, by name (``ValueError`` naming the
+        ones ``context.layout`` lacks)."""
+        found = context.require(MEASURED + (CUT_TIME,), type(self).__name__)
+        self._columns, self._cut = found[:3], int(found[3])
+        self._width = context.layout.size
+
+    def reset(self, context: EstimatorContext, first_observation=None) -> None:
         if context.scenario is None:
             raise ValueError("WearEKF needs the context's nominal scenario (EstimatorContext.from_scenario)")
+        self._read_layout(context)
         self.context = context
         self.settings = st = self._settings_for(context)
         self._calibrate(context, st)
@@ -559,7 +570,9 @@ class WearEKF:
         if self.context is None:
             raise RuntimeError("call reset(context) before update()")
         obs = np.asarray(observation, dtype=float)
-        cut_time = float(obs[CUT_TIME_FEATURE])
+        if obs.shape != (self._width,):
+            raise ValueError(f"observation must have the context layout's {self._width} features, got shape {obs.shape}")
+        cut_time = float(obs[self._cut])
         dt = max(cut_time - self._time, 0.0)
         self._pass_time = max(dt, self._pass_time)
         self._time = cut_time
@@ -567,7 +580,7 @@ class WearEKF:
         self.kf.Q, self.kf.R = self._noise(self.kf.x, dt)
         fx = lambda x: self._fx(x, dt)  # noqa: E731
         f_jacobian = lambda x: finite_difference_jacobian(lambda y: self._fx(y, dt), _inside(x), FD_STEP)  # noqa: E731
-        z = measured(obs, self.settings.referenced)
+        z = measured(obs, self.settings.referenced, self._columns)
         predict(self.kf, fx, f_jacobian)
         self.chipped = self._chip_gate(z)
         if self.chipped:  # the measurement says a chip: the jump's variance in this pass's Q
@@ -653,18 +666,27 @@ class ClairvoyantEKF(WearEKF):
     noise, outliers and drift walk (the air-cut reference cancels the walk), the chips (the
     published hazard stays in its process noise) and the pass-to-pass phase.
 
-    ``reset(context, truth=...)`` -- the benchmark hands it the recorded draws; nothing else
-    gets them.
+    ``tell(truth)`` then ``reset(context)`` -- the benchmark hands it the recorded draws of
+    the tool it is about to follow; nothing else gets them.
     """
 
     def __init__(self, torque_std: float = TORQUE_STD, amplitude_std: float = AMPLITUDE_STD) -> None:
         super().__init__(torque_std, amplitude_std, FilterSettings.nominal)
 
-    def reset(self, context: EstimatorContext, truth: ToolTruth | None = None) -> None:
+    def tell(self, truth: ToolTruth) -> None:
+        """The draws of the tool the next ``reset`` starts (the reference's privilege)."""
         if not isinstance(truth, ToolTruth):
-            raise ValueError(f"ClairvoyantEKF needs the tool's draws (truth=ToolTruth(...)), got {truth!r}")
+            raise ValueError(f"ClairvoyantEKF needs the tool's draws (a ToolTruth), got {truth!r}")
+        self._told = truth
+
+    def reset(self, context: EstimatorContext, first_observation=None) -> None:
+        truth = getattr(self, "_told", None)
+        if truth is None:
+            raise ValueError("ClairvoyantEKF needs the tool's draws: call tell(ToolTruth(...)) before reset")
+        self._told = None  # one tool's draws serve one life
         if context.scenario is None:
             raise ValueError("ClairvoyantEKF needs the context's nominal scenario (EstimatorContext.from_scenario)")
+        self._read_layout(context)
         self.context = context
         self.truth = truth
         base = FilterSettings.nominal(context, *self.noise_floor)

@@ -494,6 +494,12 @@ class RLAgent:
         self._soh: deque[float] = deque(maxlen=RUL_WINDOW)
         self._time: deque[float] = deque(maxlen=RUL_WINDOW)
 
+    @property
+    def benchmark_kind(self) -> str:
+        """The protocol the agent serves (``cnc_gym.agents.protocols``): an estimation agent
+        is an ``Estimator``, a maintenance agent a ``MaintenancePolicy``."""
+        return "estimator" if self.task == "estimation" else "policy"
+
     # ------------------------------------------------------------------ batched prediction
     @property
     def recurrent(self) -> bool:
@@ -543,9 +549,20 @@ class RLAgent:
 
     def _check_observation(self, name: str, observation) -> np.ndarray:
         obs = np.asarray(observation, dtype=np.float32)
+        columns = self._columns()
+        if columns is not None and obs.shape == (self.context.layout.size,):
+            obs = obs[columns]  # the default layout's features, read by name
         if obs.shape != (self.n_features,) or not np.all(np.isfinite(obs)):
             raise ValueError(f"{name} must be {self.n_features} finite numbers, got shape {obs.shape}")
         return obs
+
+    def _columns(self) -> np.ndarray | None:
+        """Positions of the default layout's features (the agent's inputs, when it was trained
+        on them) in the context's layout; None when they are the same layout."""
+        c = getattr(self, "context", None)
+        if c is None or c.layout == DEFAULT_LAYOUT or self.n_features != DEFAULT_LAYOUT.size:
+            return None
+        return c.require(DEFAULT_LAYOUT.names, "RLAgent")
 
     def _new_stack(self, first_observation: np.ndarray) -> None:
         low = np.full(self.n_features, -np.inf, dtype=np.float32)
@@ -558,11 +575,17 @@ class RLAgent:
         """A new episode of the agent's task: the history as VecFrameStack builds it at a reset."""
         self._new_stack(self._check_observation("first_observation", first_observation))
 
-    def act(self, observation):
+    def act(self, observation, new_tool: bool = False):
         """Push ``observation`` (the one the last step returned) into the history and return
-        the deterministic action (maintenance: 0 / 1; estimation: the (1,) action)."""
+        the deterministic action (maintenance: 0 / 1; estimation: the (1,) action). After
+        ``reset(context)`` (a maintenance shift: ``cnc_gym.agents.protocols.MaintenancePolicy``)
+        the first observation starts the history and gets ``act_first``'s action. ``new_tool``
+        is ignored: the agent's history spans the shift, as in training."""
         if getattr(self, "_stack", None) is None:
-            raise RuntimeError("call start_history(first_observation) before act()")
+            if self.context is None or self.task != "maintenance":
+                raise RuntimeError("call start_history(first_observation) before act()")
+            self.start_history(observation)
+            return int(self.act_first())
         obs = self._check_observation("observation", observation)
         self._consume_reset()
         self._stacked, _ = self._stack.update(obs[None], np.zeros(1, dtype=bool), [{}])
@@ -580,7 +603,12 @@ class RLAgent:
         return self._history_step()
 
     def reset(self, context: EstimatorContext, first_observation=None) -> None:
-        """A new tool; ``first_observation``: the env's reset observation (module docstring)."""
+        """Estimation: a new tool; ``first_observation``: the env's reset observation (module
+        docstring). Maintenance: a new shift (the next ``act`` starts the history)."""
+        if self.task == "maintenance":
+            self.context = context
+            self._stack, self._stacked, self._hidden = None, None, None
+            return
         self._require_estimation()
         self.context = context
         self._stack, self._stacked = None, None
@@ -590,6 +618,7 @@ class RLAgent:
             self._new_stack(self._check_observation("first_observation", first_observation))
 
     def update(self, observation) -> None:
+        self._require_estimation()
         if self.context is None:
             raise RuntimeError("call reset(context) before update()")
         obs = self._check_observation("observation", observation)
@@ -605,6 +634,7 @@ class RLAgent:
         self._time.append(float(obs[CUT_TIME_FEATURE]) if obs.size > CUT_TIME_FEATURE else NAN)
 
     def estimate(self) -> Estimate:
+        self._require_estimation()
         c = self.context
         if c is None:
             raise RuntimeError("call reset(context) before estimate()")

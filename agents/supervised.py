@@ -406,7 +406,31 @@ class SupervisedEstimator:
         return self.predict(observations)[0]
 
     # ------------------------------------------------------------------ interface
-    def reset(self, context: EstimatorContext) -> None:
+    @classmethod
+    def untrained(cls, **fit_kwargs) -> "SupervisedEstimator":
+        """An estimator to be trained by ``fit(training_lives, context)`` (the benchmark's
+        ``Trainable``) with ``fit_kwargs`` of the module-level ``fit`` (its ``seed`` comes
+        from the context)."""
+        est = cls.__new__(cls)
+        est._fit_kwargs = dict(fit_kwargs)
+        est.network, est.context = None, None
+        return est
+
+    def fit(self, training_lives, context) -> None:
+        """Train (again) on ``training_lives`` (a ``ToolSet``) with seed ``context.seed``
+        (``cnc_gym.agents.protocols.FitContext``) and this estimator's fit arguments."""
+        kwargs = dict(getattr(self, "_fit_kwargs", {}))
+        trained = fit(training_lives, seed=int(context.seed), **kwargs)
+        self.__dict__.update(trained.__dict__)
+        self._fit_kwargs = kwargs
+
+    def reset(self, context: EstimatorContext, first_observation=None) -> None:
+        if getattr(self, "network", None) is None:
+            raise RuntimeError("this SupervisedEstimator is untrained: call fit(training_lives, context) first")
+        # trained on the default layout's features: read them by name from the context's layout
+        self._columns = (None if context.layout == DEFAULT_LAYOUT
+                         else context.require(DEFAULT_LAYOUT.names, "SupervisedEstimator"))
+        self._width = context.layout.size
         self.context = context
         self._first = None
         self._recent.clear()
@@ -418,8 +442,10 @@ class SupervisedEstimator:
         if self.context is None:
             raise RuntimeError("call reset(context) before update()")
         obs = np.asarray(observation, dtype=float)
-        if obs.shape != (N_FEATURES,):
-            raise ValueError(f"observation must have shape ({N_FEATURES},), got {obs.shape}")
+        if obs.shape != (self._width,):
+            raise ValueError(f"observation must have the context layout's {self._width} features, got shape {obs.shape}")
+        if self._columns is not None:
+            obs = obs[self._columns]
         obs = _check_observations("observation", obs[None])[0]
         if self._first is None:
             self._first = obs

@@ -14,7 +14,8 @@ and policies map to runs:
 | ``rl_belief_only_maintenance`` | ``maintenance-ppo-belief_only`` | PPO maintenance on the EKF's SOH, std, RUL alone |
 | ``rl_maintenance`` | ``maintenance-ppo-features`` | PPO maintenance on the features alone |
 
-``estimator(name)`` / ``policy(name)`` load them for the benchmark: a belief run comes wrapped
+``estimator(name)`` / ``policy(name)`` load them for the benchmark as an ``Estimator`` / a
+``MaintenancePolicy`` (``cnc_gym.agents.protocols``): a belief run comes wrapped
 (``cnc_gym.agents.belief``) so that it takes the raw observations the benchmark replays.
 """
 
@@ -84,7 +85,12 @@ def estimator(name: str, models: Path | None = None):
     return BeliefEstimator(agent) if spec.obs in BELIEF_KINDS else agent
 
 
-def policy(name: str, models: Path | None = None) -> tuple:
-    """(agent, obs kind) of the benchmark's RL maintenance policy ``name`` (``POLICIES``)."""
+def policy(name: str, models: Path | None = None):
+    """The benchmark's RL maintenance policy ``name`` (``POLICIES``), a
+    ``cnc_gym.agents.protocols.MaintenancePolicy`` on raw observations (a belief run wrapped
+    in ``BeliefPolicy``, which runs the EKF beside it)."""
+    from cnc_gym.agents.belief import BeliefPolicy
+
     spec = POLICIES[name]
-    return load(spec, models), spec.obs
+    agent = load(spec, models)
+    return BeliefPolicy(agent) if spec.obs in BELIEF_KINDS else agent

@@ -142,7 +142,7 @@ def references(task: str, pools: dict) -> dict:
     """The horizontal references of the learning curves on the training pool: estimation --
     the Taylor prior's and the EKF's mean |SOH error| per pass (the EKF's from the belief
     columns); maintenance -- the mean shift return of the oracle, of the fixed interval and
-    of the threshold policy on the prior and on the EKF (thresholds ``soh.THRESHOLDS`` tuned
+    of the threshold policy on the prior and on the EKF (thresholds ``soh_shifts.THRESHOLDS`` tuned
     on these shifts: the references' best)."""
     from cnc_gym.agents.baselines import TaylorPrior
     from cnc_gym.agents.belief import context_for
@@ -154,26 +154,41 @@ def references(task: str, pools: dict) -> dict:
             ctx = context_for(sc, REALISM)
             for life in tools:
                 truth = np.clip(life.soh[1:], 0.0, 1.0)
-                errors["taylor_prior"].append(np.abs(soh.track(TaylorPrior(), ctx, life).soh - truth))
+                errors["taylor_prior"].append(np.abs(soh.track(TaylorPrior(), ctx, _features_only(life)).soh - truth))
                 errors["ekf"].append(np.abs(_belief_track(life).soh - truth))
         return {k: float(np.mean(np.concatenate(v))) for k, v in errors.items()}
+    from cnc_gym.agents.episodes import ToolSet
+    from cnc_gym.agents.oracle import RenewalOracle
+    from cnc_gym.benchmarks.soh_shifts import INTERVAL_SHARES, THRESHOLDS, TrackThreshold, fixed_interval
+
     shifts = 2
     out: dict[str, list] = {"oracle": [], "fixed_interval": [], "threshold_taylor_prior": [], "threshold_ekf": []}
     for sc, tools in pools.items():
         ctx = context_for(sc, REALISM)
         seeds = [POOL_SEED + j for j in range(shifts)]
-        out["oracle"] += [soh.run_shift(tools, soh.oracle_decider(), s, SHIFT_PASSES)["return"] for s in seeds]
-        nominal = soh.nominal_life_passes(ctx, tools[0])
-        out["fixed_interval"].append(max(np.mean([soh.run_shift(tools, soh.interval_decider(share * nominal), s,
+        out["oracle"] += [soh.run_shift(tools, RenewalOracle(list(tools)), ctx, s, SHIFT_PASSES)["return"] for s in seeds]
+        raw = ToolSet([_features_only(t) for t in tools])  # the nominal life from the env's features
+        out["fixed_interval"].append(max(np.mean([soh.run_shift(tools, fixed_interval(share, ctx, raw), ctx, s,
                                                                 SHIFT_PASSES)["return"] for s in seeds])
-                                         for share in soh.INTERVAL_SHARES))
+                                         for share in INTERVAL_SHARES))
         for name in ("taylor_prior", "ekf"):
-            tracks = {k: (soh.track(TaylorPrior(), ctx, life) if name == "taylor_prior" else _belief_track(life))
+            tracks = {k: (soh.track(TaylorPrior(), ctx, _features_only(life)) if name == "taylor_prior"
+                          else _belief_track(life))
                       for k, life in enumerate(tools)}
-            out[f"threshold_{name}"].append(max(np.mean([soh.run_shift(tools, soh.threshold_decider(tracks, th), s,
+            out[f"threshold_{name}"].append(max(np.mean([soh.run_shift(tools, TrackThreshold(tracks, th), ctx, s,
                                                                        SHIFT_PASSES)["return"] for s in seeds])
-                                                for th in soh.THRESHOLDS))
+                                                for th in THRESHOLDS))
     return {k: float(np.mean(v)) for k, v in out.items()}
+
+
+def _features_only(life):
+    """``life`` with the env's default-layout features alone (a belief pool appends the EKF's
+    belief after them: ``cnc_gym.agents.belief``)."""
+    from dataclasses import replace
+
+    from cnc_gym.features import DEFAULT_LAYOUT
+
+    return replace(life, observations=life.observations[:, :DEFAULT_LAYOUT.size])
 
 
 def _belief_track(life):

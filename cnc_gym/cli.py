@@ -4,6 +4,7 @@
     cnc-gym dataset [options]     a Parquet release of simulated tool lives (cnc_gym/datasets/release.py; --help)
     cnc-gym demo [options]        the main demo (cnc_gym/demo.py)
     cnc-gym plot PART.nc [...]    a G-code part's toolpath and the machined stock (cnc_gym/figures.py; --help)
+    cnc-gym score DIR PRED        score predictions on a release's test split (cnc_gym/datasets/score.py; --help)
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ COMMANDS = {
     "dataset": ("cnc_gym.datasets.release", "main"),
     "demo": ("cnc_gym.demo", "main"),
     "plot": ("cnc_gym.figures", "plot_main"),
+    "score": ("cnc_gym.datasets.score", "main"),
 }
 
 

@@ -586,6 +586,13 @@ class CNCMillingEnv(gym.Env):
         """Names, units and slices of the features observation (``cnc_gym.features``)."""
         return self._core.layout
 
+    @property
+    def nominal(self) -> tuple:
+        """(scenario, realism) of the episode's nominal knowledge: the scenario's parameters
+        (its program, tool, material, machine) and the realism whose published spreads the
+        nuisances are drawn from -- what ``EstimatorContext.from_env`` gives a method."""
+        return self._core.scenario, self._core.realism
+
     def _set_spaces(self) -> None:
         """One space for every scenario the env may run: the union of their bounds."""
         cores = [self._core] + [_Episodes(1, name, **self._kwargs) for name in self._scenarios[1:]]
@@ -672,6 +679,12 @@ class MaintenanceCosts:
         if wear_ratio >= 1.0:
             return -self.scrap_penalty, False
         return self.part_value, False
+
+    def shift_cost(self, tools_used: int, worn: int, breaks: int) -> float:
+        """What a shift spent (part values): every tool it used, each pass finished beyond
+        the VB limit (``worn``, not broken) and each breakage -- the numerator of the cost
+        per good part."""
+        return tools_used * self.tool_cost + worn * self.scrap_penalty + breaks * self.breakage_penalty
 
 
 DEFAULT_COSTS = MaintenanceCosts()
@@ -868,6 +881,13 @@ class _NativeVectorEnv(VectorEnv):
     def feature_layout(self) -> FeatureLayout:
         """Names, units and slices of the features observation (``cnc_gym.features``)."""
         return self._core.layout
+
+    @property
+    def nominal(self) -> tuple:
+        """(scenario, realism) of the episode's nominal knowledge: the scenario's parameters
+        (its program, tool, material, machine) and the realism whose published spreads the
+        nuisances are drawn from -- what ``EstimatorContext.from_env`` gives a method."""
+        return self._core.scenario, self._core.realism
 
     def reset(self, *, seed: int | list | None = None, options: dict | None = None):
         """Reset every sub-env, or those of ``options["reset_mask"]`` (a bool array of shape

@@ -457,30 +457,6 @@ def render_machine(sim, last=None, width_px: int = 640, height_px: int = 320) ->
     return image
 
 
-def plot_env_demo(episodes, path) -> Path:
-    """True vs estimated SOH, torque and current over each tool's life (the env demo)."""
-    plt = pyplot()
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
-    for k, ep in enumerate(episodes):
-        minutes = ep[:, 0]
-        color = f"C{k}"
-        axes[0].plot(minutes, ep[:, 1], color=color, lw=2, label=f"tool {k}: true")
-        axes[0].plot(minutes, ep[:, 2], color=color, ls=":", label=f"tool {k}: Taylor prior")
-        axes[0].plot(minutes, ep[:, 3], color=color, ls="--", label=f"tool {k}: torque trend")
-        axes[1].plot(minutes, ep[:, 4], color=color, label=f"tool {k}")
-        axes[2].plot(minutes, ep[:, 5], color=color, label=f"tool {k}")
-    axes[0].set_ylabel("SOH")
-    axes[0].set_ylim(-0.05, 1.05)
-    axes[1].set_ylabel("mean in-cut spindle torque [N m]")
-    axes[2].set_ylabel("mean in-cut motor current [A]")
-    for ax in axes:
-        ax.set_xlabel("cutting time [min]")
-        ax.legend(fontsize=7)
-    fig.suptitle("CNCMill-v0 (steel-slot, randomized tools): SOH estimates from the observations")
-    fig.tight_layout()
-    return save_figure(fig, path)
-
-
 def shop_and_clean_pass(scenario: str = "steel-slot", vb: float = 0.1e-3, seed: int = 3):
     """One pass of the same tool (VB ``vb``) under ``realism="clean"`` and ``"shop"``: the
     shop tool draws its nuisances from ``seed`` (runout, edge coefficients, sensor chain), its

@@ -11,9 +11,9 @@ from cnc_gym.agents.baselines import (
     CUT_TIME_FEATURE,
     EstimatorContext,
     FixedIntervalPolicy,
-    OraclePolicy,
     TaylorPrior,
     ThresholdPolicy,
+    threshold_rule,
 )
 from cnc_gym.scenarios import get_scenario
 
@@ -52,16 +52,43 @@ def test_prior_on_the_env_uses_observations_only():
     assert est.vb < env.unwrapped._core.sim.vb[0]
 
 
+class _Scripted:
+    """An estimator whose SOH after update k is ``sohs[k - 1]`` (std 0.01)."""
+
+    def __init__(self, sohs):
+        self.sohs = list(sohs)
+
+    def reset(self, context, first_observation=None):
+        self.k = 0
+
+    def update(self, observation):
+        self.k += 1
+
+    def estimate(self):
+        from cnc_gym.agents.baselines import Estimate
+
+        return Estimate(self.sohs[self.k - 1], 0.01, 0.0, 1.0, 1.0)
+
+
 def test_policies():
+    ctx = EstimatorContext.from_scenario(get_scenario("steel-slot"))
     fixed = FixedIntervalPolicy(3)
-    assert [fixed.act() for _ in range(8)] == [0, 0, 0, 1, 0, 0, 0, 1]
-    threshold = ThresholdPolicy(0.1)
-    prior_est = type("E", (), {"soh": 0.05})()
-    assert threshold.act(prior_est) == 1
-    oracle = OraclePolicy(0.3e-3)
-    actions = [oracle.act(vb) for vb in (0.1e-3, 0.15e-3, 0.25e-3)]
-    assert actions == [0, 0, 1]  # 0.25 + 0.10 would pass the limit on the next pass
+    fixed.reset(ctx)
+    obs = np.zeros(DEFAULT_LAYOUT.size)
+    # the shift's first observation (0 passes), then passes 1, 2, 3: replace; a new tool's pass 1 ...
+    actions = [fixed.act(obs, new_tool=False)] + [fixed.act(obs, new_tool=False) for _ in range(3)]
+    actions += [fixed.act(obs, new_tool=True), fixed.act(obs, new_tool=False), fixed.act(obs, new_tool=False)]
+    assert actions == [0, 0, 0, 1, 0, 0, 1]
+    # the rule: SOH less the last drop less 1.645 std at or below the threshold
+    assert threshold_rule(0.2, 0.32, 0.0, 0.1) == 1 and threshold_rule(0.2, 0.25, 0.0, 0.1) == 0
+    assert threshold_rule(0.2, None, 0.07, 0.1) == 1 and threshold_rule(0.2, None, 0.05, 0.1) == 0
+    threshold = ThresholdPolicy(_Scripted([0.5, 0.3, 0.1]), 0.05)
+    threshold.reset(ctx)
+    seen = [threshold.act(obs + k, new_tool=False) for k in range(4)]  # reset obs, then 0.5, 0.3 - 0.2 - 0.016, 0.1 - 0.2 - 0.016
+    assert seen == [0, 0, 0, 1]
+    assert threshold.act(obs + 3, new_tool=False) == 1  # a repeated observation holds the decision
+    assert threshold.act(obs + 4, new_tool=True) == 0  # a new tool: its own first estimate
     with pytest.raises(ValueError, match="interval"):
         FixedIntervalPolicy(0)
     with pytest.raises(ValueError, match="threshold"):
-        ThresholdPolicy(1.5)
+        ThresholdPolicy(_Scripted([1.0]), 1.5)

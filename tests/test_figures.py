@@ -1,11 +1,11 @@
-"""The ch. 3-4 figures are produced as real PNG files, and the demo runs end to end."""
+"""The ch. 3-4 figures are produced as real PNG files (the demo: tests/test_demo.py)."""
 
 import numpy as np
 import pytest
 
 pytest.importorskip("matplotlib")
 
-from cnc_gym import demo, figures  # noqa: E402
+from cnc_gym import figures  # noqa: E402
 
 
 def test_kinematics_figures_are_png(tmp_path):
@@ -30,17 +30,6 @@ def test_simulation_figures_are_png(tmp_path):
                                              "thesis_run_400.png"]
     for path in paths:
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 50_000
-
-
-def test_env_demo_runs_an_estimator(tmp_path, capsys):
-    # clean: the torque trend's world (under "shop", material batches and drifts fool it)
-    assert demo.main(["--episodes", "1", "--out", str(tmp_path), "--realism", "clean"]) == 0
-    out = capsys.readouterr().out
-    assert "MAE prior" in out and "MAE torque" in out
-    row = out.splitlines()[1].split()
-    assert int(row[1]) > 100 and 10.0 < float(row[2]) < 60.0  # passes, tool life [min]
-    assert float(row[4]) < float(row[3])  # the torque trend beats the open-loop prior
-    assert (tmp_path / "env_demo.png").stat().st_size > 50_000
 
 
 def test_clik_offset_converges():

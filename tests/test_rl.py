@@ -166,8 +166,10 @@ def test_maintenance_trains_evaluates_and_round_trips(tools, algo, tmp_path):
     rows = np.concatenate([_stacked_rows(t.observations) for t in tools])
     actions = agent.predict(rows)
     assert set(np.unique(actions)) <= {0, 1}
+    agent.reset(EstimatorContext.from_scenario(get_scenario(SCENARIO)))  # a maintenance agent: a shift starts
+    assert agent.act(tools[0].observations[0], new_tool=False) in (0, 1)  # the first observation starts its history
     with pytest.raises(ValueError, match="task"):
-        agent.reset(EstimatorContext.from_scenario(get_scenario(SCENARIO)))
+        agent.update(tools[0].observations[1])  # not an estimator
     loaded = rl.RLAgent.load(agent.save(tmp_path / algo))
     np.testing.assert_array_equal(loaded.predict(rows), actions)
 

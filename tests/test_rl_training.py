@@ -321,21 +321,23 @@ def test_belief_policy_feeds_the_rows_the_agent_was_trained_on(tools):
     aug_obs, _ = aug_env.reset(seed=4)
     schedule = [1 if k in (5, 20) else 0 for k in range(120)]  # two replacements, the rest: keep
     recorder = _Recorder(schedule)
-    decide = soh.belief_decider(belief.BeliefPolicy(recorder, belief.context_for(SCENARIO, "shop")))
+    context = belief.context_for(SCENARIO, "shop")
+    policy = belief.BeliefPolicy(recorder)
+    policy.reset(context)
     expected = [aug_obs]
-    info = {"first": True, "observation": obs, "new_tool": True}
+    new_tool, broke = False, False
     events = {"broke": 0, "past_end": 0}
     for k, action in enumerate(schedule):
-        assert decide(raw_env, info) == action
+        assert policy.act(obs, new_tool) == action
         obs, _, _, truncated, info = raw_env.step(action)
         aug_obs, *_ = aug_env.step(action)
         expected.append(aug_obs)
         events["broke"] += info["broke"]
         events["past_end"] += raw_env.pass_index > raw_env._tool.passes
-        info = dict(info, observation=obs, first=False)
+        new_tool, broke = action == 1 or broke, bool(info["broke"])
         if truncated:
             break
-    decide(raw_env, info)
+    policy.act(obs, new_tool)
     assert events["broke"] >= 1 and events["past_end"] >= 1  # the test covers both cases
     assert len(recorder.seen) == len(expected)
     for k, (seen, want) in enumerate(zip(recorder.seen, expected)):

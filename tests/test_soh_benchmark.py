@@ -6,6 +6,7 @@ import pytest
 from cnc_gym.agents.episodes import ToolLife, ToolSet
 from cnc_gym.benchmarks import soh
 from cnc_gym.env import DEFAULT_COSTS
+from cnc_gym.features import DEFAULT_LAYOUT
 
 LIMIT = 0.3e-3
 
@@ -13,8 +14,8 @@ LIMIT = 0.3e-3
 def _linear_tool(passes: int = 10) -> ToolLife:
     """VB grows by LIMIT / (passes - 0.5) per pass: it reaches the limit half-way through the last pass."""
     vb = np.arange(passes + 1) * LIMIT / (passes - 0.5)
-    obs = np.zeros((passes + 1, 20), np.float32)
-    obs[:, 19] = np.arange(passes + 1) * 4.0  # 4 s of engaged cutting per pass
+    obs = np.zeros((passes + 1, DEFAULT_LAYOUT.size), np.float32)
+    obs[:, DEFAULT_LAYOUT.index("cutting_time")] = np.arange(passes + 1) * 4.0  # 4 s of engaged cutting per pass
     return ToolLife("steel-slot", obs, vb, 1 - vb / LIMIT, LIMIT, 1.0)
 
 
@@ -50,25 +51,32 @@ def test_metrics_of_a_biased_track():
 
 
 def test_oracle_and_a_perfect_threshold_policy_replace_before_the_limit():
+    from cnc_gym.agents.baselines import FixedIntervalPolicy
+    from cnc_gym.agents.oracle import RenewalOracle
+
     tools = ToolSet([_linear_tool(10)])
-    oracle = soh.run_shift(tools, soh.oracle_decider(), seed=0, shift_passes=40)
+    oracle = soh.run_shift(tools, RenewalOracle(list(tools)), None, seed=0, shift_passes=40)
     tracks = {0: _perfect_track(tools[0])}
-    threshold = soh.run_shift(tools, soh.threshold_decider(tracks, 0.0), seed=0, shift_passes=40)
+    threshold = soh.run_shift(tools, soh.TrackThreshold(tracks, 0.0), None, seed=0, shift_passes=40)
     for result in (oracle, threshold):
         # 9 good passes per tool (the 10th would end past the limit), no scrap, no breakage
         assert result["scrap"] == 0 and result["breaks"] == 0 and result["good"] == 40
         assert result["tools"] == 5 and result["cost"] == pytest.approx(5 * DEFAULT_COSTS.tool_cost / 40)
         assert result["planned_soh"] == pytest.approx([1 - 9 / 9.5] * 4)
-    never = soh.run_shift(tools, lambda env, info: 0, seed=0, shift_passes=40)
+    never = soh.run_shift(tools, FixedIntervalPolicy(10**6), None, seed=0, shift_passes=40)
     assert never["scrap"] > 0 and never["cost"] > oracle["cost"]
 
 
-def test_interval_policy_and_summary():
+def test_interval_policy_and_shift_rows():
+    from cnc_gym.agents.baselines import FixedIntervalPolicy
+    from cnc_gym.agents.oracle import RenewalOracle
+
     tools = ToolSet([_linear_tool(10)])
-    result = soh.run_shift(tools, soh.interval_decider(5), seed=0, shift_passes=30)
+    result = soh.run_shift(tools, FixedIntervalPolicy(5), None, seed=0, shift_passes=30)
     assert result["tools"] == 6 and result["scrap"] == 0  # 5 passes a tool
-    summary = soh.shift_summary([result], [soh.run_shift(tools, soh.oracle_decider(), 0, 30)])
-    assert summary["unused_life"] == pytest.approx((1 - 5 / 9.5) - (1 - 9 / 9.5))
+    rows = soh.shift_rows([result], [soh.run_shift(tools, RenewalOracle(list(tools)), None, 0, 30)])
+    assert rows[0]["unused_life"] == pytest.approx((1 - 5 / 9.5) - (1 - 9 / 9.5))
+    assert rows[0]["cost"] == pytest.approx(6 * DEFAULT_COSTS.tool_cost / 30)
 
 
 def test_config_refuses_bad_settings():
@@ -127,8 +135,8 @@ def test_the_benchmark_end_to_end_on_a_small_split(small_results):
     for method in soh.METHODS:
         for sc in ("nasa-steel", "nasa-cast-iron"):
             cell = clean["estimation"][method][sc]["vb_rmse_um"]
-            # the seeds have different test tools: their errors differ, so the spread is not 0
-            assert np.isfinite(cell["mean"]) and cell["std"] > 0
+            # the seeds have different test tools: their errors differ, so the interval has a width
+            assert np.isfinite(cell["mean"]) and cell["n"] == 2 and cell["low"] < cell["mean"] < cell["high"]
         assert np.isfinite(shop["estimation"][method]["nasa-steel"]["vb_rmse_um"]["mean"])
     ekf = clean["estimation"]["ekf"]
     assert ekf["nasa-steel"]["vb_rmse_um"]["mean"] < 3.0  # um; the physics transfers to the held-out material too
@@ -221,8 +229,11 @@ def test_readme_table_is_generated_between_its_markers(tmp_path):
     text = readme.read_text()
     assert "stale row" not in text and text.startswith("intro\n") and text.endswith("outro\n")
     ekf = results["tracks"]["shop"]["estimation"]["ekf"]["steel-slot"]["vb_rmse_um"]
-    assert f"{ekf['mean']:.1f}" in next(line for line in text.splitlines() if line.startswith("| `ekf` |"))
-    assert "clean: VB RMSE" in text and "shop: VB RMSE" in text  # both tracks side by side
+    ekf_rows = [line for line in text.splitlines() if line.startswith("| `ekf` |")]
+    assert len(ekf_rows) == 2 and f"{ekf['mean']:.1f}" in ekf_rows[1]  # clean first, then shop
+    assert "**Track `clean`**" in text and "**Track `shop`**" in text and "clean: cost per good part" in text
+    if ekf.get("low") is not None:  # benchmark v3: the interval beside the mean
+        assert f"{ekf['mean']:.1f} [{ekf['low']:.1f}, {ekf['high']:.1f}]" in ekf_rows[1]
     plain = tmp_path / "plain.md"
     plain.write_text("no markers\n")
     assert not soh.update_readme(results, plain) and plain.read_text() == "no markers\n"
@@ -249,7 +260,7 @@ def test_an_estimator_sees_the_context_and_the_observations_only(shop_life):
     ctx = EstimatorContext.from_scenario(get_scenario("nasa-steel"), "shop")
     # the context is the catalogue and the published spreads: a function of two names, nothing drawn
     assert [f.name for f in fields(EstimatorContext)] == ["wear_law", "cutting_speed", "feed_per_tooth", "depth_of_cut",
-                                                          "vb_limit", "scenario", "realism"]
+                                                          "vb_limit", "scenario", "realism", "layout"]
     assert ctx == EstimatorContext.from_scenario(get_scenario("nasa-steel"), "shop")
     assert ctx.scenario is get_scenario("nasa-steel") and isinstance(ctx.scenario, Scenario)
     assert ctx.realism == REALISMS["shop"] and isinstance(ctx.realism, Realism)
@@ -257,8 +268,9 @@ def test_an_estimator_sees_the_context_and_the_observations_only(shop_life):
         assert not isinstance(getattr(ctx, f.name), (ToolDraws, EpisodeParams, dict))
 
     class Spy:
-        def reset(self, context):
+        def reset(self, context, first_observation=None):
             self.seen = [("reset", context)]
+            assert np.array_equal(first_observation, shop_life.observations[0])  # the env's reset observation
 
         def update(self, observation):
             self.seen.append(("update", np.array(observation)))
@@ -338,12 +350,14 @@ def test_the_robustness_profile_has_one_row_per_nuisance(monkeypatch):
     assert [r.split(" | ")[0][2:] for r in rows] == list(EFFECTS)
 
 
-def test_a_non_finite_seed_makes_the_cell_null_and_the_published_json_is_strict():
+def test_a_non_finite_tool_makes_the_cell_null_and_the_published_json_is_strict():
     import json
     from pathlib import Path
 
-    cells = soh._aggregate([{"phm08": float("inf"), "vb_rmse_um": 2.0}, {"phm08": 1.0, "vb_rmse_um": 4.0}])
-    assert cells["phm08"] is None and cells["vb_rmse_um"] == {"mean": 3.0, "std": 1.0}
+    cells = soh.aggregate_estimation({"ekf": {"steel-slot": {"phm08": [float("inf"), 1.0], "vb_rmse_um": [2.0, 4.0]}}})
+    cell = cells["ekf"]["steel-slot"]
+    assert cell["phm08"] is None and cell["vb_rmse_um"]["mean"] == 3.0 and cell["vb_rmse_um"]["n"] == 2
+    assert cell["vb_rmse_um"]["low"] == pytest.approx(2.0) and cell["vb_rmse_um"]["high"] == pytest.approx(4.0)
 
     def refuse(constant):
         raise ValueError(f"soh.json holds {constant}: not JSON")

@@ -209,7 +209,7 @@ def test_estimator_errors(split, estimator, context, tmp_path):
     with pytest.raises(RuntimeError, match="reset"):
         fresh.update(np.zeros(DEFAULT_LAYOUT.size))
     estimator.reset(context)
-    with pytest.raises(ValueError, match=rf"observation must have shape \({DEFAULT_LAYOUT.size},\), got \(19,\)"):
+    with pytest.raises(ValueError, match=rf"context layout's {DEFAULT_LAYOUT.size} features, got shape \(19,\)"):
         estimator.update(np.zeros(19))
     with pytest.raises(ValueError, match="observation must be finite"):
         estimator.update(np.full(DEFAULT_LAYOUT.size, np.nan))

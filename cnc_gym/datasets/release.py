@@ -613,7 +613,9 @@ def main(argv=None) -> dict:
     import argparse
 
     parser = argparse.ArgumentParser(prog="cnc-gym dataset", description=__doc__.split("\n")[0])
-    parser.add_argument("--out", required=True, help="output directory (new, empty, or an interrupted run's)")
+    parser.add_argument("--format", default="parquet", choices=("parquet", "minari"),
+                        help="parquet (default: a release directory) or minari (cnc_gym/datasets/minari_export.py)")
+    parser.add_argument("--out", default=None, help="output directory (new, empty, or an interrupted run's); parquet")
     parser.add_argument("--track", default="shop", help="realism of the lives: shop (default) or clean")
     parser.add_argument("--scenarios", default="steel-slot", help="comma-separated scenario names")
     parser.add_argument("--tools", type=int, default=100, help="tool lives per scenario")
@@ -627,7 +629,11 @@ def main(argv=None) -> dict:
     parser.add_argument("--address", default=None, help="Ray cluster address (e.g. auto, ray://head:10001)")
     parser.add_argument("--workers", type=int, default=None, help="CPUs of a local Ray cluster")
     parser.add_argument("--no-progress", action="store_true")
-    args = parser.parse_args(argv)
+    from cnc_gym.datasets import minari_export
+
+    args = minari_export.parse_args(parser, argv)  # adds the minari options; refuses the other format's
+    if args.format == "minari":
+        return minari_export.main_from_args(args)
     manifest = generate(args.out, track=args.track, scenarios=args.scenarios, tools=args.tools, seed=args.seed,
                         test_fraction=args.test_fraction, signals=args.signals, signal_rate=args.signal_rate,
                         sample_rate=args.sample_rate, wear_scale=args.wear_scale, backend=args.backend,

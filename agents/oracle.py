@@ -1,0 +1,121 @@
+"""The maintenance oracle: the replacement plan of least expected long-run cost per good part.
+
+It knows each tool's true wear trajectory (its wear ratio r_t = VB / VB_lim after every
+pass t) and the rules of ``CNCMillMaintenance-v0`` (``cnc_gym.env.MaintenanceCosts``): a pass
+finishing at r_t breaks the tool with probability p_t = hazard(r_t) (breakage penalty B plus a
+new tool); else it is a good part if r_t < 1 and a worn (scrapped) part -- penalty W -- if
+not; a replacement costs the tool C. It does not know the breakage draws.
+
+**One tool's cycle.** Planning to replace tool i after n passes (unless it breaks first),
+with survival S_0 = 1, S_t = S_{t-1} (1 - p_t)::
+
+    E[good_i](n) = sum_{t<=n} S_t [r_t < 1]
+    E[cost_i](n) = C + B (1 - S_n) + W sum_{t<=n} S_t [r_t >= 1]
+
+(every cycle uses one tool: it ends in a replacement or a breakage, and a breakage's new
+tool is the next cycle's).
+
+**The long run.** A shift draws its tools uniformly from the set, independently, so by the
+renewal-reward theorem the long-run cost per good part of plans (n_i) is
+rho = sum_i E[cost_i](n_i) / sum_i E[good_i](n_i). Its minimum over all plans is found by
+Dinkelbach's method (Dinkelbach 1967, *On nonlinear fractional programming*, Management
+Science 13(7)): for a lambda, each tool's n_i minimises E[cost_i] - lambda E[good_i] on its
+own; lambda <- rho(n); repeated to the fixed point, where no plan has a lower ratio (the
+iteration decreases lambda strictly until then, over finitely many plans).
+
+Knowing the trajectory, a fixed replacement pass per tool is optimal among all policies that
+cannot foresee the breakage draws: the only randomness is the breakage, which ends the cycle,
+so the decision at pass t given survival is the plan's. Finite shifts differ from the long
+run only by the tool in the spindle at the shift's end.
+
+Past a recorded life's end (the live env ends a life at VB_lim; a replayed tool kept longer)
+the wear ratio grows linearly by the last recorded pass's growth, as
+``cnc_gym.agents.episodes.ReplayMaintenanceEnv`` extrapolates it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cnc_gym.env import DEFAULT_COSTS, MaintenanceCosts
+
+#: Dinkelbach stops when lambda changes by less than this share (or after MAX_ITERATIONS).
+TOLERANCE, MAX_ITERATIONS = 1e-12, 100
+
+
+def wear_ratios(vb: np.ndarray, vb_limit: float, horizon: int) -> np.ndarray:
+    """r_t = VB / VB_lim after passes t = 1..``horizon`` of a recorded life ``vb`` (vb[0]:
+    new), extrapolated linearly past its end by its last pass's growth."""
+    vb = np.asarray(vb, dtype=float)
+    passes = vb.size - 1
+    r = vb[1:horizon + 1] / vb_limit
+    if horizon > passes:
+        growth = max(float(vb[-1] - vb[-2]), 0.0) if passes >= 1 else 0.0
+        extra = vb[-1] + growth * np.arange(1, horizon - passes + 1)
+        r = np.concatenate([r, extra / vb_limit])
+    return r
+
+
+def cycle_expectations(ratios: np.ndarray, costs: MaintenanceCosts = DEFAULT_COSTS) -> tuple[np.ndarray, np.ndarray]:
+    """(E[cost](n), E[good](n)) for n = 1..len(ratios) passes planned (module docstring)."""
+    r = np.asarray(ratios, dtype=float)
+    p = np.asarray(costs.breakage.probability(r), dtype=float)
+    survival = np.cumprod(1.0 - p)
+    good = np.cumsum(survival * (r < 1.0))
+    worn = np.cumsum(survival * (r >= 1.0))
+    cost = costs.tool_cost + costs.breakage_penalty * (1.0 - survival) + costs.scrap_penalty * worn
+    return cost, good
+
+
+@dataclass(frozen=True)
+class RenewalPlan:
+    """The oracle's plan: per tool the passes to cut before replacing (``passes``), the long-
+    run cost per good part it achieves in expectation (``cost_per_good_part``, lambda at the
+    fixed point) and the Dinkelbach iterations it took."""
+
+    passes: np.ndarray
+    cost_per_good_part: float
+    iterations: int
+
+
+def renewal_plan(lives, costs: MaintenanceCosts = DEFAULT_COSTS, horizon: int | None = None) -> RenewalPlan:
+    """The plan of least expected long-run cost per good part for tools drawn uniformly from
+    ``lives`` (each with ``vb`` and ``vb_limit``: ``ToolLife``); ``horizon``: the most passes
+    a plan may keep a tool (default: twice its recorded life, at least 10)."""
+    tables = []
+    for life in lives:
+        h = int(horizon) if horizon is not None else max(2 * (np.asarray(life.vb).size - 1), 10)
+        tables.append(cycle_expectations(wear_ratios(life.vb, float(life.vb_limit), h), costs))
+    if not tables:
+        raise ValueError("renewal_plan needs at least one tool life, got none")
+    plan = np.array([int(np.argmax(g > 0)) if np.any(g > 0) else 0 for _, g in tables])  # start: keep to a first good part
+    lam = _ratio(tables, plan)
+    for iteration in range(1, MAX_ITERATIONS + 1):
+        plan = np.array([int(np.argmin(c - lam * g)) for c, g in tables])
+        new = _ratio(tables, plan)  # <= lam: the last plan has sum(c - lam g) = 0, this one no more
+        done = not new < lam * (1.0 - TOLERANCE)
+        lam = new
+        if done:
+            break
+    return RenewalPlan(plan + 1, float(lam), iteration)
+
+
+def _ratio(tables, plan) -> float:
+    cost = sum(float(c[n]) for (c, _), n in zip(tables, plan))
+    good = sum(float(g[n]) for (_, g), n in zip(tables, plan))
+    return cost / good if good > 0 else float("inf")
+
+
+class RenewalOracle:
+    """The maintenance reference on a replayed shift (``ReplayMaintenanceEnv``): it is told the
+    tools (``lives``: the set the shift draws from) and replaces tool ``env.tool_index`` once
+    it has cut its planned passes (``renewal_plan``). A reference, not a policy: it reads the
+    env's tool identity, which no observation shows."""
+
+    def __init__(self, lives, costs: MaintenanceCosts = DEFAULT_COSTS) -> None:
+        self.plan = renewal_plan(lives, costs)
+
+    def decide(self, env) -> int:
+        return int(env.pass_index >= self.plan.passes[env.tool_index])
