@@ -208,9 +208,9 @@ class TaylorPrior:
 
 # --------------------------------------------------------------------------- maintenance policies
 # cnc_gym.agents.protocols.MaintenancePolicy: reset(context) at a shift's start; act(observation,
-# new_tool) -> 0 (continue) / 1 (replace) after every observation, the shift's first (the first
-# tool's reset observation) included; new_tool: the observation is a new tool's first pass (the
-# last action replaced the tool, or the step before the last reported a breakage).
+# broke) -> 0 (continue) / 1 (replace) after every observation, the shift's first (the first
+# tool's reset observation) included; broke: the tool broke on the pass the observation shows
+# (the spindle already holds a fresh tool, whose first pass is the next observation).
 
 def threshold_rule(soh: float, previous_soh: float | None, soh_std: float, threshold: float) -> int:
     """Replace when the lower end of the 90 % interval of the SOH after the next pass -- the
@@ -231,14 +231,17 @@ class FixedIntervalPolicy:
         self._passes: int | None = None
 
     def reset(self, context: EstimatorContext | None = None) -> None:
-        self._passes = None
+        self._passes, self._last = None, 0
 
-    def act(self, observation, new_tool: bool) -> int:
+    def act(self, observation, broke: bool) -> int:
         if self._passes is None:
             self._passes = 0  # the shift's first observation: a new tool's reset observation
+        elif broke:
+            self._passes = 0  # the broken tool's pass: a fresh tool waits in the spindle
         else:
-            self._passes = 1 if new_tool else self._passes + 1
-        return int(self._passes >= self.interval)
+            self._passes = 1 if self._last == 1 else self._passes + 1
+        self._last = int(self._passes >= self.interval)
+        return self._last
 
 
 class ThresholdPolicy:
@@ -256,9 +259,10 @@ class ThresholdPolicy:
     def reset(self, context: EstimatorContext) -> None:
         self.context = context
         self._last = None
+        self._fresh = False  # a new tool is in the spindle and has not been observed yet
         self._state = None  # (SOH, the SOH before it, SOH std) of the current tool's last update
 
-    def act(self, observation, new_tool: bool) -> int:
+    def act(self, observation, broke: bool) -> int:
         if self.context is None:
             raise RuntimeError("call reset(context) before act()")
         obs = np.asarray(observation)
@@ -266,13 +270,21 @@ class ThresholdPolicy:
             self.estimator.reset(self.context, first_observation=obs)
             self._last = obs.copy()
             return 0
-        if new_tool:
+        if broke:  # the broken tool's last pass; the next observation is a fresh tool's first
+            self._fresh, self._last = True, obs.copy()
+            return 0
+        if self._fresh:
             self.estimator.reset(self.context)
-            self._state = None
+            self._state, self._fresh = None, False
         elif self._state is not None and np.array_equal(obs, self._last):
-            return threshold_rule(*self._state, self.threshold)
+            return self._decide(*self._state)
         self._last = obs.copy()
         self.estimator.update(obs)
         e = self.estimator.estimate()
         self._state = (e.soh, None if self._state is None else self._state[0], e.soh_std)
-        return threshold_rule(*self._state, self.threshold)
+        return self._decide(*self._state)
+
+    def _decide(self, soh, previous, std) -> int:
+        action = threshold_rule(soh, previous, std, self.threshold)
+        self._fresh = self._fresh or action == 1
+        return action

@@ -34,7 +34,7 @@ import numpy as np
 from cnc_gym.agents.baselines import Estimate, EstimatorContext
 from cnc_gym.agents.episodes import ToolLife, ToolSet
 from cnc_gym.agents.ekf import WearEKF
-from cnc_gym.features import DEFAULT_LAYOUT
+from cnc_gym.features import DEFAULT_LAYOUT, PROGRAMMED
 from cnc_gym.realism import get_realism
 from cnc_gym.scenarios import get_scenario
 
@@ -95,6 +95,17 @@ class BeliefFeatures:
         return np.concatenate([obs if self._columns is None else obs[self._columns], belief])
 
 
+def reset_observation(first_pass, context: EstimatorContext) -> np.ndarray:
+    """The env's reset observation of a tool, from its first pass's: the part's programmed
+    conditions (``features.PROGRAMMED``, read by name) and zeros elsewhere -- what the
+    recorded lives' row 0 holds."""
+    obs = np.asarray(first_pass, dtype=np.float32)
+    out = np.zeros_like(obs)
+    k = context.require(PROGRAMMED, "reset_observation")
+    out[k] = obs[k]
+    return out
+
+
 def context_for(scenario: str, realism) -> EstimatorContext:
     """The nominal knowledge of ``scenario`` under ``realism`` (its published spreads)."""
     return EstimatorContext.from_scenario(get_scenario(scenario), get_realism(realism))
@@ -138,15 +149,24 @@ class BeliefEstimator:
         self.belief = BeliefFeatures(make_filter, _keeps_features(agent))
 
     def reset(self, context: EstimatorContext, first_observation=None) -> None:
-        if first_observation is None:
-            raise ValueError("BeliefEstimator needs the reset observation (first_observation=...)")
+        self._context = context
+        self._pending = first_observation is None  # started at the first pass (``reset_observation``)
+        if not self._pending:
+            self._start(context, first_observation)
+
+    def _start(self, context: EstimatorContext, first_observation) -> None:
         first = self.belief.reset(context, first_observation)
         self.agent.reset(replace(context, layout=DEFAULT_LAYOUT), first_observation=first)  # the augmented layout
 
     def update(self, observation) -> None:
+        if self._pending:
+            self._start(self._context, reset_observation(observation, self._context))
+            self._pending = False
         self.agent.update(self.belief(observation))
 
     def estimate(self) -> Estimate:
+        if self._pending:  # no pass seen yet, nor the reset observation
+            return Estimate(float("nan"), float("nan"), float("nan"), float("nan"), float("nan"))
         e = self.agent.estimate()
         if self.belief.keep_features:
             return e
@@ -161,9 +181,9 @@ class BeliefPolicy:
     the nominal knowledge of the scenario it runs on.
 
     The maintenance envs never show a new tool's reset observation after the shift's first:
-    after a replacement, or after a pass on which the tool broke (that pass's observation is
-    the broken tool's), the next observation is the new tool's first pass: ``act(observation,
-    new_tool=True)`` restarts the filter, which then takes it."""
+    after a replacement, or after a pass on which the tool broke (``act(observation,
+    broke=True)``: that pass's observation is the broken tool's), the next observation is the
+    new tool's first pass: the filter restarts, then takes it."""
 
     benchmark_kind = "policy"
 
@@ -177,23 +197,28 @@ class BeliefPolicy:
         """A new shift (``cnc_gym.agents.protocols.MaintenancePolicy``) on ``context``'s scenario."""
         self.context = context
         self._started = False
+        self._fresh = False
 
     def start_history(self, first_observation) -> None:
         """The shift's first tool and its reset observation."""
         if self.context is None:
             raise RuntimeError("call reset(context) before the shift's first observation")
-        self._started = True
+        self._started, self._fresh = True, False
         self.agent.start_history(self.belief.reset(self.context, first_observation))
 
     def act_first(self):
         return self.agent.act_first()
 
-    def act(self, observation, new_tool: bool = False) -> int:
+    def act(self, observation, broke: bool = False) -> int:
         """The action after ``observation`` (class docstring): the shift's first observation
-        starts the history; ``new_tool`` (a new tool's first pass) restarts the filter."""
+        starts the history; a new tool's first pass -- after this policy's replacement or the
+        pass after a breakage -- restarts the filter; the broken pass itself is the broken
+        tool's (its filter takes it, as in the recorded lives)."""
         if not self._started:
             self.start_history(observation)
             return int(self.act_first())
-        if new_tool:
+        if self._fresh:
             self.belief.reset(self.context)
-        return int(self.agent.act(self.belief(observation)))
+        action = int(self.agent.act(self.belief(observation)))
+        self._fresh = bool(broke) or action == 1
+        return action

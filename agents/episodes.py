@@ -7,7 +7,7 @@ exactly as the live env would have produced it. ``record_tools`` simulates whole
 with the native vector env; ``ToolSet`` keeps them (atomic ``.npz`` files, loaded without
 pickle); ``ReplayEstimationEnv`` and ``ReplayMaintenanceEnv`` are Gymnasium envs over a set,
 with the live envs' spaces and reward functions (``env.estimation_reward``,
-``cnc_gym.env.MaintenanceCosts.pass_outcome``).
+``cnc_gym.env.MaintenanceCosts.settle``).
 
 A replayed maintenance shift differs from the live one for a tool kept beyond its recorded end
 (the live env terminates a life at VB_limit): its wear ratio goes on growing linearly by the
@@ -259,7 +259,7 @@ class ReplayEstimationEnv(gym.Env):
 class ReplayMaintenanceEnv(gym.Env):
     """``CNCMillMaintenance-v0`` over recorded tool lives: Discrete(2), a shift of
     ``shift_passes`` passes, each new tool drawn with ``np_random``; rewards and breakage from
-    ``cnc_gym.env.MaintenanceCosts.pass_outcome`` (see the module docstring for tools kept beyond
+    ``cnc_gym.env.MaintenanceCosts.settle``, the live env's rule (see the module docstring for tools kept beyond
     their recorded end)."""
 
     metadata = {"render_modes": []}
@@ -317,16 +317,14 @@ class ReplayMaintenanceEnv(gym.Env):
         flat = np.asarray(action).reshape(-1)
         if flat.size != 1 or flat[0] not in (0, 1):
             raise ValueError(f"action must be 0 (continue) or 1 (replace), got {action!r}")
-        reward = 0.0
-        if int(flat[0]) == 1:
-            reward -= self.costs.tool_cost
+        replaced = int(flat[0]) == 1
+        if replaced:
             self._new_tool()
         self._t += 1
         ratio = self.wear_ratio()
-        pass_reward, broke = self.costs.pass_outcome(ratio, self.np_random)
-        reward += pass_reward
+        reward, broke, scrap = self.costs.settle(replaced, ratio, self.np_random)  # the live env's rule
         obs = self.observation()
-        info = {"vb": ratio * self._tool.vb_limit, "broke": broke, "scrap": bool(ratio >= 1.0 or broke),
+        info = {"vb": ratio * self._tool.vb_limit, "broke": broke, "scrap": scrap,
                 "tools_used": self._tools_used, "new_tool": False}
         if broke:
             self._new_tool()

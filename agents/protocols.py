@@ -10,14 +10,15 @@ An **estimator** (``Estimator``) follows one tool::
 A **maintenance policy** (``MaintenancePolicy``) runs a shift of ``CNCMillMaintenance-v0``::
 
     policy.reset(context)                        # a shift starts, with a new tool
-    policy.act(observation, new_tool) -> 0 | 1   # after every observation (the shift's first:
+    policy.act(observation, broke) -> 0 | 1      # after every observation (the shift's first:
                                                  # the tool's reset observation); 1 replaces
                                                  # the tool before the next pass
 
-``new_tool`` is True when the observation is a new tool's first pass: the last action
-replaced the tool, or the step before the last reported a breakage (``info["broke"]``: the
-broken tool's pass is that step's observation, its successor cuts the next) -- what the
-machine's operator knows.
+``broke`` is what the machine reports with the observation (``info["broke"]``): the tool broke
+on the pass the observation shows. The observation is then the broken tool's, the spindle
+already holds a fresh tool (the next observation is its first pass), and a replacement now
+would discard that fresh tool. After the policy's own replacement the next observation is the
+new tool's first pass. A policy follows its tools from these two events.
 
 Either may also be **trainable** (``Trainable``): ``fit(training_lives, context)`` is called
 once per benchmark seed before it is evaluated, with the recorded training lives
@@ -63,7 +64,7 @@ class MaintenancePolicy(Protocol):
 
     def reset(self, context: EstimatorContext) -> None: ...
 
-    def act(self, observation: np.ndarray, new_tool: bool) -> int: ...
+    def act(self, observation: np.ndarray, broke: bool) -> int: ...
 
 
 @dataclass(frozen=True)
@@ -85,7 +86,7 @@ class Trainable(Protocol):
 
 #: method -> its parameters after ``self`` (names and order checked by ``_check``).
 _ESTIMATOR = {"reset": ("context", "first_observation"), "update": ("observation",), "estimate": ()}
-_POLICY = {"reset": ("context",), "act": ("observation", "new_tool")}
+_POLICY = {"reset": ("context",), "act": ("observation", "broke")}
 
 
 def _check(obj, methods: dict, kind: str) -> None:

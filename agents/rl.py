@@ -575,11 +575,11 @@ class RLAgent:
         """A new episode of the agent's task: the history as VecFrameStack builds it at a reset."""
         self._new_stack(self._check_observation("first_observation", first_observation))
 
-    def act(self, observation, new_tool: bool = False):
+    def act(self, observation, broke: bool = False):
         """Push ``observation`` (the one the last step returned) into the history and return
         the deterministic action (maintenance: 0 / 1; estimation: the (1,) action). After
         ``reset(context)`` (a maintenance shift: ``cnc_gym.agents.protocols.MaintenancePolicy``)
-        the first observation starts the history and gets ``act_first``'s action. ``new_tool``
+        the first observation starts the history and gets ``act_first``'s action. ``broke``
         is ignored: the agent's history spans the shift, as in training."""
         if getattr(self, "_stack", None) is None:
             if self.context is None or self.task != "maintenance":

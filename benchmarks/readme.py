@@ -134,8 +134,17 @@ def _realism(d):
 
 def _maintenance(d):
     p = d["policies"]
-    return ("`python -m cnc_gym.benchmarks.maintenance`: CNCMillMaintenance-v0, one shift",
-            ", ".join(f"{name} {p[name]['return']:.0f}" for name in ("oracle", "fixed_interval", "never") if name in p), "")
+    return ("`python -m cnc_gym.benchmarks.maintenance`: CNCMillMaintenance-v0 rules, steel-slot shifts (mean return)",
+            ", ".join(f"{name} {_with_interval(d, name, 'return')}" for name in ("oracle", "fixed_interval", "never")
+                      if name in p), "")
+
+
+def _with_interval(d, name, key):
+    """``mean [low, high]`` of a policy's number where maintenance.json has its interval."""
+    cell = (d.get("intervals", {}).get(name) or {}).get(key)
+    if cell and cell.get("low") is not None:
+        return f"{cell['mean']:.0f} [{cell['low']:.0f}, {cell['high']:.0f}]"
+    return f"{d['policies'][name][key]:.0f}"
 
 
 def _soh(d):

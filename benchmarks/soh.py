@@ -399,14 +399,37 @@ def _collect(cells: list[tuple], models: dict, evaluations: dict, test_tools: di
     return per_tool, per_shift, examples
 
 
-def tracks_hash(config: BenchmarkConfig) -> str:
-    """SHA-256 of what defines the recorded lives and the scores: the tracks, the sizes, the
-    seeds and the cache version (not the methods, the cache folder or the time budget)."""
+def tracks_hash(config: BenchmarkConfig) -> dict:
+    """{track: SHA-256} of what defines a track's recorded lives and scores: the track, the
+    sizes, the seeds and the cache version (not the methods, the cache folder or the time
+    budget). Per track, so that a one-track run compares with a two-track one."""
     keys = ("seeds", "train_tools", "test_tools", "shifts", "shift_passes", "robustness_tools", "robustness_scenario")
-    payload = {"tracks": [asdict(t) for t in config.tracks], **{k: getattr(config, k) for k in keys},
-               "seeds_layout": [TRAIN_SEED, TEST_SEED, ROBUST_SEED, SEED_STRIDE, SCENARIO_STRIDE],
-               "cache_version": CACHE_VERSION}
-    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+    out = {}
+    for t in config.tracks:
+        payload = {"track": asdict(t), **{k: getattr(config, k) for k in keys},
+                   "seeds_layout": [TRAIN_SEED, TEST_SEED, ROBUST_SEED, SEED_STRIDE, SCENARIO_STRIDE],
+                   "cache_version": CACHE_VERSION}
+        out[t.name] = hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+    return out
+
+
+def code_hash() -> str:
+    """SHA-256 of the Python sources of cnc_gym, cnc_gym.agents and cnc_gym.benchmarks (by
+    module path, the same in a checkout and an installed wheel): results of the same version
+    but other code (a development checkout) do not merge."""
+    import cnc_gym
+    import cnc_gym.agents
+
+    h = hashlib.sha256()
+    for package in (cnc_gym, cnc_gym.agents, __import__("cnc_gym.benchmarks", fromlist=["_io"])):
+        folder = Path(package.__file__).resolve().parent
+        for path in sorted(folder.rglob("*.py")):
+            rel = path.relative_to(folder)
+            if package is cnc_gym and rel.parts[0] in ("agents", "benchmarks"):
+                continue  # installed, they lie inside cnc_gym/: hashed as their own packages
+            h.update(f"{package.__name__}/{rel.as_posix()}".encode())
+            h.update(path.read_bytes())
+    return h.hexdigest()
 
 
 # --------------------------------------------------------------------------- the run
@@ -490,7 +513,7 @@ def provenance(config: BenchmarkConfig, tracks: dict) -> dict:
     """What a results file must share with another to be set beside it (``compare``)."""
     import cnc_gym
 
-    return {"cnc_gym_version": cnc_gym.__version__, "tracks_hash": tracks_hash(config),
+    return {"cnc_gym_version": cnc_gym.__version__, "code_hash": code_hash(), "tracks_hash": tracks_hash(config),
             "lives_hash": {name: T["lives_hash"] for name, T in tracks.items()}}
 
 
@@ -524,7 +547,8 @@ def published_run(config: BenchmarkConfig) -> bool:
     """Whether ``config`` is the published run (the defaults, every shipped method, no plug-in)."""
     default = BenchmarkConfig()
     same = ("seeds", "train_tools", "test_tools", "shifts", "shift_passes", "supervised_epochs",
-            "supervised_calibration_tools", "robustness_tools", "robustness_scenario", "methods", "plugins", "tracks")
+            "supervised_calibration_tools", "robustness_tools", "robustness_scenario", "methods", "plugins", "tracks",
+            "time_budget")
     return all(getattr(config, k) == getattr(default, k) for k in same)
 
 
@@ -565,6 +589,8 @@ def benchmark(methods=(), plugins: dict | None = None, quick: bool = False, out:
     base = QUICK if quick else BenchmarkConfig()
     names = tuple(dict.fromkeys(tuple(methods) + tuple(plugins))) or base.methods
     config = replace(base, methods=names, plugins=tuple(plugins.items()), **changes)
+    if out is not None and is_published(Path(out)) and not published_run(config):
+        raise ValueError(f"out={out} holds the published results, which only the published run may write")
     results = run(config, progress=progress)
     if out is not None:
         write(results, Path(out))
@@ -607,6 +633,9 @@ def main(argv=None) -> dict:
         except (ValueError, OSError) as err:
             parser.error(str(err))
         out = Path(args.out) if args.out else USER_OUT
+        if is_published(out):
+            parser.error(f"--out {out} holds the published results, which only the published run may write; "
+                         "choose another folder for the comparison")
         write(results, out)
         print(markdown(results))
         print(f"compared {len(args.compare)} results files; written to {out}")
@@ -648,7 +677,8 @@ def main(argv=None) -> dict:
         out = RESULTS_DIR if published_run(config) else USER_OUT
     if is_published(out) and not published_run(config):
         parser.error(f"--out {out} holds the published results, which only the published run (no --quick, "
-                     "--method, --methods, --seeds, --test-tools or --tracks) may overwrite; choose another folder")
+                     "--method, --methods, --seeds, --test-tools, --tracks or --time-budget) may overwrite; "
+                     "choose another folder")
     results = run(config, progress=not args.no_progress, backend=args.backend, address=args.address,
                   workers=args.workers)
     write(results, out)

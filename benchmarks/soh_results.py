@@ -72,52 +72,67 @@ def lives_hash(lives) -> str:
 
 # --------------------------------------------------------------------------- compare
 
-PROVENANCE_FIELDS = ("cnc_gym_version", "tracks_hash", "lives_hash")
+#: Provenance that must agree for the whole file, and per track (compared on the tracks both have).
+PROVENANCE_FIELDS = ("cnc_gym_version", "code_hash")
+TRACK_PROVENANCE = ("tracks_hash", "lives_hash")
+
+
+def _provenance(result: dict, name: str) -> dict:
+    prov = result.get("provenance")
+    if prov is None:
+        raise ValueError(f"{name} has no provenance (written before benchmark v3): rerun it")
+    return prov
 
 
 def compare(results: list[dict], names: list[str] | None = None) -> dict:
     """One results dict of several runs on the same tracks and test lives: their methods side
-    by side, summaries recomputed from the per-tool and per-shift values (so a method run
-    alone is compared, paired, with the references of another run). ``ValueError`` naming the
-    provenance field that differs (and the files), or a method two runs scored differently."""
+    by side on the tracks they share, summaries recomputed from the per-tool and per-shift
+    values (so a method run alone is compared, paired, with the references of another run).
+    ``ValueError`` naming the provenance field that differs (and the files), when the runs share
+    no track, or when a method -- a reference included -- was scored differently in two runs
+    (the same code on the same lives gives the same numbers)."""
     names = names or [f"results {i}" for i in range(len(results))]
     if len(results) < 2:
         raise ValueError(f"--compare needs at least two results files, got {len(results)}")
-    first = results[0].get("provenance")
-    if first is None:
-        raise ValueError(f"{names[0]} has no provenance (written before benchmark v3): rerun it")
+    first = _provenance(results[0], names[0])
+    shared = set(results[0]["tracks"])
     for other, name in zip(results[1:], names[1:]):
-        prov = other.get("provenance")
-        if prov is None:
-            raise ValueError(f"{name} has no provenance (written before benchmark v3): rerun it")
+        prov = _provenance(other, name)
         for key in PROVENANCE_FIELDS:
             if prov.get(key) != first.get(key):
                 raise ValueError(f"cannot compare {names[0]} with {name}: their {key} differ "
                                  f"({first.get(key)!r} vs {prov.get(key)!r})")
-    merged = json.loads(json.dumps(results[0]))
+        shared &= set(other["tracks"])
+    if not shared:
+        raise ValueError(f"cannot compare {', '.join(names)}: they share no track")
     for other, name in zip(results[1:], names[1:]):
-        for tname, T in other["tracks"].items():
-            M = merged["tracks"][tname]
+        prov = _provenance(other, name)
+        for key in TRACK_PROVENANCE:
+            for track in sorted(shared):
+                a, b = (first.get(key) or {}).get(track), (prov.get(key) or {}).get(track)
+                if a is None or a != b:
+                    raise ValueError(f"cannot compare {names[0]} with {name}: their {key} of track {track!r} "
+                                     f"differ ({a!r} vs {b!r})")
+    merged = json.loads(json.dumps(results[0]))
+    merged["tracks"] = {t: T for t, T in merged["tracks"].items() if t in shared}
+    for other, name in zip(results[1:], names[1:]):
+        for tname in shared:
+            T, M = other["tracks"][tname], merged["tracks"][tname]
             for table in ("per_tool", "per_shift"):
                 for method, per in T[table].items():
                     if method in M[table] and M[table][method] != per:
-                        if method in REFERENCES or method in ("oracle", "fixed_interval") or \
-                                method.startswith("threshold_") and method[10:] in REFERENCES:
-                            continue  # a reference: the same lives give the same numbers, up to the learned parts
                         raise ValueError(f"cannot compare: method {method!r} of track {tname!r} was scored "
                                          f"differently in {names[0]} and {name}")
                     M[table].setdefault(method, per)
-            if "robustness" in T:
-                for effect, row in T["robustness"].items():
-                    for method, cell in row.items():
-                        M.setdefault("robustness", {}).setdefault(effect, {}).setdefault(method, cell)
+            for effect, row in (T.get("robustness") or {}).items():
+                for method, cell in row.items():
+                    M.setdefault("robustness", {}).setdefault(effect, {}).setdefault(method, cell)
     for M in merged["tracks"].values():
         M["estimation"] = aggregate_estimation(M["per_tool"])
         M["maintenance"] = aggregate_maintenance(M["per_shift"])
     merged["compared"] = names
     merged["targets"] = targets(merged)
     return merged
-
 
 
 def targets(results: dict) -> dict:
@@ -146,9 +161,14 @@ def targets(results: dict) -> dict:
             for policy, per in maint.items():
                 if policy != "oracle" and oracle and per.get(sc):
                     out[f"{name}/{policy}_cost_over_oracle/{sc}"] = per[sc]["cost"]["mean"] / oracle
+        # issue 26: no policy beats the oracle beyond its interval (cost over the oracle's, paired by shift)
+        beating = [f"{policy}/{sc}" for policy, per in T["maintenance"].items() for sc, cell in per.items()
+                   if policy != "oracle" and (cell.get("cost_over_oracle") or {}).get("high") is not None
+                   and cell["cost_over_oracle"]["high"] < 1.0]
+        out[f"{name}/policies_beating_the_oracle"] = beating
         out.update(rl_targets(name, T))
-        out[f"{name}/wall_time_s"] = T["wall_time_s"]
-    out["wall_time_s"] = results["wall_time_s"]
+        out[f"{name}/wall_time_s"] = T.get("wall_time_s")
+    out["wall_time_s"] = results.get("wall_time_s")
     return out
 
 

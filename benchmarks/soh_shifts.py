@@ -2,7 +2,7 @@
 
 ``run_shift(tools, actor, context, seed, shift_passes)`` replays one shift
 (``cnc_gym.agents.episodes.ReplayMaintenanceEnv``: the env's rules on recorded lives) to a
-``MaintenancePolicy`` (``reset(context)``, then ``act(observation, new_tool)`` after every
+``MaintenancePolicy`` (``reset(context)``, then ``act(observation, broke)`` after every
 observation) or to a reference that reads the replay (``decide(env)``: the oracle, which is
 told the tools; an estimator's threshold policy on its precomputed tracks of the same lives,
 ``TrackThreshold``). The ledger is ``MaintenanceCosts.shift_cost``, the env's own rule.
@@ -57,9 +57,9 @@ def run_shift(tools: ToolSet, actor, context: EstimatorContext | None, seed: int
         actor.reset(context)
     total, breaks, scrap, good, worn = 0.0, 0, 0, 0, 0
     planned_soh = []
-    new_tool, broke = False, False
+    broke = False
     while True:
-        action = int(actor.decide(env) if reference else actor.act(obs, new_tool))
+        action = int(actor.decide(env) if reference else actor.act(obs, broke))
         if action not in (0, 1):
             raise ValueError(f"a maintenance policy's action must be 0 or 1, got {action!r}")
         if action == 1:  # SOH left at a planned replacement (0 for a tool already past VB_lim)
@@ -70,9 +70,7 @@ def run_shift(tools: ToolSet, actor, context: EstimatorContext | None, seed: int
         scrap += int(info["scrap"])
         worn += int(info["scrap"] and not info["broke"])
         good += int(not info["scrap"])
-        # the next observation is a new tool's first pass after a replacement, or one step after a
-        # breakage (the broken tool's pass is this step's observation)
-        new_tool, broke = action == 1 or broke, bool(info["broke"])
+        broke = bool(info["broke"])  # reported with this observation (the broken tool's pass)
         if truncated:
             break
     cost = env.costs.shift_cost(info["tools_used"], worn, breaks)

@@ -6,7 +6,8 @@ as paired differences with their own intervals, and the probability of improveme
 
 * ``summary(values)`` -- {"mean", "low", "high", "n"}: the mean over the test tools and its
   95 % bootstrap interval (``scipy.stats.bootstrap``, BCa, 2,000 resamples, a fixed seed;
-  percentile where BCa is degenerate; ``low``/``high`` null with fewer than 2 tools).
+  percentile where BCa is degenerate, over the resamples where the statistic is defined if it
+  is not on every one; ``low``/``high`` null with fewer than 2 tools).
 * ``paired(a, b)`` -- the mean of the per-tool differences a - b with its interval: tool k of
   both methods is the same recorded life.
 * ``probability_of_improvement(a, b)`` -- P(a < b) over the paired tools (a lower error is
@@ -28,6 +29,8 @@ import numpy as np
 CONFIDENCE = 0.95
 RESAMPLES = 2000
 SEED = 12345
+#: Share of the resamples on which a statistic must be defined for its interval.
+MIN_DEFINED = 0.9
 
 
 def _finite(values) -> np.ndarray | None:
@@ -53,6 +56,14 @@ def _interval(samples: tuple, statistic, paired: bool) -> tuple[float | None, fl
         low, high = float(res.confidence_interval.low), float(res.confidence_interval.high)
         if np.isfinite(low) and np.isfinite(high):
             return low, high
+    # a statistic undefined on some resamples (a ratio whose denominator vanishes): the percentile
+    # interval of the resamples where it is defined, if they are most of them
+    dist = np.asarray(res.bootstrap_distribution, dtype=float)
+    defined = dist[np.isfinite(dist)]
+    if defined.size >= MIN_DEFINED * dist.size:
+        tail = 50.0 * (1.0 - CONFIDENCE)
+        low, high = np.percentile(defined, [tail, 100.0 - tail])
+        return float(low), float(high)
     return None, None
 
 
@@ -61,8 +72,11 @@ def _pack(point, low, high, n) -> dict:
 
 
 def summary(values) -> dict | None:
-    """The mean of ``values`` (one per test tool) with its 95 % bootstrap interval."""
-    x = _finite(values)
+    """The mean of ``values`` (one per test tool) with its 95 % bootstrap interval; ``None``
+    values (a tool without the number: a truncated life's RUL, a shift without a planned
+    replacement's unused life) are left out (``n`` counts the rest); None if none is left or
+    one is not finite."""
+    x = _finite(None if values is None else [v for v in values if v is not None])
     if x is None:
         return None
     low, high = _interval((x,), _mean, paired=False)

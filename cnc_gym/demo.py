@@ -9,7 +9,7 @@ slotting C45, every sample at 5 kHz, randomized tool, material and sensor chain,
 shop-floor nuisances of ``cnc_gym.realism``) is run to its wear limit. After every pass the
 observation -- the 28 pass features of spindle torque, speed and current, the programmed
 conditions and the engaged cutting time -- is fed to two estimators that know only the nominal
-machine and the published spreads (``cnc_gym.agents.belief.context_for``, an
+machine and the published spreads (``EstimatorContext.from_env``, an
 ``EstimatorContext``):
 
 * **EKF** -- ``cnc_gym.agents.ekf.WearEKF``, the shipped honest filter (the nominal wear law
@@ -44,9 +44,8 @@ import gymnasium as gym
 import numpy as np
 
 import cnc_gym  # noqa: F401  (registers the envs)
-from cnc_gym.agents.baselines import CUT_TIME_FEATURE, TaylorPrior
-from cnc_gym.agents.belief import context_for
-from cnc_gym.agents.ekf import Z_90, WearEKF
+
+Z_90 = 1.6449  # a two-sided 90 % interval is +-Z_90 sigma
 from cnc_gym.scenarios import SCENARIOS
 
 #: The PNG's name when ``--out`` is a folder or not given.
@@ -93,13 +92,18 @@ class DemoLife:
 def run_life(scenario: str = "steel-slot", realism: str = "shop", seed: int = 0) -> DemoLife:
     """One tool life of ``CNCMill-v0``: every pass's observation to a ``WearEKF`` and a
     ``TaylorPrior`` (the estimator context only); the EKF's SOH is the env's action."""
-    context = context_for(scenario, realism)
-    ekf, prior = WearEKF(), TaylorPrior()
-    ekf.reset(context)
-    prior.reset(context)
+    # the agents sit above the envs: imported where they are used (cnc_gym does not import them)
+    from cnc_gym.agents.baselines import EstimatorContext, TaylorPrior
+    from cnc_gym.agents.ekf import WearEKF
+
     env = gym.make("CNCMill-v0", scenario=scenario, realism=realism)
+    context = EstimatorContext.from_env(env)  # the nominal knowledge and the observation's layout
+    cut_time = context.layout.index("cutting_time")
+    ekf, prior = WearEKF(), TaylorPrior()
     try:
         obs, _ = env.reset(seed=seed)
+        ekf.reset(context, first_observation=obs)
+        prior.reset(context, first_observation=obs)
         action = np.ones(1, np.float32)
         rows, truth = [], []
         while True:
@@ -108,7 +112,7 @@ def run_life(scenario: str = "steel-slot", realism: str = "shop", seed: int = 0)
             ekf.update(obs)
             prior.update(obs)
             e, p = ekf.estimate(), prior.estimate()
-            rows.append((float(obs[CUT_TIME_FEATURE]), e.vb, e.soh_std, p.vb, p.soh_std))
+            rows.append((float(obs[cut_time]), e.vb, e.soh_std, p.vb, p.soh_std))
             action = np.array([2.0 * np.clip(e.soh, 0.0, 1.0) - 1.0], np.float32)  # the next pass's estimate
             if terminated or truncated:
                 break

@@ -680,6 +680,14 @@ class MaintenanceCosts:
             return -self.scrap_penalty, False
         return self.part_value, False
 
+    def settle(self, replaced: bool, wear_ratio: float, rng: np.random.Generator) -> tuple[float, bool, bool]:
+        """One step of the shift rule, the same for the live and the replayed env: (reward,
+        broke, scrap) of a pass finished at ``wear_ratio``, less the tool's cost if the step
+        began with a replacement (``pass_outcome``: one uniform draw)."""
+        pass_reward, broke = self.pass_outcome(wear_ratio, rng)
+        reward = pass_reward - (self.tool_cost if replaced else 0.0)
+        return reward, broke, bool(wear_ratio >= 1.0 or broke)
+
     def shift_cost(self, tools_used: int, worn: int, breaks: int) -> float:
         """What a shift spent (part values): every tool it used, each pass finished beyond
         the VB limit (``worn``, not broken) and each breakage -- the numerator of the cost
@@ -693,7 +701,7 @@ DEFAULT_COSTS = MaintenanceCosts()
 class _ShiftRule:
     """CNCMillMaintenance-v0's rule (see :class:`CNCMillMaintenanceEnv`) on any machines of a
     core: per machine the tools used in the shift (``tools``) and the shift's passes so far
-    (``passes``); rewards from :meth:`MaintenanceCosts.pass_outcome`. The single and the
+    (``passes``); rewards from :meth:`MaintenanceCosts.settle`. The single and the
     vector env call the same methods."""
 
     action_space = spaces.Discrete(2)
@@ -738,11 +746,9 @@ class _ShiftRule:
         rewards, infos, broken = np.zeros(len(rows)), [], []
         for i, k in enumerate(rows):
             ratio = float(vb[k]) / float(limit[k])
-            pass_reward, broke = self.costs.pass_outcome(ratio, rngs[k])
-            reward = -self.costs.tool_cost if actions[i] == 1 else 0.0
-            rewards[i] = reward + pass_reward
+            rewards[i], broke, scrap = self.costs.settle(actions[i] == 1, ratio, rngs[k])
             info = core.info(cuts[k], k, record_signals)
-            info.update(broke=broke, scrap=bool(ratio >= 1.0 or broke), tools_used=int(self.tools[k]))
+            info.update(broke=broke, scrap=scrap, tools_used=int(self.tools[k]))
             infos.append(info)
             if broke:
                 broken.append(i)
@@ -766,7 +772,7 @@ class CNCMillMaintenanceEnv(CNCMillingEnv):
     ``hazard_base * exp(hazard_growth * (VB / VB_limit - 1))`` (0.2 % at the limit, x e every
     10 % of the limit past it), after which the tool is replaced and the part scrapped. The
     episode ends (truncated) at the end of the shift; it never terminates. Scores of an oracle,
-    a fixed interval and never replacing: benchmarks/results/maintenance.json.
+    a fixed interval and never replacing (replayed): benchmarks/results/maintenance.json.
 
     The observation is the estimation env's, of the pass just cut (before a broken tool is
     replaced); ``info`` adds ``broke``, ``scrap`` and ``tools_used`` (tools of the shift so

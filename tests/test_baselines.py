@@ -75,19 +75,23 @@ def test_policies():
     fixed = FixedIntervalPolicy(3)
     fixed.reset(ctx)
     obs = np.zeros(DEFAULT_LAYOUT.size)
-    # the shift's first observation (0 passes), then passes 1, 2, 3: replace; a new tool's pass 1 ...
-    actions = [fixed.act(obs, new_tool=False)] + [fixed.act(obs, new_tool=False) for _ in range(3)]
-    actions += [fixed.act(obs, new_tool=True), fixed.act(obs, new_tool=False), fixed.act(obs, new_tool=False)]
-    assert actions == [0, 0, 0, 1, 0, 0, 1]
+    # the shift's first observation (0 passes), then passes 1, 2, 3: replace; the new tool's passes 1, 2;
+    # it breaks on its pass 2 (a fresh tool waits: never replaced), whose passes 1, 2, 3 follow
+    actions = [fixed.act(obs, broke=False) for _ in range(4)]
+    actions += [fixed.act(obs, broke=False), fixed.act(obs, broke=True)]
+    actions += [fixed.act(obs, broke=False) for _ in range(3)]
+    assert actions == [0, 0, 0, 1, 0, 0, 0, 0, 1]
     # the rule: SOH less the last drop less 1.645 std at or below the threshold
     assert threshold_rule(0.2, 0.32, 0.0, 0.1) == 1 and threshold_rule(0.2, 0.25, 0.0, 0.1) == 0
     assert threshold_rule(0.2, None, 0.07, 0.1) == 1 and threshold_rule(0.2, None, 0.05, 0.1) == 0
-    threshold = ThresholdPolicy(_Scripted([0.5, 0.3, 0.1]), 0.05)
+    scripted = _Scripted([0.5, 0.3, 0.1])
+    threshold = ThresholdPolicy(scripted, 0.05)
     threshold.reset(ctx)
-    seen = [threshold.act(obs + k, new_tool=False) for k in range(4)]  # reset obs, then 0.5, 0.3 - 0.2 - 0.016, 0.1 - 0.2 - 0.016
-    assert seen == [0, 0, 0, 1]
-    assert threshold.act(obs + 3, new_tool=False) == 1  # a repeated observation holds the decision
-    assert threshold.act(obs + 4, new_tool=True) == 0  # a new tool: its own first estimate
+    seen = [threshold.act(obs + k, broke=False) for k in (0, 1, 1, 2, 3)]  # reset obs, 0.5, held, 0.3, 0.1
+    assert seen == [0, 0, 0, 0, 1] and scripted.k == 3  # a repeated observation (held) is not taken twice
+    assert threshold.act(obs + 4, broke=False) == 0 and scripted.k == 1  # the replaced tool: a fresh estimate
+    assert threshold.act(obs + 5, broke=True) == 0 and scripted.k == 1  # the broken tool's pass: not taken, no replacement
+    assert threshold.act(obs + 6, broke=False) == 0 and scripted.k == 1  # the fresh tool's first pass: a fresh estimate
     with pytest.raises(ValueError, match="interval"):
         FixedIntervalPolicy(0)
     with pytest.raises(ValueError, match="threshold"):

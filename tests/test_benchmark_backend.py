@@ -13,7 +13,7 @@ from cnc_gym.benchmarks import soh
 # maintenance policy: oracle, fixed_interval, threshold_<method> and the trained RL agents (loaded
 # models, sent to the Ray workers in their save format)
 TINY = soh.BenchmarkConfig(seeds=2, train_tools=1, test_tools=1, shifts=1, shift_passes=30,
-                           methods=("taylor_prior", "clairvoyant"), robustness_tools=1,
+                           methods=("taylor_prior", "clairvoyant", *soh.RL_POLICIES), robustness_tools=1,
                            robustness_scenario="nasa-steel",
                            tracks=(soh.TrackSpec("shop", "shop", ("nasa-steel",), ()),))
 
@@ -67,7 +67,8 @@ def test_ray_gives_the_local_results(ray_cluster):
     assert (local["backend"], on_ray["backend"]) == ("local", "ray")
     T = on_ray["tracks"]["shop"]
     assert T["seeds_completed"] == [0, 1]
-    assert set(T["maintenance"]) == {"oracle", "fixed_interval", "threshold_taylor_prior", *soh.RL_POLICIES}
+    # ekf always runs (every method's paired reference)
+    assert set(T["maintenance"]) == {"oracle", "fixed_interval", "threshold_taylor_prior", "threshold_ekf", *soh.RL_POLICIES}
     _assert_same(_numbers(local), _numbers(on_ray))
 
 

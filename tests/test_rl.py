@@ -167,7 +167,7 @@ def test_maintenance_trains_evaluates_and_round_trips(tools, algo, tmp_path):
     actions = agent.predict(rows)
     assert set(np.unique(actions)) <= {0, 1}
     agent.reset(EstimatorContext.from_scenario(get_scenario(SCENARIO)))  # a maintenance agent: a shift starts
-    assert agent.act(tools[0].observations[0], new_tool=False) in (0, 1)  # the first observation starts its history
+    assert agent.act(tools[0].observations[0], broke=False) in (0, 1)  # the first observation starts its history
     with pytest.raises(ValueError, match="task"):
         agent.update(tools[0].observations[1])  # not an estimator
     loaded = rl.RLAgent.load(agent.save(tmp_path / algo))

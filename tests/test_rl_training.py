@@ -325,19 +325,19 @@ def test_belief_policy_feeds_the_rows_the_agent_was_trained_on(tools):
     policy = belief.BeliefPolicy(recorder)
     policy.reset(context)
     expected = [aug_obs]
-    new_tool, broke = False, False
+    broke = False
     events = {"broke": 0, "past_end": 0}
     for k, action in enumerate(schedule):
-        assert policy.act(obs, new_tool) == action
+        assert policy.act(obs, broke) == action
         obs, _, _, truncated, info = raw_env.step(action)
         aug_obs, *_ = aug_env.step(action)
         expected.append(aug_obs)
         events["broke"] += info["broke"]
         events["past_end"] += raw_env.pass_index > raw_env._tool.passes
-        new_tool, broke = action == 1 or broke, bool(info["broke"])
+        broke = bool(info["broke"])
         if truncated:
             break
-    policy.act(obs, new_tool)
+    policy.act(obs, broke)
     assert events["broke"] >= 1 and events["past_end"] >= 1  # the test covers both cases
     assert len(recorder.seen) == len(expected)
     for k, (seen, want) in enumerate(zip(recorder.seen, expected)):

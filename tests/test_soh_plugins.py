@@ -86,10 +86,23 @@ def test_compare_merges_the_same_lives_and_refuses_others(plugin_run, tmp_path):
     with pytest.raises(ValueError, match="lives_hash"):
         soh.compare([results, changed], ["a.json", "b.json"])
     changed = json.loads(json.dumps(results))
-    changed["provenance"]["tracks_hash"] = "f" * 64
-    with pytest.raises(ValueError, match="tracks_hash"):
+    changed["provenance"]["tracks_hash"]["clean"] = "f" * 64
+    with pytest.raises(ValueError, match="tracks_hash of track 'clean'"):
         soh.compare([results, changed], ["a.json", "b.json"])
+    changed = json.loads(json.dumps(results))
+    changed["provenance"]["code_hash"] = "e" * 64
+    with pytest.raises(ValueError, match="code_hash"):
+        soh.compare([results, changed], ["a.json", "b.json"])
+    changed = json.loads(json.dumps(other))
+    changed["tracks"]["shop"]["per_tool"]["ekf"]["steel-slot"]["vb_rmse_um"][0] += 1.0
+    with pytest.raises(ValueError, match="'ekf' of track 'shop' was scored differently"):
+        soh.compare([results, changed], ["a.json", "b.json"])
+    one = json.loads(json.dumps(other))  # a one-track run beside the two-track one: compared on shop
+    one["tracks"] = {"shop": one["tracks"]["shop"]}
+    assert set(soh.compare([results, one], ["a.json", "b.json"])["tracks"]) == {"shop"}
     (tmp_path / "a.json").write_text(json.dumps(results))
+    changed = json.loads(json.dumps(results))
+    changed["provenance"]["lives_hash"]["shop"] = "0" * 64
     (tmp_path / "b.json").write_text(json.dumps(changed))
     from cnc_gym import cli
 

@@ -219,3 +219,19 @@ def test_estimator_errors(split, estimator, context, tmp_path):
     torch.save({"weights": torch.zeros(3)}, not_a_model)
     with pytest.raises(ValueError, match="not a saved SupervisedEstimator"):
         SupervisedEstimator.load(not_a_model)
+
+
+def test_the_benchmark_s_trainable_is_the_module_fit(split, context):
+    """``SupervisedEstimator.untrained(...).fit(training_lives, FitContext(seed=...))`` (the
+    benchmark's ``Trainable``) trains exactly as ``fit(training_lives, seed=...)``; untrained,
+    it refuses to estimate."""
+    from cnc_gym.agents.protocols import FitContext, Trainable
+
+    est = SupervisedEstimator.untrained(epochs=3)
+    assert isinstance(est, Trainable)
+    with pytest.raises(RuntimeError, match="untrained"):
+        est.reset(context)
+    est.fit(split[0], FitContext({SCENARIO: context}, seed=1))
+    reference = fit(split[0], seed=1, epochs=3)
+    rows = split[1][0].observations[1:]
+    np.testing.assert_array_equal(est.predict(rows)[0], reference.predict(rows)[0])

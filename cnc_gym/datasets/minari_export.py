@@ -18,8 +18,7 @@ Behaviour policies (``POLICIES``; ``algorithm_name`` in the metadata is the poli
   scenario, the realism's published spreads, the feature layout; never ``info``'s truth): it
   replaces the tool when the lower end of the 90 % interval of the EKF's SOH after the next
   pass is at or below ``threshold`` (0.05; ``threshold_rule``, the benchmark's rule). It is
-  told ``new_tool`` as the protocol says (its own replacement, or the breakage the machine
-  reports). With probability ``epsilon`` (0.01) per step the action is instead uniform over
+  told ``broke`` as the protocol says (the breakage the machine reports with an observation). With probability ``epsilon`` (0.01) per step the action is instead uniform over
   {0, 1}. The default is 0.01, not 0.1: a random replacement then comes every 200 passes on
   average, so most tools of a steel-slot shift (~290 passes of life) still reach the
   threshold; epsilon = 0.1 would replace every ~20 passes and the data would show the coin.
@@ -75,7 +74,7 @@ class Behaviour:
     """A behaviour policy: a ``cnc_gym.agents.protocols.MaintenancePolicy`` (``policy``; None:
     always continue) whose action is replaced, with probability ``epsilon`` per step, by a
     uniform one (one draw every step, so the random stream does not depend on the policy).
-    ``reset(context, rng)`` starts a shift; ``act(observation, new_tool)`` as the protocol's."""
+    ``reset(context, rng)`` starts a shift; ``act(observation, broke)`` as the protocol's."""
 
     def __init__(self, name: str, policy=None, epsilon: float = DEFAULT_EPSILON, params: dict | None = None) -> None:
         if not np.isfinite(epsilon) or not 0 <= epsilon <= 1:
@@ -91,8 +90,8 @@ class Behaviour:
         if self.policy is not None:
             self.policy.reset(context)
 
-    def act(self, observation, new_tool: bool) -> int:
-        action = 0 if self.policy is None else int(self.policy.act(observation, new_tool))
+    def act(self, observation, broke: bool) -> int:
+        action = 0 if self.policy is None else int(self.policy.act(observation, broke))
         if self.rng.random() < self.epsilon:
             action = int(self.rng.integers(2))
         return action
@@ -146,12 +145,11 @@ def rollout(env, policy, seed: int, i: int) -> dict:
     obs, info = env.reset(seed=env_seed)
     policy.reset(EstimatorContext.from_env(env), np.random.default_rng(policy_seed))
     observations, infos, actions, rewards, terms, truncs = [obs], [_info_row(info)], [], [], [], []
-    new_tool, broke = False, False
+    broke = False
     while True:
-        action = policy.act(obs, new_tool)
+        action = policy.act(obs, broke)
         obs, reward, terminated, truncated, info = env.step(action)
-        # a new tool's first pass: after a replacement, or one step after a breakage (the machine knows both)
-        new_tool, broke = action == 1 or broke, bool(info.get("broke", False))
+        broke = bool(info.get("broke", False))  # the machine reports its breakage with the observation
         observations.append(obs)
         infos.append(_info_row(info))
         actions.append(action)
