@@ -1,7 +1,8 @@
 """The ``cnc-gym`` command.
 
     cnc-gym benchmark [options]   the SOH-method benchmark (benchmarks/soh.py; --help)
-    cnc-gym dataset [options]     a Parquet release of simulated tool lives (cnc_gym/datasets/release.py; --help)
+    cnc-gym dataset [options]     a Parquet release of simulated tool lives, or a Minari dataset of maintenance
+                                  episodes with --format minari (cnc_gym/datasets/release.py, minari_export.py; --help)
     cnc-gym demo [options]        the main demo (cnc_gym/demo.py)
     cnc-gym plot PART.nc [...]    a G-code part's toolpath and the machined stock (cnc_gym/figures.py; --help)
     cnc-gym score DIR PRED        score predictions on a release's test split (cnc_gym/datasets/score.py; --help)
