@@ -158,6 +158,6 @@ def test_the_command_runs_as_python_m_cnc_gym_and_names_unknown_commands(capsys)
     done = subprocess.run([sys.executable, "-m", "cnc_gym", "--help"], capture_output=True, text=True, cwd=ROOT.parent)
     assert done.returncode == 0 and "cnc-gym benchmark" in done.stdout
     assert cli.main(["nope"]) == 2
-    assert "unknown command 'nope'; choose one of ['benchmark', 'dataset', 'demo', 'plot']" in capsys.readouterr().err
+    assert "unknown command 'nope'; choose one of ['benchmark', 'dataset', 'demo', 'plot', 'score']" in capsys.readouterr().err
     for module, function in cli.COMMANDS.values():  # every command's entry point exists
         assert callable(getattr(importlib.import_module(module), function))
