@@ -27,6 +27,13 @@ def _scenarios(T: dict) -> list[str]:
     return T["splits"]["train_scenarios"] + T["splits"]["held_out_scenarios"]
 
 
+def _rows(T: dict, table: str, cells, held: bool = True) -> list[str]:
+    """One Markdown row per (name, scenario) of ``T[table]``: the name, the scenario (marked
+    when held out) and ``cells(cell)``'s formatted entries."""
+    return [f"| {name} | {sc}{_held(sc, T) if held else ''} | " + " | ".join(cells(m)) + " |"
+            for name, per in T[table].items() for sc, m in per.items()]
+
+
 def markdown(results: dict) -> str:
     """The results as Markdown tables: the summary with both tracks side by side (README's),
     then per track estimation (with the paired comparisons), robustness and maintenance."""
@@ -37,31 +44,25 @@ def markdown(results: dict) -> str:
                   f"### Estimation and RUL (mean [95 % bootstrap interval] over {n} test tools per scenario)", "",
                   "| method | scenario | VB RMSE [µm] | gap closed | coverage 90 % | VB MAE [µm] | RUL RMSE [passes] | "
                   "PHM08 / pred. | α-λ (α=0.2) | PH [share of life] |", "|---|---|---|---|---|---|---|---|---|---|"]
-        for method, per in T["estimation"].items():
-            for sc, m in per.items():
-                lines.append(f"| {method} | {sc}{_held(sc, T)} | {fmt(m['vb_rmse_um'], 1)} | {fmt(m.get('gap_closed'))} | "
-                             f"{fmt(m['coverage_90'])} | {fmt(m['vb_mae_um'], 1)} | {fmt(m['rul_rmse'], 1)} | "
-                             f"{fmt(m['phm08'])} | {fmt(m['alpha_lambda'])} | {fmt(m['prognostic_horizon'])} |")
+        lines += _rows(T, "estimation", lambda m: (
+            fmt(m["vb_rmse_um"], 1), fmt(m.get("gap_closed")), fmt(m["coverage_90"]), fmt(m["vb_mae_um"], 1),
+            fmt(m["rul_rmse"], 1), fmt(m["phm08"]), fmt(m["alpha_lambda"]), fmt(m["prognostic_horizon"])))
         lines += ["", "### Paired comparisons on VB RMSE (same test tools): difference [µm] and probability of "
                   "improvement P(method < reference)", "",
                   "| method | scenario | − ekf [µm] | P(< ekf) | − taylor_prior [µm] | P(< taylor_prior) |",
                   "|---|---|---|---|---|---|"]
-        for method, per in T["estimation"].items():
-            for sc, m in per.items():
-                e, p = m.get("vs_ekf") or {}, m.get("vs_taylor_prior") or {}
-                lines.append(f"| {method} | {sc}{_held(sc, T)} | {fmt(e.get('difference'), 1)} | "
-                             f"{fmt(e.get('p_improvement'))} | {fmt(p.get('difference'), 1)} | "
-                             f"{fmt(p.get('p_improvement'))} |")
+        lines += _rows(T, "estimation", lambda m: tuple(
+            cell for ref in ("vs_ekf", "vs_taylor_prior")
+            for cell in (fmt((m.get(ref) or {}).get("difference"), 1), fmt((m.get(ref) or {}).get("p_improvement")))))
         if T.get("robustness"):
             lines += ["", robustness_table(T["robustness"], results["config"].get("robustness_scenario", ""))]
         lines += ["", "### Maintenance (per shift; cost = tool, scrap and breakage cost per good part; "
                   "unused life – : no planned replacement)", "",
                   "| policy | scenario | cost | × oracle | breaks | scrap passes | unused life [SOH] |",
                   "|---|---|---|---|---|---|---|"]
-        for policy, per in T["maintenance"].items():
-            for sc, m in per.items():
-                lines.append(f"| {policy} | {sc} | {fmt(m['cost'], 4)} | {fmt(m.get('cost_over_oracle'))} | "
-                             f"{fmt(m['breaks'])} | {fmt(m['scrap'])} | {fmt(m['unused_life'], 3)} |")
+        lines += _rows(T, "maintenance", lambda m: (
+            fmt(m["cost"], 4), fmt(m.get("cost_over_oracle")), fmt(m["breaks"]), fmt(m["scrap"]),
+            fmt(m["unused_life"], 3)), held=False)
         lines.append("")
     return "\n".join(lines) + "\n"
 
