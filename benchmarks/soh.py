@@ -552,6 +552,20 @@ def published_run(config: BenchmarkConfig) -> bool:
     return all(getattr(config, k) == getattr(default, k) for k in same)
 
 
+def strict_json(value):
+    """``value`` with every non-finite float as ``None``: soh.json is strict JSON (RFC 8259 has
+    no Infinity). Only per-tool values can be non-finite (PHM08's exponential overflowing on a
+    RUL thousands of passes off; the run reports that cell null); ``--compare`` leaves such a
+    tool out of the cell it recomputes."""
+    if isinstance(value, dict):
+        return {k: strict_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict_json(v) for v in value]
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
+
+
 def write(results: dict, directory: Path = RESULTS_DIR, figure_dir: Path | None = None) -> None:
     """soh.json, soh.md (atomic) and one figure per track (``docs/figures/soh_<track>.png``
     for the published results folder, else ``directory/soh_<track>.png``)."""
@@ -559,7 +573,7 @@ def write(results: dict, directory: Path = RESULTS_DIR, figure_dir: Path | None 
     examples = {name: T.get("_examples", {}) for name, T in results["tracks"].items()}
     results["tracks"] = {name: {k: v for k, v in T.items() if k != "_examples"} for name, T in results["tracks"].items()}
     Path(directory).mkdir(parents=True, exist_ok=True)
-    write_json("soh.json", results, directory)
+    write_json("soh.json", strict_json(results), directory)
     text = markdown(results)
     atomic_write(Path(directory) / "soh.md", lambda handle: handle.write(text.encode()))
     published = is_published(directory)

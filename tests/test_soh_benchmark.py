@@ -359,6 +359,8 @@ def test_a_non_finite_tool_makes_the_cell_null_and_the_published_json_is_strict(
     assert cell["phm08"] is None and cell["vb_rmse_um"]["mean"] == 3.0 and cell["vb_rmse_um"]["n"] == 2
     assert cell["vb_rmse_um"]["low"] == pytest.approx(2.0) and cell["vb_rmse_um"]["high"] == pytest.approx(4.0)
 
+    assert soh.strict_json({"a": [float("inf"), 1.5, float("nan")], "b": (2,)}) == {"a": [None, 1.5, None], "b": [2]}
+
     def refuse(constant):
         raise ValueError(f"soh.json holds {constant}: not JSON")
 
