@@ -260,7 +260,13 @@ class ReplayMaintenanceEnv(gym.Env):
     """``CNCMillMaintenance-v0`` over recorded tool lives: Discrete(2), a shift of
     ``shift_passes`` passes, each new tool drawn with ``np_random``; rewards and breakage from
     ``cnc_gym.env.MaintenanceCosts.settle``, the live env's rule (see the module docstring for tools kept beyond
-    their recorded end)."""
+    their recorded end).
+
+    **Common random numbers.** The breakage draws come from a stream of their own, seeded at
+    reset from ``np_random`` and drawn once per step whatever the action: step s of a shift
+    compares the same uniform with the hazard under every policy, so two policies replayed on
+    one seed differ by their decisions, not by their luck (the variance reduction of paired
+    comparisons; Law, *Simulation Modeling and Analysis*, 5th ed., 2015, sec. 11.2)."""
 
     metadata = {"render_modes": []}
 
@@ -272,6 +278,7 @@ class ReplayMaintenanceEnv(gym.Env):
         lo, hi = self.tools.observation_bounds()
         self.observation_space = spaces.Box(lo, hi, dtype=np.float32)
         self.action_space = spaces.Discrete(2)
+        self._breakage_rng = np.random.default_rng(0)  # reseeded at every reset
 
     def _new_tool(self) -> None:
         self.tool_index = int(self.np_random.integers(len(self.tools)))
@@ -283,6 +290,11 @@ class ReplayMaintenanceEnv(gym.Env):
     def pass_index(self) -> int:
         """Passes the current tool has cut (its row in the recorded life, 0 = new)."""
         return self._t
+
+    @property
+    def shift_step(self) -> int:
+        """Steps (passes) of the shift done so far (0 after reset, ``shift_passes`` at its end)."""
+        return self._step
 
     def wear_ratio(self) -> float:
         """VB / VB_limit of the current tool now (extrapolated past its recorded end)."""
@@ -298,16 +310,18 @@ class ReplayMaintenanceEnv(gym.Env):
 
     def get_state(self) -> dict:
         return {"tool_index": self.tool_index, "t": self._t, "tools_used": self._tools_used, "step": self._step,
-                "rng": _rng_state(self)}
+                "rng": _rng_state(self), "breakage_rng": self._breakage_rng.bit_generator.state}
 
     def set_state(self, state: dict) -> None:
         self.tool_index, self._t = int(state["tool_index"]), int(state["t"])
         self._tool = self.tools[self.tool_index]
         self._tools_used, self._step = int(state["tools_used"]), int(state["step"])
         _set_rng_state(self, state["rng"])
+        self._breakage_rng.bit_generator.state = state["breakage_rng"]
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
+        self._breakage_rng = np.random.default_rng(int(self.np_random.integers(2**63)))
         self._tools_used = 0
         self._new_tool()
         self._step = 0
@@ -322,7 +336,7 @@ class ReplayMaintenanceEnv(gym.Env):
             self._new_tool()
         self._t += 1
         ratio = self.wear_ratio()
-        reward, broke, scrap = self.costs.settle(replaced, ratio, self.np_random)  # the live env's rule
+        reward, broke, scrap = self.costs.settle(replaced, ratio, self._breakage_rng)  # the live env's rule
         obs = self.observation()
         info = {"vb": ratio * self._tool.vb_limit, "broke": broke, "scrap": scrap,
                 "tools_used": self._tools_used, "new_tool": False}

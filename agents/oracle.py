@@ -25,8 +25,22 @@ iteration decreases lambda strictly until then, over finitely many plans).
 
 Knowing the trajectory, a fixed replacement pass per tool is optimal among all policies that
 cannot foresee the breakage draws: the only randomness is the breakage, which ends the cycle,
-so the decision at pass t given survival is the plan's. Finite shifts differ from the long
-run only by the tool in the spindle at the shift's end.
+so the decision at pass t given survival is the plan's.
+
+**The shift.** The benchmark's ledger is a shift of H passes, not the long run: near its end a
+renewal plan still buys a tool for the last few parts. ``shift_plan`` solves the shift itself,
+a finite-horizon Markov decision process over (step s, tool i, its passes a) by backward
+induction (Puterman 1994, *Markov Decision Processes*, sec. 4.5), with value
+V_s(i, a) = min(K_s(i, a), C + mean_j K_s(j, 0)), V_H = 0, where continuing costs
+
+    K_s(i, a) = p (B + C + mean_j V_{s+1}(j, 0)) + (1 - p) (w - lambda g + V_{s+1}(i, a + 1))
+
+(p = hazard(r_i(a + 1)); g = [r < 1] a good part, w = W [r >= 1] a worn one). It minimises
+E[cost] - lambda E[good] over the shift -- the first tool's C is the same for every policy --
+and lambda is iterated to E[cost] / E[good] of the policy found (Dinkelbach's method again:
+the least ratio of expectations over the shift, the cost per good part of a long sequence of
+shifts). ``ShiftOracle`` replaces where the plan says; ``shift_expectations`` evaluates any
+replacement table exactly, the same recursion without the minimum.
 
 Past a recorded life's end (the live env ends a life at VB_lim; a replayed tool kept longer)
 the wear ratio grows linearly by the last recorded pass's growth, as
@@ -39,6 +53,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cnc_gym._validation import positive_int
 from cnc_gym.env import DEFAULT_COSTS, MaintenanceCosts
 
 #: Dinkelbach stops when lambda changes by less than this share (or after MAX_ITERATIONS).
@@ -119,3 +134,95 @@ class RenewalOracle:
 
     def decide(self, env) -> int:
         return int(env.pass_index >= self.plan.passes[env.tool_index])
+
+
+@dataclass(frozen=True)
+class ShiftPlan:
+    """The shift oracle's plan (module docstring): ``replace[s, i, a]`` whether to replace tool
+    i after a passes at step s of the shift; ``cost_per_good_part`` = E[cost] / E[good] over a
+    shift (``expected_cost`` includes the first tool; lambda at the fixed point)."""
+
+    replace: np.ndarray
+    expected_cost: float
+    expected_good: float
+    iterations: int
+
+    @property
+    def cost_per_good_part(self) -> float:
+        return self.expected_cost / self.expected_good if self.expected_good > 0 else float("inf")
+
+
+def _shift_tables(lives, shift_passes: int, costs: MaintenanceCosts) -> tuple[np.ndarray, ...]:
+    """(p, good, worn) of every tool's pass that ends at age a + 1, a = 0..H-1: (N, H) each."""
+    if not lives:
+        raise ValueError("shift_plan needs at least one tool life, got none")
+    r = np.stack([wear_ratios(life.vb, float(life.vb_limit), shift_passes) for life in lives])
+    p = np.asarray(costs.breakage.probability(r), dtype=float)
+    return p, (r < 1.0).astype(float), (r >= 1.0).astype(float)
+
+
+def _backward(tables, shift_passes: int, costs: MaintenanceCosts, lam: float, replace: np.ndarray | None = None):
+    """Backward induction over the shift (module docstring): (replace table, E[cost], E[good])
+    of the policy that minimises E[cost] - lam E[good] -- or of the given ``replace`` table."""
+    p, good, worn = tables
+    n, h = p.shape
+    C, B, W = costs.tool_cost, costs.breakage_penalty, costs.scrap_penalty
+    vc, vg = np.zeros((n, h + 1)), np.zeros((n, h + 1))  # V_{s+1} of cost and good, ages 0..H
+    out = np.zeros((h, n, h + 1), dtype=bool) if replace is None else replace
+    for s in range(h - 1, -1, -1):
+        new_c, new_g = vc[:, 0].mean(), vg[:, 0].mean()  # a new tool at step s + 1
+        kc = p * (B + C + new_c) + (1.0 - p) * (W * worn + vc[:, 1:])  # continue from age a = 0..H-1
+        kg = p * new_g + (1.0 - p) * (good + vg[:, 1:])
+        rc, rg = C + kc[:, 0].mean(), kg[:, 0].mean()  # replace: a new tool cuts the pass
+        if replace is None:
+            out[s, :, :h] = (rc - lam * rg) < (kc - lam * kg)
+        swap = out[s, :, :h]
+        vc, vg = np.zeros((n, h + 1)), np.zeros((n, h + 1))
+        vc[:, :h], vg[:, :h] = np.where(swap, rc, kc), np.where(swap, rg, kg)
+    return out, C + vc[:, 0].mean(), vg[:, 0].mean()  # the shift starts with a new tool (C)
+
+
+def shift_expectations(lives, shift_passes: int, replace: np.ndarray,
+                       costs: MaintenanceCosts = DEFAULT_COSTS) -> tuple[float, float]:
+    """(E[cost], E[good]) over a shift of ``shift_passes`` passes on tools drawn uniformly from
+    ``lives`` under the replacement table ``replace`` ((H, N, H + 1) bools, ``ShiftPlan``):
+    exact, the oracle's recursion without the minimum."""
+    h, n = positive_int("shift_passes", shift_passes), len(lives)
+    replace = np.asarray(replace, dtype=bool)
+    if replace.shape != (h, n, h + 1):
+        raise ValueError(f"replace must have shape {(h, n, h + 1)} (steps, tools, ages), got {replace.shape}")
+    _, cost, good = _backward(_shift_tables(lives, h, costs), h, costs, 0.0, replace)
+    return cost, good
+
+
+def shift_plan(lives, shift_passes: int, costs: MaintenanceCosts = DEFAULT_COSTS) -> ShiftPlan:
+    """The replacement policy of least E[cost] / E[good] over one shift of ``shift_passes``
+    passes on tools drawn uniformly from ``lives`` (each with ``vb`` and ``vb_limit``)."""
+    h = positive_int("shift_passes", shift_passes)
+    tables = _shift_tables(lives, h, costs)
+    lam = renewal_plan(lives, costs).cost_per_good_part  # a good start; Dinkelbach needs none
+    for iteration in range(1, MAX_ITERATIONS + 1):
+        table, cost, good = _backward(tables, h, costs, lam)
+        new = cost / good if good > 0 else float("inf")
+        done = abs(new - lam) <= TOLERANCE * abs(lam)
+        lam = new
+        if done:
+            break
+    return ShiftPlan(table, cost, good, iteration)
+
+
+class ShiftOracle:
+    """The benchmark's maintenance reference on a replayed shift (``ReplayMaintenanceEnv``):
+    told the tools (``lives``: the set the shift draws from) and the shift's length, it
+    replaces where ``shift_plan`` says, reading the replay's step, tool and pass -- which no
+    observation shows: a reference, not a policy."""
+
+    def __init__(self, lives, shift_passes: int, costs: MaintenanceCosts = DEFAULT_COSTS) -> None:
+        self.plan = shift_plan(lives, shift_passes, costs)
+
+    def decide(self, env) -> int:
+        s, a = env.shift_step, env.pass_index
+        if s >= self.plan.replace.shape[0] or a > self.plan.replace.shape[0]:
+            raise ValueError(f"the shift oracle was planned for {self.plan.replace.shape[0]} passes; the replay is "
+                             f"at step {s}, pass {a}")
+        return int(self.plan.replace[s, env.tool_index, a])

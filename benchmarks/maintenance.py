@@ -6,8 +6,8 @@ environments; the oracle of issue 26).
 Default settings (steel-slot, ``shop`` realism, a shift of 600 passes), replayed on ``--tools``
 recorded tool lives (``cnc_gym.agents.episodes.ReplayMaintenanceEnv``: the env's rules; the
 oracle needs each tool's whole trajectory, which a live shift does not show in advance).
-Policies: the renewal ``oracle`` (``cnc_gym.agents.oracle``: the least expected long-run cost
-per good part, knowing every tool's trajectory and the breakage hazard), ``never`` replacing
+Policies: the shift ``oracle`` (``cnc_gym.agents.oracle.ShiftOracle``: the least expected cost
+per good part over the shift, knowing every tool's trajectory and the breakage hazard), ``never`` replacing
 and ``fixed_interval`` (replace after 250 passes, about 80 % of the nominal tool life). Each
 number is the mean over ``--shifts`` shifts (``return``, ``cost`` per good part, ``breaks``,
 ``scrap_passes``, ``tools``) with its 95 % bootstrap interval in ``intervals``. Results ->
@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from cnc_gym.agents.baselines import FixedIntervalPolicy
 from cnc_gym.agents.episodes import record_tools
-from cnc_gym.agents.oracle import RenewalOracle
+from cnc_gym.agents.oracle import ShiftOracle
 from cnc_gym.benchmarks import soh_stats
 from cnc_gym.benchmarks._io import machine_info, write_json
 from cnc_gym.benchmarks._io import parser as benchmark_parser
@@ -37,7 +37,7 @@ def main(argv=None) -> dict:
     if args.tools < 1 or args.shifts < 1:
         parser.error(f"--tools and --shifts must be positive, got {args.tools} and {args.shifts}")
     tools = record_tools(SCENARIO, args.tools, SEED, num_envs=min(args.tools, 8), progress=False, realism="shop")
-    actors = {"oracle": lambda: RenewalOracle(list(tools)), "fixed_interval": lambda: FixedIntervalPolicy(FIXED_INTERVAL),
+    actors = {"oracle": lambda: ShiftOracle(list(tools), SHIFT_PASSES), "fixed_interval": lambda: FixedIntervalPolicy(FIXED_INTERVAL),
               "never": lambda: FixedIntervalPolicy(NEVER)}
     payload = {"scenario": SCENARIO, "shift_passes": SHIFT_PASSES, "tools": args.tools, "shifts": args.shifts,
                "policies": {}, "intervals": {}, "machine": machine_info()}

@@ -158,7 +158,7 @@ def references(task: str, pools: dict) -> dict:
                 errors["ekf"].append(np.abs(_belief_track(life).soh - truth))
         return {k: float(np.mean(np.concatenate(v))) for k, v in errors.items()}
     from cnc_gym.agents.episodes import ToolSet
-    from cnc_gym.agents.oracle import RenewalOracle
+    from cnc_gym.agents.oracle import ShiftOracle
     from cnc_gym.benchmarks.soh_shifts import INTERVAL_SHARES, THRESHOLDS, TrackThreshold, fixed_interval
 
     shifts = 2
@@ -166,7 +166,7 @@ def references(task: str, pools: dict) -> dict:
     for sc, tools in pools.items():
         ctx = context_for(sc, REALISM)
         seeds = [POOL_SEED + j for j in range(shifts)]
-        out["oracle"] += [soh.run_shift(tools, RenewalOracle(list(tools)), ctx, s, SHIFT_PASSES)["return"] for s in seeds]
+        out["oracle"] += [soh.run_shift(tools, ShiftOracle(list(tools), SHIFT_PASSES), ctx, s, SHIFT_PASSES)["return"] for s in seeds]
         raw = ToolSet([_features_only(t) for t in tools])  # the nominal life from the env's features
         out["fixed_interval"].append(max(np.mean([soh.run_shift(tools, fixed_interval(share, ctx, raw), ctx, s,
                                                                 SHIFT_PASSES)["return"] for s in seeds])

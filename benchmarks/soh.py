@@ -53,9 +53,10 @@ the probability of improvement over each. Methods without an interval or an RUL 
 (seed 0) with the track's published knowledge: VB RMSE and 90 % coverage.
 
 **Maintenance** (``cnc_gym.benchmarks.soh_shifts``): ``shifts`` replayed shifts of
-``shift_passes`` passes per seed and test scenario. ``oracle`` (``cnc_gym.agents.oracle``: the
-least expected long-run cost per good part, knowing each tool's trajectory and the breakage
-hazard, Dinkelbach's method), ``fixed_interval`` (a share of the nominal life tuned on the
+``shift_passes`` passes per seed and test scenario, the breakage drawn from common random
+numbers (the same draws at a step under every policy). ``oracle`` (``cnc_gym.agents.oracle.
+ShiftOracle``: the least expected cost per good part over the shift, knowing each tool's
+trajectory and the breakage hazard; backward induction, Dinkelbach's method), ``fixed_interval`` (a share of the nominal life tuned on the
 training tools), ``threshold_<estimator>`` (a threshold on the estimator's SOH after the next
 pass less its 90 % half-interval, tuned on the training tools) and every policy method.
 Reported per shift: ``cost`` (per good part, in part values), ``cost_over_oracle`` (paired by
@@ -91,7 +92,7 @@ import numpy as np
 from cnc_gym._atomic import atomic_write
 from cnc_gym.agents.baselines import EstimatorContext
 from cnc_gym.agents.episodes import ToolSet
-from cnc_gym.agents.oracle import RenewalOracle
+from cnc_gym.agents.oracle import ShiftOracle
 from cnc_gym.agents.protocols import FitContext, is_trainable
 from cnc_gym.backends import BACKENDS, LocalBackend, get_backend
 from cnc_gym.benchmarks import soh_methods, soh_report, soh_stats
@@ -301,12 +302,12 @@ class Evaluation:
     shifts: list | None = None
 
 
-def _actor(kind: str, value, tracks: dict | None, tools: ToolSet, context: EstimatorContext):
+def _actor(kind: str, value, tracks: dict | None, tools: ToolSet, context: EstimatorContext, shift_passes: int):
     """The maintenance actor of ``evaluate``'s ``policy`` = (kind, value): ``("oracle", None)``
-    (told the cell's tools), ``("interval", share of the nominal life)``, ``("threshold", SOH
+    (told the cell's tools and the shift's length: ``ShiftOracle``), ``("interval", share of the nominal life)``, ``("threshold", SOH
     threshold)`` (on the piece's estimator's tracks) or ``("policy", a MaintenancePolicy)``."""
     if kind == "oracle":
-        return RenewalOracle(list(tools))
+        return ShiftOracle(list(tools), shift_passes)
     if kind == "interval":
         return fixed_interval(value, context, tools)
     if kind == "threshold":
@@ -327,7 +328,7 @@ def evaluate(estimator, policy: tuple | None, tools: ToolSet, scenario: str, rea
         out.tracks = {k: track(estimator, context, t) for k, t in enumerate(tools)}
         out.rows = [tool_metrics(out.tracks[k], t) for k, t in enumerate(tools)]
     if policy is not None:
-        out.shifts = [run_shift(tools, _actor(*policy, out.tracks, tools, context), context,
+        out.shifts = [run_shift(tools, _actor(*policy, out.tracks, tools, context, config.shift_passes), context,
                                 TEST_SEED + 100 * seed + j, config.shift_passes) for j in range(config.shifts)]
     return out
 

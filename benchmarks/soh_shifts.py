@@ -7,8 +7,8 @@ observation) or to a reference that reads the replay (``decide(env)``: the oracl
 told the tools; an estimator's threshold policy on its precomputed tracks of the same lives,
 ``TrackThreshold``). The ledger is ``MaintenanceCosts.shift_cost``, the env's own rule.
 
-The references: ``cnc_gym.agents.oracle.RenewalOracle`` (the least expected long-run cost per
-good part, knowing each tool's wear trajectory and the breakage hazard) and the fixed
+The references: ``cnc_gym.agents.oracle.ShiftOracle`` (the least expected cost per good part
+over the shift, knowing each tool's wear trajectory and the breakage hazard) and the fixed
 interval (``FixedIntervalPolicy``, a share of the nominal life tuned on the training tools).
 """
 

@@ -12,8 +12,13 @@ as paired differences with their own intervals, and the probability of improveme
   both methods is the same recorded life.
 * ``probability_of_improvement(a, b)`` -- P(a < b) over the paired tools (a lower error is
   better; ties count half) with its interval: rliable's measure on paired runs.
-* ``ratio_summary(num, den)`` -- mean(num) / mean(den) with a paired interval (the maintenance
-  cost over the oracle's, per shift seed).
+* ``ratio_summary(num, den)`` -- mean(num) / mean(den) with a paired percentile interval (the
+  maintenance cost over the oracle's, per shift seed). Percentile, not BCa: with common random
+  numbers a policy and the oracle often spend the same on most shifts, and BCa's jackknife
+  acceleration, driven by the one or two shifts that differ, can move the whole interval off the
+  ratio of 1 that most resamples give (20 shifts, one oracle breakage: BCa [0.31, 0.96] about a
+  sample that is 1 on 19 of them). The percentile interval is rliable's default (Agarwal et
+  al. 2021) and keeps those resamples' 1 inside.
 * ``gap_closed_summary(prior, method, clairvoyant)`` -- (mean prior - mean method) /
   (mean prior - mean clairvoyant) on VB RMSE, with a paired interval.
 
@@ -40,15 +45,17 @@ def _finite(values) -> np.ndarray | None:
     return x if x.size and np.all(np.isfinite(x)) else None
 
 
-def _interval(samples: tuple, statistic, paired: bool) -> tuple[float | None, float | None]:
-    """(low, high) of ``statistic`` over ``samples`` (one array, or several of one length)."""
+def _interval(samples: tuple, statistic, paired: bool,
+              methods: tuple = ("BCa", "percentile")) -> tuple[float | None, float | None]:
+    """(low, high) of ``statistic`` over ``samples`` (one array, or several of one length), by
+    the first of ``methods`` that gives a finite interval."""
     from scipy.stats import bootstrap
 
     n = samples[0].size
     if n < 2 or all(np.ptp(s) == 0 for s in samples):
         point = float(statistic(*samples, axis=-1))
         return (point, point) if n >= 2 else (None, None)
-    for method in ("BCa", "percentile"):
+    for method in methods:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             res = bootstrap(samples, statistic, paired=paired, vectorized=True, confidence_level=CONFIDENCE,
@@ -120,7 +127,7 @@ def ratio_summary(num, den) -> dict | None:
     x, y = _finite(num), _finite(den)
     if x is None or y is None or x.size != y.size or not np.mean(y) > 0:
         return None
-    low, high = _interval((x, y), _ratio, paired=True)
+    low, high = _interval((x, y), _ratio, paired=True, methods=("percentile",))
     return _pack(float(_ratio(x, y)), low, high, x.size)
 
 

@@ -80,6 +80,7 @@ def test_replay_maintenance_rewards_follow_the_live_rules():
     check_env(env, skip_render_check=True)
     env.reset(seed=3)
     rng = seeding.np_random(3)[0]
+    breakage = np.random.default_rng(int(rng.integers(2**63)))  # the breakage stream, seeded first
     rng.integers(1)  # the reset's draw of the first tool
     t, total, expected = 0, 0.0, 0.0
     for step in range(40):
@@ -92,15 +93,58 @@ def test_replay_maintenance_rewards_follow_the_live_rules():
             t = 0
         t += 1
         ratio = t / 9.5 if t <= 10 else (10 + (t - 10)) / 9.5  # linear, extrapolated by the last pass
-        reward_k, broke = DEFAULT_COSTS.pass_outcome(ratio, rng)
+        reward_k, broke = DEFAULT_COSTS.pass_outcome(ratio, breakage)
         expected += reward_k
         _, reward, term, trunc, info = env.step(action)
         total += reward
+        assert env.shift_step == step + 1
         assert info["scrap"] == (ratio >= 1.0 or broke) and not term and trunc == (step == 39)
         if broke:
             rng.integers(1)
             t = 0
     assert total == pytest.approx(expected)
+
+
+def _breakage_steps(env, actions, seed):
+    env.reset(seed=seed)
+    return [env.step(a)[4]["broke"] for a in actions]
+
+
+def test_replay_maintenance_breakage_uses_common_random_numbers():
+    """Step s compares the same uniform with the hazard under every policy: a tool run to a
+    wear ratio of 2 (hazard 0.2 % x e^10 = 44 % per pass) breaks on the steps whose draw is
+    below the hazard, so where two action sequences hold the same wear ratio at a step they
+    break (or not) together, whatever came before -- and get_state / set_state carry the
+    stream, so a restored env draws what the original does."""
+    tools = ToolSet([_linear_tool(10), _linear_tool(10)])
+    env = ReplayMaintenanceEnv(tools, shift_passes=200)
+    uniforms = np.random.default_rng(int(np.random.default_rng(11).integers(2**63))).uniform(size=200)
+    never = [0] * 200
+    hazard = []
+    env.reset(seed=11)
+    for a in never:
+        before = env.pass_index
+        _, _, _, _, info = env.step(a)
+        hazard.append(float(DEFAULT_COSTS.breakage.probability((before + 1) / 9.5)))  # linear wear, 1/9.5 a pass
+        assert info["broke"] == bool(uniforms[len(hazard) - 1] < hazard[-1])
+    assert sum(u < h for u, h in zip(uniforms, hazard)) >= 5  # the test sees breakages
+    # a sequence that replaces every 5 passes never reaches the hazard's knee ...
+    every5 = [int(s % 5 == 4) for s in range(200)]
+    brk5 = _breakage_steps(env, every5, 11)
+    # ... and one that does so for 100 steps, then runs its tools out, breaks as it did there
+    mixed = every5[:100] + never[:100]
+    brk_mixed = _breakage_steps(env, mixed, 11)
+    assert brk_mixed[:100] == brk5[:100]
+    # restoring the state mid-shift draws the same breakages from there on
+    env.reset(seed=11)
+    for a in mixed[:120]:
+        env.step(a)
+    state = env.get_state()
+    tail = [env.step(a)[4]["broke"] for a in mixed[120:]]
+    other = ReplayMaintenanceEnv(tools, shift_passes=200)
+    other.reset(seed=99)
+    other.set_state(state)
+    assert [other.step(a)[4]["broke"] for a in mixed[120:]] == tail == brk_mixed[120:]
 
 
 def test_tool_life_refuses_an_empty_or_ragged_life():

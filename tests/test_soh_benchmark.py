@@ -52,30 +52,37 @@ def test_metrics_of_a_biased_track():
 
 def test_oracle_and_a_perfect_threshold_policy_replace_before_the_limit():
     from cnc_gym.agents.baselines import FixedIntervalPolicy
-    from cnc_gym.agents.oracle import RenewalOracle
+    from cnc_gym.agents.oracle import ShiftOracle
 
     tools = ToolSet([_linear_tool(10)])
-    oracle = soh.run_shift(tools, RenewalOracle(list(tools)), None, seed=0, shift_passes=40)
+    oracle = soh.run_shift(tools, ShiftOracle(list(tools), 40), None, seed=0, shift_passes=40)
     tracks = {0: _perfect_track(tools[0])}
     threshold = soh.run_shift(tools, soh.TrackThreshold(tracks, 0.0), None, seed=0, shift_passes=40)
     for result in (oracle, threshold):
-        # 9 good passes per tool (the 10th would end past the limit), no scrap, no breakage
+        # at most 9 good passes per tool (the 10th would end past the limit), no scrap, no breakage
         assert result["scrap"] == 0 and result["breaks"] == 0 and result["good"] == 40
         assert result["tools"] == 5 and result["cost"] == pytest.approx(5 * DEFAULT_COSTS.tool_cost / 40)
-        assert result["planned_soh"] == pytest.approx([1 - 9 / 9.5] * 4)
+    assert threshold["planned_soh"] == pytest.approx([1 - 9 / 9.5] * 4)  # 9, 9, 9, 9 and 4 passes
+    # the shift oracle knows 40 passes need 5 tools whatever it does, and spreads them (8 each):
+    # the same tools, less time at the breakage hazard's 9th pass
+    assert oracle["planned_soh"] == pytest.approx([1 - 8 / 9.5] * 4)
     never = soh.run_shift(tools, FixedIntervalPolicy(10**6), None, seed=0, shift_passes=40)
     assert never["scrap"] > 0 and never["cost"] > oracle["cost"]
 
 
 def test_interval_policy_and_shift_rows():
     from cnc_gym.agents.baselines import FixedIntervalPolicy
-    from cnc_gym.agents.oracle import RenewalOracle
+    from cnc_gym.agents.oracle import ShiftOracle
 
     tools = ToolSet([_linear_tool(10)])
     result = soh.run_shift(tools, FixedIntervalPolicy(5), None, seed=0, shift_passes=30)
     assert result["tools"] == 6 and result["scrap"] == 0  # 5 passes a tool
-    rows = soh.shift_rows([result], [soh.run_shift(tools, RenewalOracle(list(tools)), None, 0, 30)])
-    assert rows[0]["unused_life"] == pytest.approx((1 - 5 / 9.5) - (1 - 9 / 9.5))
+    rows = soh.shift_rows([result], [soh.run_shift(tools, ShiftOracle(list(tools), 30), None, 0, 30)])
+    # 30 passes take 4 tools (at most 9 good passes each): the shift oracle cuts 7 or 8 with each
+    oracle = soh.run_shift(tools, ShiftOracle(list(tools), 30), None, 0, 30)
+    assert oracle["tools"] == 4 and oracle["good"] == 30
+    assert all(min(abs(s - (1 - n / 9.5)) for n in (7, 8)) < 1e-12 for s in oracle["planned_soh"])
+    assert rows[0]["unused_life"] == pytest.approx((1 - 5 / 9.5) - np.mean(oracle["planned_soh"]))
     assert rows[0]["cost"] == pytest.approx(6 * DEFAULT_COSTS.tool_cost / 30)
 
 
