@@ -1,0 +1,109 @@
+"""The chip monitor (cnc_gym.agents.chip): a two-sided CUSUM on the torque's 1 x rev / tooth-line
+log amplitude ratio against a per-job level."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from cnc_gym.agents.chip import ChipMonitor, ChipMonitorParams
+from cnc_gym.features import DEFAULT_LAYOUT, layout
+
+REV, TOOTH, PATH = (DEFAULT_LAYOUT.index(n) for n in ("torque.rev_energy", "torque.tooth_energy", "path_id"))
+
+
+def _observations(l, path=None):
+    """Observations whose log amplitude ratio 1/2 ln(E_rev / E_tooth) is ``l`` (the rest zero)."""
+    obs = np.zeros((len(l), DEFAULT_LAYOUT.size))
+    obs[:, TOOTH] = 2.0
+    obs[:, REV] = 2.0 * np.exp(2.0 * np.asarray(l))
+    if path is not None:
+        obs[:, PATH] = path
+    return obs
+
+
+def _alarms(obs, params=None):
+    m = ChipMonitor(params)
+    m.reset(DEFAULT_LAYOUT)
+    for o in obs:
+        m.update(o)
+    return m.alarms
+
+
+def test_the_statistic_is_the_log_amplitude_ratio():
+    assert ChipMonitor.statistic(4.0 * np.e**2, 4.0) == pytest.approx(1.0)
+    assert ChipMonitor.statistic(0.0, 1.0) is None and ChipMonitor.statistic(1.0, np.nan) is None
+
+
+@pytest.mark.parametrize("sign", [1, -1])
+def test_a_level_shift_of_four_spreads_is_declared_within_three_passes_either_way(sign):
+    """l at 0.3 +- 0.02 for 100 passes, then 0.3 +- 0.08 (a chip on either flute of the runout's
+    pair): each pass adds z - k ~ 3 to the CUSUM, which passes h = 6 on the shift's third pass
+    at the latest; on its side, and nothing before."""
+    rng = np.random.default_rng(1)
+    l = 0.3 + 0.02 * rng.standard_normal(160)
+    l[100:] += sign * 0.08
+    alarms = _alarms(_observations(l))
+    assert alarms and 101 <= alarms[0].pass_index <= 103 and alarms[0].side == sign
+    assert alarms[0].level == pytest.approx(0.3, abs=0.01)
+    assert all(a.pass_index > 100 for a in alarms)
+
+
+def test_jobs_keep_levels_of_their_own():
+    """Two jobs alternating (path ids 0 and 1) whose levels differ by 20 spreads: no alarm --
+    one pooled level would alarm on the first pass of the other job."""
+    rng = np.random.default_rng(2)
+    path = np.arange(300) % 2
+    l = np.where(path == 0, 0.1, 0.5) + 0.02 * rng.standard_normal(300)
+    assert _alarms(_observations(l, path)) == []
+
+
+def test_false_alarms_on_in_control_lives_are_rare():
+    """300 tool lives of 300 passes, each at a level and spread of its own (Gaussian): at most
+    2 alarms in 90,000 passes (measured: 1) -- the in-control run length is hundreds of tool
+    lives."""
+    rng = np.random.default_rng(0)
+    total = 0
+    for _ in range(300):
+        l = rng.uniform(-0.5, 0.5) + rng.uniform(0.01, 0.05) * rng.standard_normal(300)
+        total += len(_alarms(_observations(l)))
+    assert total <= 2
+
+
+def test_a_known_chip_on_a_simulated_shop_life_is_declared_within_three_passes():
+    """A shop steel-slot life (every nuisance: runout, edge spread, sensors ...) with the chip
+    hazard raised so that a 40 um chip comes mid-life (seed 12: after pass 246, first seen in
+    pass 248's signals): declared within 3 passes, and no alarm before it. Not every chip is
+    visible so: the 1 x rev amplitude is the length of runout's vector plus the chip's, which a
+    chip at right angles to runout hardly changes (of 10 observable 30-50 um chips on 8 lives
+    like this one, 7 were declared, 6 of them within 2 passes; one missed came a pass after
+    another)."""
+    from cnc_gym.agents.episodes import record_tools
+    from cnc_gym.realism import Chipping, EdgeHazard, Realism
+
+    realism = replace(Realism(), chipping=Chipping(jump_range=(39e-6, 41e-6), hazard=EdgeHazard(0.03, 3.0)))
+    life = record_tools("steel-slot", 1, 12, num_envs=1, progress=False, realism=realism)[0]
+    chips = np.asarray(life.draws["chips"])
+    first_seen = int(np.flatnonzero(chips > 0)[0]) + 2  # the chip follows pass index + 1; its signals the next
+    assert first_seen == 248 and 39 <= 1e6 * (life.vb[first_seen - 1] - life.vb[first_seen - 2]) <= 42
+    alarms = _alarms(life.observations[1:])
+    assert alarms and 0 <= alarms[0].pass_index - first_seen <= 3, [a.pass_index for a in alarms]
+
+
+def test_the_monitor_refuses_a_layout_without_its_features_and_bad_parameters():
+    m = ChipMonitor()
+    with pytest.raises(ValueError, match="torque.rev_energy"):
+        m.reset(layout(("speed", "current")))
+    with pytest.raises(RuntimeError, match="reset"):
+        ChipMonitor().update(np.zeros(DEFAULT_LAYOUT.size))
+    m.reset(DEFAULT_LAYOUT)
+    with pytest.raises(ValueError, match="features"):
+        m.update(np.zeros(5))
+    for bad in ({"h": 0.0}, {"k": -1.0}, {"warmup": 2}, {"warmup": 40}, {"window": 0}, {"jump_range": (5e-5, 1e-5)}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            ChipMonitorParams(**bad)
+
+
+def test_the_jump_prior_is_the_published_chip_size():
+    mean, var = ChipMonitor().jump_prior()
+    assert mean == pytest.approx(40e-6) and var == pytest.approx((40e-6) ** 2 / 12)
