@@ -188,3 +188,19 @@ class ChipMonitor:
         """(mean, variance) [m, m^2] of a declared chip's VB jump: the published U(jump_range)."""
         lo, hi = (float(v) for v in self.params.jump_range)
         return 0.5 * (lo + hi), (hi - lo) ** 2 / 12.0
+
+
+def jump_moments(excess: float, flutes: int, jump_range: tuple) -> tuple[float, float]:
+    """(mean, variance) [m, m^2] of the rise of the tool's VB (its largest flute's) at a
+    declared chip, given the largest flute's present chip ``excess`` [m] over the others: the
+    chip, j ~ U(jump_range), lands on a random one of ``flutes`` flutes -- on the chipped one
+    (probability 1 / flutes) VB rises by j, on another by max(0, j - excess). A first chip
+    (excess 0) rises by j. Midpoint quadrature over 200 sizes."""
+    lo, hi = (float(v) for v in jump_range)
+    n = positive_int("flutes", flutes)
+    j = lo + (hi - lo) * (np.arange(200) + 0.5) / 200
+    other = np.maximum(j - max(float(excess), 0.0), 0.0)
+    share = 1.0 / n
+    mean = share * j.mean() + (1.0 - share) * other.mean()
+    second = share * (j**2).mean() + (1.0 - share) * (other**2).mean()
+    return float(mean), float(max(second - mean * mean, 0.0))

@@ -46,13 +46,18 @@ import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
 from cnc_gym.agents.baselines import CUT_TIME, Estimate, EstimatorContext
+from cnc_gym.agents.chip import ChipMonitor, ChipMonitorParams, jump_moments
 from cnc_gym.features import DEFAULT_LAYOUT, pass_features
+from cnc_gym.materials import get_tool
 from cnc_gym.realism import EdgeHazard, ToolDraws
 from cnc_gym.scenarios import Scenario, build_simulator, episode
 
-#: The filter's states (``WearEKF``) and the central finite-difference steps of its Jacobians.
+#: The filter's states (``WearEKF``) and the central finite-difference steps of its Jacobians;
+#: with the chip monitor (``FilterSettings.chip_monitor``) an eighth, ``CHIP_STATE``.
 STATES = ("vb_n", "k", "s", "e_c", "e_e", "g_b", "g_a")
-FD_STEP = np.array([1e-8, 1e-5, 1e-5, 1e-5, 1e-5, 1e-4, 1e-4])
+CHIP_STATE = "c"
+CHIP = len(STATES)
+FD_STEP = np.array([1e-8, 1e-5, 1e-5, 1e-5, 1e-5, 1e-4, 1e-4, 1e-8])
 #: Measured features, read by name: mean in-cut torque, the tooth-passing energy and the
 #: torque's air-cut level; and their positions in the default layout.
 MEASURED = ("torque.mean", "torque.tooth_energy", "torque.air_mean")
@@ -262,6 +267,9 @@ class FilterSettings:
     part_strength_std : white blank-to-blank std of s (enters R through dh/ds)
     chip_hazard, chip_mean_square : the published chipping hazard and E[jump^2] [m^2] (VB's
         process noise p(VB / VB_lim) E[j^2]; ``None``: no chipping)
+    chip_range : the published chip sizes (low, high) [m] (0, 0 without chipping)
+    chip_monitor : follow declared chips in a state of their own (``CHIP_STATE``: the largest
+        flute's chip excess c, ``cnc_gym.agents.chip``); off, the filter is the 7-state one
     noise_floor : floor of R's std per feature [N m]
     process_std : base process noise per pass [VB m, k, s]
     relative_noise : floor of R's std as a share of each predicted feature (the shop's sensor
@@ -285,8 +293,16 @@ class FilterSettings:
     noise_floor: tuple[float, float] = (TORQUE_STD, AMPLITUDE_STD)
     process_std: tuple[float, float, float] = tuple(PROCESS_STD)
     relative_noise: float = 0.0
+    chip_range: tuple[float, float] = (0.0, 0.0)
+    chip_monitor: bool = False
 
     def __post_init__(self) -> None:
+        if not isinstance(self.chip_monitor, (bool, np.bool_)):
+            raise ValueError(f"chip_monitor must be a bool, got {self.chip_monitor!r}")
+        if len(self.chip_range) != 2 or not 0 <= self.chip_range[0] <= self.chip_range[1] < np.inf:
+            raise ValueError(f"chip_range must be (low, high) with 0 <= low <= high [m], got {self.chip_range!r}")
+        if self.chip_monitor and self.chip_range[1] <= 0:
+            raise ValueError(f"chip_monitor needs the published chip sizes (chip_range), got {self.chip_range!r}")
         for name in ("vb0_max", "rate_std", "strength_std", "edge_std", "strength_walk", "part_strength_std",
                      "chip_mean_square", "relative_noise"):
             value = getattr(self, name)
@@ -327,15 +343,16 @@ class FilterSettings:
             var_s += (abs(real.thermal.kt_per_kelvin) * real.thermal.rise_range[1]) ** 2 / 12
         s_std = float(np.sqrt(var_s))
         shape = (real.wear_shape.break_in_std, real.wear_shape.accel_std) if real.wear_shape.enabled else (0.0, 0.0)
-        chip_hazard, chip_ms = None, 0.0
+        chip_hazard, chip_ms, chip_range = None, 0.0, (0.0, 0.0)
         if real.chipping.enabled:
             lo, hi = real.chipping.jump_range
             chip_hazard, chip_ms = real.chipping.hazard, (lo * lo + lo * hi + hi * hi) / 3  # E[j^2] of U(lo, hi)
+            chip_range = (float(lo), float(hi))
         edge = real.edge_spread.std if real.edge_spread.enabled else 0.0
         return cls(True, True, True, rnd.initial_vb_max, 2 * rnd.wear_rate_spread / np.sqrt(12), s_std,
                    (max(1 - 3 * s_std, 0.5), 1 + 3 * s_std), edge, tuple(shape), float(walk), float(part),
                    chip_hazard, chip_ms, noise_floor=(torque_std, amplitude_std),
-                   relative_noise=RELATIVE_NOISE if real.sensors.enabled else 0.0)
+                   relative_noise=RELATIVE_NOISE if real.sensors.enabled else 0.0, chip_range=chip_range)
 
 
 #: Relative step of the edge-factor calibrations (K_tc, K_te x (1 + EDGE_STEP)).
@@ -422,19 +439,30 @@ class WearEKF:
 
     ``settings``: a ``FilterSettings``, or a function of the context that makes one (default
     ``FilterSettings.nominal``: the honest filter; ``FilterSettings.v1``: cnc-gym 0.1's).
+    ``chip_monitor``: where the context publishes chipping, follow declared chips
+    (``cnc_gym.agents.chip.ChipMonitor`` on the torque's 1 x rev energy) in an eighth state c,
+    the largest flute's chip excess: the tool's VB is vb_of(x) + c, the mean torque rubs on
+    vb_of(x) + c / flutes (a chip on one of N flutes), and a declared chip adds the jump's
+    moments (``chip.jump_moments``) to c and its variance. Off, nothing of it is built.
     Prior of a new tool: VB ~ U(0, VB0_max), k ~ 1 +- rate_std, s ~ 1 +- strength_std,
     e ~ 0 +- edge_std, g ~ N(0, 1), as Gaussians of the same mean and variance.
     """
 
+    chips: ChipMonitor | None = None  # the chip monitor of the present tool (``chip_monitor``)
+    alarm = None  # the monitor's ChipAlarm of the last pass
+
     def __init__(self, torque_std: float = TORQUE_STD, amplitude_std: float = AMPLITUDE_STD,
-                 settings=FilterSettings.nominal) -> None:
+                 settings=FilterSettings.nominal, chip_monitor: bool = False) -> None:
         for name, value in (("torque_std", torque_std), ("amplitude_std", amplitude_std)):
             if not np.isfinite(value) or value <= 0:
                 raise ValueError(f"{name} must be a positive number [N m], got {value!r}")
         if not (isinstance(settings, FilterSettings) or callable(settings)):
             raise ValueError(f"settings must be a FilterSettings or a function of the context, got {settings!r}")
+        if not isinstance(chip_monitor, (bool, np.bool_)):
+            raise ValueError(f"chip_monitor must be a bool, got {chip_monitor!r}")
         self.noise_floor = np.array([torque_std, amplitude_std])
         self._settings = settings
+        self._chip_monitor = bool(chip_monitor)
         self.context: EstimatorContext | None = None
 
     @classmethod
@@ -444,9 +472,10 @@ class WearEKF:
 
     # ------------------------------------------------------------------ set-up
     def _settings_for(self, context: EstimatorContext) -> FilterSettings:
-        if isinstance(self._settings, FilterSettings):
-            return self._settings
-        return self._settings(context, *self.noise_floor)
+        st = self._settings if isinstance(self._settings, FilterSettings) else self._settings(context, *self.noise_floor)
+        if self._chip_monitor and not st.chip_monitor and st.chip_range[1] > 0:
+            st = replace(st, chip_monitor=True)
+        return st
 
     def _calibrate(self, context: EstimatorContext, settings: FilterSettings, tool: ToolDraws = ToolDraws(),
                    grid: tuple[int, int, int] = (CALIBRATION_VB_POINTS, CALIBRATION_S_POINTS, CALIBRATION_PASSES)) -> None:
@@ -479,17 +508,24 @@ class WearEKF:
         g = st.shape_std
         self.shapes = shape_modes(context.wear_law, *g) if max(g) > 0 else None
         told = TOLD_VARIANCE
-        self._init_filter(np.array([st.vb0_max / 2, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0]),
-                          np.array([st.vb0_max**2 / 12 + 1e-14, st.rate_std**2 + 1e-8, st.strength_std**2 + 1e-8,
-                                    max(st.edge_std**2, told), max(st.edge_std**2, told),
-                                    1.0 if g[0] > 0 else told, 1.0 if g[1] > 0 else told]))
+        x0 = [st.vb0_max / 2, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0]
+        var0 = [st.vb0_max**2 / 12 + 1e-14, st.rate_std**2 + 1e-8, st.strength_std**2 + 1e-8,
+                max(st.edge_std**2, told), max(st.edge_std**2, told), 1.0 if g[0] > 0 else told,
+                1.0 if g[1] > 0 else told]
+        self.chips = None
+        if st.chip_monitor:  # a new tool: no chip, c = 0 (told)
+            self.chips = ChipMonitor(ChipMonitorParams(jump_range=st.chip_range))
+            self.chips.reset(context.layout)  # ValueError naming the torque energies a layout lacks
+            self._flutes = int(get_tool(context.scenario.tool).geometry.flutes)
+            x0, var0 = x0 + [0.0], var0 + [told]
+        self._init_filter(np.array(x0), np.array(var0))
 
     def _init_filter(self, x0: np.ndarray, var0: np.ndarray) -> None:
         st = self.settings
-        self.kf = ExtendedKalmanFilter(dim_x=len(STATES), dim_z=2)
+        self.kf = ExtendedKalmanFilter(dim_x=x0.size, dim_z=2)
         self.kf.x = x0.astype(float)
         self.kf.P = np.diag(var0)
-        self._q = np.zeros(len(STATES))
+        self._q = np.zeros(x0.size)
         self._q[:3] = np.asarray(st.process_std) ** 2
         self._q[2] += st.strength_walk**2
         self.kf.Q = np.diag(self._q)
@@ -521,12 +557,24 @@ class WearEKF:
             vb += float(self.shapes(float(law.clock(vb)) / law.clock_to_limit) @ np.asarray(x[5:7], dtype=float))
         return max(vb, 0.0)
 
+    def _chip(self, x) -> float:
+        """The largest flute's chip excess c [m] (0 without the chip state)."""
+        return max(float(x[CHIP]), 0.0) if self.chips is not None else 0.0
+
+    def vb_max_of(self, x) -> float:
+        """The tool's VB [m], its largest flute's, in state x: ``vb_of`` plus the chip excess."""
+        return self.vb_of(x) + self._chip(x)
+
+    def _rubbing_vb(self, x) -> float:
+        """The flank land the mean torque rubs on: ``vb_of`` plus the chip shared by the flutes."""
+        return self.vb_of(x) + (self._chip(x) / self._flutes if self.chips is not None else 0.0)
+
     def _gain(self) -> float:
         """Known gain of the torque channel (1: the nominal filters know none)."""
         return 1.0
 
     def _hx(self, x):
-        vb, strength = self.vb_of(x), float(x[2])
+        vb, strength = self._rubbing_vb(x), float(x[2])
         z = self.models[self._job].features(vb, strength)
         if self.edges is not None:
             base = z.copy()
@@ -542,7 +590,7 @@ class WearEKF:
         st = self.settings
         q = self._q.copy()
         if st.chip_hazard is not None:
-            q[0] += float(st.chip_hazard.probability(self.vb_of(x) / self.context.vb_limit)) * st.chip_mean_square
+            q[0] += float(st.chip_hazard.probability(self.vb_max_of(x) / self.context.vb_limit)) * st.chip_mean_square
         R = self._measurement_noise(x)
         if st.part_strength_std > 0:
             y, h = _inside(x), FD_STEP[2]
@@ -582,6 +630,11 @@ class WearEKF:
         f_jacobian = lambda x: finite_difference_jacobian(lambda y: self._fx(y, dt), _inside(x), FD_STEP)  # noqa: E731
         z = measured(obs, self.settings.referenced, self._columns)
         predict(self.kf, fx, f_jacobian)
+        self.alarm = self.chips.update(obs) if self.chips is not None else None
+        if self.alarm is not None:  # a declared chip: its jump's moments in c
+            mean, var = jump_moments(self._chip(self.kf.x), self._flutes, self.settings.chip_range)
+            self.kf.x[CHIP] += mean
+            self.kf.P[CHIP, CHIP] += var
         self.chipped = self._chip_gate(z)
         if self.chipped:  # the measurement says a chip: the jump's variance in this pass's Q
             self.kf.Q = self.kf.Q.copy()
@@ -590,6 +643,8 @@ class WearEKF:
         correct(self.kf, z, self._hx, self._H)
         self.kf.x[0] = max(self.kf.x[0], 0.0)  # VB never negative
         self.kf.x[1] = max(self.kf.x[1], K_FLOOR)  # a wear rate stays positive (the clock needs k > 0)
+        if self.chips is not None:
+            self.kf.x[CHIP] = max(self.kf.x[CHIP], 0.0)  # a chip excess is never negative
 
     def _chip_gate(self, z) -> bool:
         """A chip is a jump, not the Gaussian trickle of its hazard in Q: when the chipping
@@ -607,15 +662,15 @@ class WearEKF:
         return bool(y @ np.linalg.solve(S, y) > CHIP_GATE)
 
     def vb_variance(self) -> float:
-        """Var(VB) [m^2] of the state: J P J^T, J = d vb_of / dx."""
-        J = finite_difference_jacobian(lambda y: np.array([self.vb_of(y)]), _inside(self.kf.x), FD_STEP)[0]
+        """Var(VB) [m^2] of the state: J P J^T, J = d vb_max_of / dx."""
+        J = finite_difference_jacobian(lambda y: np.array([self.vb_max_of(y)]), _inside(self.kf.x), FD_STEP)[0]
         return float(max(J @ self.kf.P @ J, 0.0))
 
     def estimate(self) -> Estimate:
         c = self.context
         if c is None:
             raise RuntimeError("call reset(context) before estimate()")
-        vb, k = self.vb_of(self.kf.x), max(float(self.kf.x[1]), K_FLOOR)
+        vb, k = self.vb_max_of(self.kf.x), max(float(self.kf.x[1]), K_FLOOR)
         soh = 1.0 - vb / c.vb_limit
         soh_std = float(np.sqrt(self.vb_variance() + self.model_vb_variance())) / c.vb_limit
         rul = self._rul(float(self.kf.x[0]), k)
@@ -637,9 +692,11 @@ class WearEKF:
 
     def _rul(self, vb_n: float, k: float) -> float:
         """Engaged seconds from the state's clock to the limit's at multiplier k (the last
-        job's rate; the shape modes vanish at VB_lim: every shape has the same life)."""
+        job's rate; the shape modes vanish at VB_lim: every shape has the same life); with a
+        chip excess c the unchipped wear need only reach VB_lim - c."""
         law = self._law()
-        remaining = law.clock(self.context.vb_limit) - law.clock(min(vb_n, self.context.vb_limit))
+        target = max(self.context.vb_limit - self._chip(self.kf.x), 0.0)
+        remaining = law.clock(target) - law.clock(min(vb_n, target))
         return max(float(remaining / (k * self._rate(self.kf.x))), 0.0)
 
     def rul_interval(self, level_z: float = Z_90) -> tuple[float, float]:

@@ -6,7 +6,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from cnc_gym.agents.chip import ChipMonitor, ChipMonitorParams
+from cnc_gym.agents.chip import ChipMonitor, ChipMonitorParams, jump_moments
 from cnc_gym.features import DEFAULT_LAYOUT, layout
 
 REV, TOOTH, PATH = (DEFAULT_LAYOUT.index(n) for n in ("torque.rev_energy", "torque.tooth_energy", "path_id"))
@@ -70,7 +70,17 @@ def test_false_alarms_on_in_control_lives_are_rare():
     assert total <= 2
 
 
-def test_a_known_chip_on_a_simulated_shop_life_is_declared_within_three_passes():
+@pytest.fixture(scope="module")
+def chipped_life():
+    """A shop steel-slot life with the chip hazard raised so that a ~40 um chip comes mid-life."""
+    from cnc_gym.agents.episodes import record_tools
+    from cnc_gym.realism import Chipping, EdgeHazard, Realism
+
+    realism = replace(Realism(), chipping=Chipping(jump_range=(39e-6, 41e-6), hazard=EdgeHazard(0.03, 3.0)))
+    return record_tools("steel-slot", 1, 12, num_envs=1, progress=False, realism=realism)[0]
+
+
+def test_a_known_chip_on_a_simulated_shop_life_is_declared_within_three_passes(chipped_life):
     """A shop steel-slot life (every nuisance: runout, edge spread, sensors ...) with the chip
     hazard raised so that a 40 um chip comes mid-life (seed 12: after pass 246, first seen in
     pass 248's signals): declared within 3 passes, and no alarm before it. Not every chip is
@@ -78,11 +88,7 @@ def test_a_known_chip_on_a_simulated_shop_life_is_declared_within_three_passes()
     chip at right angles to runout hardly changes (of 10 observable 30-50 um chips on 8 lives
     like this one, 7 were declared, 6 of them within 2 passes; one missed came a pass after
     another)."""
-    from cnc_gym.agents.episodes import record_tools
-    from cnc_gym.realism import Chipping, EdgeHazard, Realism
-
-    realism = replace(Realism(), chipping=Chipping(jump_range=(39e-6, 41e-6), hazard=EdgeHazard(0.03, 3.0)))
-    life = record_tools("steel-slot", 1, 12, num_envs=1, progress=False, realism=realism)[0]
+    life = chipped_life
     chips = np.asarray(life.draws["chips"])
     first_seen = int(np.flatnonzero(chips > 0)[0]) + 2  # the chip follows pass index + 1; its signals the next
     assert first_seen == 248 and 39 <= 1e6 * (life.vb[first_seen - 1] - life.vb[first_seen - 2]) <= 42
@@ -107,3 +113,44 @@ def test_the_monitor_refuses_a_layout_without_its_features_and_bad_parameters():
 def test_the_jump_prior_is_the_published_chip_size():
     mean, var = ChipMonitor().jump_prior()
     assert mean == pytest.approx(40e-6) and var == pytest.approx((40e-6) ** 2 / 12)
+
+
+def test_jump_moments_of_a_first_and_a_second_chip():
+    """A first chip raises VB by j ~ U(20, 60) um; once the largest flute is 60 um ahead, a chip
+    raises it only if it lands there (1 in 4 flutes)."""
+    mean, var = jump_moments(0.0, 4, (20e-6, 60e-6))
+    assert mean == pytest.approx(40e-6) and var == pytest.approx((40e-6) ** 2 / 12, rel=1e-4)
+    mean, var = jump_moments(60e-6, 4, (20e-6, 60e-6))
+    assert mean == pytest.approx(10e-6) and var == pytest.approx((40e-6) ** 2 / 12 / 4 + 3 / 16 * (40e-6) ** 2,
+                                                                 rel=1e-4)
+    assert jump_moments(30e-6, 4, (20e-6, 60e-6))[0] == pytest.approx(
+        0.25 * 40e-6 + 0.75 * np.mean(np.maximum(np.linspace(20e-6, 60e-6, 100001) - 30e-6, 0)), rel=1e-4)
+
+
+def test_the_ekf_follows_a_declared_chip(chipped_life):
+    """The shipped EKF with ``chip_monitor`` on the life above: one more state (c), raised by the
+    published chip's mean (40 um) at the monitor's alarm (36 um at the life's end, the torque's
+    pull). Its VB error is the same after the chip as before (it carries a +16 um bias from
+    the edge/wear confound through it), while the chip-blind filter's falls by ~3/4 of the chip
+    (the mean torque sees a quarter of it: one flute of four). On a context that publishes no
+    chipping the monitor is not built (7 states)."""
+    from cnc_gym.agents.belief import context_for
+    from cnc_gym.agents.ekf import CHIP, STATES, WearEKF
+    from cnc_gym.benchmarks.soh_tracks import track
+
+    life = chipped_life
+    ctx = context_for("steel-slot", "shop")  # the published chips: U(20, 60) um at the shop's hazard
+    on, off = WearEKF(chip_monitor=True), WearEKF()
+    tr_on, tr_off = track(on, ctx, life), track(off, ctx, life)
+    assert on.kf.x.size == len(STATES) + 1 and off.kf.x.size == len(STATES)
+    assert [a.pass_index for a in on.chips.alarms] == [250]
+    assert 30e-6 < on.kf.x[CHIP] < 50e-6
+    truth = life.vb[1:]
+    before, after = slice(219, 246), slice(252, 290)  # passes 220-246 and 253-290 (rows t - 1)
+    change = {name: 1e6 * (np.mean(tr.vb[after] - truth[after]) - np.mean(tr.vb[before] - truth[before]))
+              for name, tr in (("on", tr_on), ("off", tr_off))}
+    assert abs(change["on"]) < 8 and change["off"] < -20, change
+    assert np.mean(tr_on.soh_std[after]) > np.mean(tr_off.soh_std[after])  # the jump's variance is in the band
+    clean = WearEKF(chip_monitor=True)
+    clean.reset(context_for("steel-slot", "clean"))
+    assert clean.chips is None and clean.kf.x.size == len(STATES)
