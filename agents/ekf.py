@@ -44,6 +44,7 @@ from functools import lru_cache
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
+from scipy.stats import norm
 
 from cnc_gym.agents.baselines import CUT_TIME, Estimate, EstimatorContext
 from cnc_gym.agents.chip import ChipMonitor, ChipMonitorParams, jump_moments
@@ -89,6 +90,12 @@ CHIP_GATE = 18.42
 CLAIRVOYANT_GRID = (4, 2, 2)
 #: Variance of a state the filter is told (the clairvoyant's k, s, b): exact, yet positive.
 TOLD_VARIANCE = 1e-16
+#: The predictive RUL (``rul="predictive"``): this many states drawn from N(x, P) with fixed
+#: standard normals (seed ``RUL_SEED``: the same draws every pass, a smooth track).
+RUL_SAMPLES, RUL_SEED = 400, 27
+#: How ``WearEKF`` reports the RUL: at the state's mean and the multiplier's +-z sigma_k
+#: (``"clock"``), or from the state's predictive distribution (``"predictive"``).
+RUL_MODES = ("clock", "predictive")
 
 
 def predict(kf: ExtendedKalmanFilter, fx, f_jacobian) -> None:
@@ -444,6 +451,11 @@ class WearEKF:
     the largest flute's chip excess: the tool's VB is vb_of(x) + c, the mean torque rubs on
     vb_of(x) + c / flutes (a chip on one of N flutes), and a declared chip adds the jump's
     moments (``chip.jump_moments``) to c and its variance. Off, nothing of it is built.
+    ``rul``: ``"clock"`` -- the engaged time from the state's clock to VB_lim at its mean
+    multiplier, the interval at k -+ z sigma_k; ``"predictive"`` -- the filter's own predictive
+    distribution: ``RUL_SAMPLES`` states drawn from N(x, P) (VB_n, k, s and c, correlated as P
+    says) each run to VB_lim at its rate, the median reported and the interval its quantiles
+    (``rul_samples``).
     Prior of a new tool: VB ~ U(0, VB0_max), k ~ 1 +- rate_std, s ~ 1 +- strength_std,
     e ~ 0 +- edge_std, g ~ N(0, 1), as Gaussians of the same mean and variance.
     """
@@ -452,7 +464,7 @@ class WearEKF:
     alarm = None  # the monitor's ChipAlarm of the last pass
 
     def __init__(self, torque_std: float = TORQUE_STD, amplitude_std: float = AMPLITUDE_STD,
-                 settings=FilterSettings.nominal, chip_monitor: bool = False) -> None:
+                 settings=FilterSettings.nominal, chip_monitor: bool = False, rul: str = "clock") -> None:
         for name, value in (("torque_std", torque_std), ("amplitude_std", amplitude_std)):
             if not np.isfinite(value) or value <= 0:
                 raise ValueError(f"{name} must be a positive number [N m], got {value!r}")
@@ -463,6 +475,9 @@ class WearEKF:
         self.noise_floor = np.array([torque_std, amplitude_std])
         self._settings = settings
         self._chip_monitor = bool(chip_monitor)
+        if rul not in RUL_MODES:
+            raise ValueError(f"rul must be one of {list(RUL_MODES)}, got {rul!r}")
+        self.rul_mode = rul
         self.context: EstimatorContext | None = None
 
     @classmethod
@@ -673,7 +688,8 @@ class WearEKF:
         vb, k = self.vb_max_of(self.kf.x), max(float(self.kf.x[1]), K_FLOOR)
         soh = 1.0 - vb / c.vb_limit
         soh_std = float(np.sqrt(self.vb_variance() + self.model_vb_variance())) / c.vb_limit
-        rul = self._rul(float(self.kf.x[0]), k)
+        rul = (float(np.median(self.rul_samples())) if self.rul_mode == "predictive"
+               else self._rul(float(self.kf.x[0]), k))
         rul_passes = rul / self._pass_time if self._pass_time > 0 else float("inf")
         return Estimate(soh, soh_std, vb, rul_passes, rul)
 
@@ -699,9 +715,30 @@ class WearEKF:
         remaining = law.clock(target) - law.clock(min(vb_n, target))
         return max(float(remaining / (k * self._rate(self.kf.x))), 0.0)
 
+    def rul_samples(self) -> np.ndarray:
+        """The predictive RUL [s of engaged cutting]: ``RUL_SAMPLES`` states x + L n (L L^T = P,
+        n fixed standard normals), each state's engaged time from VB_n to VB_lim - c at its
+        multiplier and strength (the last job's rate; every shape has the same life)."""
+        x, P = self.kf.x, self.kf.P
+        w, V = np.linalg.eigh(0.5 * (P + P.T))
+        draws = x + (_standard_normals(x.size) * np.sqrt(np.maximum(w, 0.0))) @ V.T
+        law, model = self._law(), self.models[self._job]
+        vb_n = np.maximum(draws[:, 0], 0.0)
+        k = np.maximum(draws[:, 1], K_FLOOR)
+        rate = model.clock_rate * np.maximum(1.0 + model.clock_slope * (draws[:, 2] - 1.0), K_FLOOR)
+        chip = np.maximum(draws[:, CHIP], 0.0) if self.chips is not None else 0.0
+        target = np.maximum(self.context.vb_limit - chip, 0.0)
+        remaining = law.clock(target) - law.clock(np.minimum(vb_n, target))
+        return np.maximum(remaining / (k * rate), 0.0)
+
     def rul_interval(self, level_z: float = Z_90) -> tuple[float, float]:
         """RUL [s of engaged cutting] at k -+ z sigma_k (a faster-wearing tool has the shorter
-        RUL): the 90 % interval by default."""
+        RUL), or with ``rul="predictive"`` the predictive distribution's quantiles at -+z: the
+        90 % interval by default."""
+        if self.rul_mode == "predictive":
+            tail = float(norm.cdf(-level_z))
+            low, high = np.quantile(self.rul_samples(), [tail, 1.0 - tail])
+            return float(low), float(high)
         vb, k = float(self.kf.x[0]), float(self.kf.x[1])
         sigma = float(np.sqrt(max(self.kf.P[1, 1], 0.0)))
         return self._rul(vb, max(k + level_z * sigma, K_FLOOR)), self._rul(vb, max(k - level_z * sigma, K_FLOOR))
@@ -712,6 +749,14 @@ class WearEKF:
             return float("inf"), float("inf")
         low, high = self.rul_interval(level_z)
         return low / self._pass_time, high / self._pass_time
+
+
+@lru_cache(maxsize=4)
+def _standard_normals(dim: int) -> np.ndarray:
+    """The predictive RUL's fixed draws: (RUL_SAMPLES, dim) standard normals (``RUL_SEED``)."""
+    out = np.random.default_rng(RUL_SEED).standard_normal((RUL_SAMPLES, dim))
+    out.setflags(write=False)
+    return out
 
 
 class ClairvoyantEKF(WearEKF):

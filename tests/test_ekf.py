@@ -230,3 +230,38 @@ def test_honest_filter_tracks_shop_tools_and_v1_does_not():
     errs, sig = np.array(errs), np.array(sig)
     assert np.sqrt(np.mean(errs**2)) < 12e-6 and np.mean(np.abs(errs) <= 1.645 * sig) > 0.7
     assert np.mean(rmse_v1) > 2 * np.mean(rmse), (rmse, rmse_v1)
+
+
+def test_predictive_rul_agrees_with_the_clock_and_widens_with_vb_uncertainty():
+    """``rul="predictive"`` on a clean steel-slot tool: the median of the predictive RUL is
+    within 3 % of the clock RUL at the mean state (the RUL is near-linear in the state over
+    its spread), its 90 % interval brackets it and is at least as wide as the multiplier-only
+    interval (it also carries VB_n's and s's variance), the samples are the same on a repeated
+    call (fixed draws); a one-state check: with P = diag(0, var_k, 0, ...) the quantiles are
+    the clock RUL at k -+ 1.645 sigma_k, as the clock interval says."""
+    env = gym.make("CNCMill-v0", scenario="steel-slot")
+    env.reset(seed=5)
+    ctx = EstimatorContext.from_scenario(get_scenario("steel-slot"))
+    clock, pred = WearEKF(), WearEKF(rul="predictive")
+    clock.reset(ctx)
+    pred.reset(ctx)
+    for t in range(60):
+        obs, *_ = env.step(np.zeros(1, np.float32))
+        clock.update(obs)
+        pred.update(obs)
+        if t in (10, 30, 59):
+            a, b = clock.estimate(), pred.estimate()
+            assert a.soh == b.soh and a.soh_std == b.soh_std  # the RUL mode changes nothing else
+            assert b.rul_seconds == pytest.approx(a.rul_seconds, rel=0.03)
+            (lo_c, hi_c), (lo_p, hi_p) = clock.rul_interval(), pred.rul_interval()
+            assert lo_p <= b.rul_seconds <= hi_p and hi_p - lo_p >= 0.95 * (hi_c - lo_c)
+    np.testing.assert_array_equal(pred.rul_samples(), pred.rul_samples())
+    P = np.zeros_like(pred.kf.P)
+    P[1, 1] = 0.02**2
+    pred.kf.P = P
+    lo, hi = pred.rul_interval()
+    k = float(pred.kf.x[1])
+    exact = (pred._rul(float(pred.kf.x[0]), k + 1.6449 * 0.02), pred._rul(float(pred.kf.x[0]), k - 1.6449 * 0.02))
+    assert lo == pytest.approx(exact[0], rel=0.02) and hi == pytest.approx(exact[1], rel=0.02)
+    with pytest.raises(ValueError, match="rul"):
+        WearEKF(rul="trend")
