@@ -15,8 +15,10 @@ it over the last ``window`` passes of the job, standardises each new pass agains
 a two-sided CUSUM (Page 1954, *Continuous inspection schemes*, Biometrika 41; Montgomery,
 *Introduction to Statistical Quality Control*, 7th ed., sec. 9.1) on the score: two-sided
 because a chip on the flute that runout already loads raises the imbalance, and on the other
-flute it can lower it. A chip is declared when S+ or S- passes ``h``; the job's level then
-restarts from the passes after it (the tool is another tool now), keeping the spread.
+flute it can lower it. A chip is declared when S+ or S- passes ``h``; the passes since the
+CUSUM last stood at 0 (the change-point estimate of the CUSUM, Page 1954) leave the level,
+and every job's level then restarts from the passes after it (the tool is another tool now),
+keeping the spread of the passes before the change.
 
 While a job's window is short the score is the Student-t normal score
 z = Phi^-1(T_{n-1}((l - mean) / (s sqrt(1 + 1/n)))) (the prediction interval of one new value
@@ -117,6 +119,10 @@ class _Level:
         if len(self.values) > self.window:
             self.values.pop(0)
 
+    def drop_last(self) -> None:
+        if self.values:
+            self.values.pop()
+
 
 class ChipMonitor:
     """The two-sided CUSUM chip detector of the module docstring, one tool at a time.
@@ -145,6 +151,7 @@ class ChipMonitor:
         self.z = 0.0
         self.passes = 0
         self.alarms: list[ChipAlarm] = []
+        self._run: list[_Level] = []  # the levels that got a value since the CUSUM was last 0
 
     @staticmethod
     def statistic(rev_energy: float, tooth_energy: float) -> float | None:
@@ -174,6 +181,9 @@ class ChipMonitor:
         up, down = max(0.0, up + self.z - k), max(0.0, down - self.z - k)
         self.cusum = (up, down)
         if up > h or down > h:
+            for changed in reversed(self._run):  # the passes since the change leave the level
+                changed.drop_last()
+            self._run = []
             alarm = ChipAlarm(self.passes, 1 if up > h else -1, float(np.mean(level.values)))
             self.alarms.append(alarm)
             self.cusum = (0.0, 0.0)
@@ -182,6 +192,7 @@ class ChipMonitor:
             level.add(value)
             return alarm
         level.add(value)
+        self._run = self._run + [level] if up > 0.0 or down > 0.0 else []
         return None
 
     def jump_prior(self) -> tuple[float, float]:

@@ -604,8 +604,9 @@ class WearEKF:
         """Q and R of this pass: the base terms plus the published spreads (``settings``)."""
         st = self.settings
         q = self._q.copy()
-        if st.chip_hazard is not None:
-            q[0] += float(st.chip_hazard.probability(self.vb_max_of(x) / self.context.vb_limit)) * st.chip_mean_square
+        if st.chip_hazard is not None:  # the chips the filter has not seen: on c with the monitor, else on VB_n
+            q[CHIP if self.chips is not None else 0] += (
+                float(st.chip_hazard.probability(self.vb_max_of(x) / self.context.vb_limit)) * st.chip_mean_square)
         R = self._measurement_noise(x)
         if st.part_strength_std > 0:
             y, h = _inside(x), FD_STEP[2]
@@ -650,7 +651,7 @@ class WearEKF:
             mean, var = jump_moments(self._chip(self.kf.x), self._flutes, self.settings.chip_range)
             self.kf.x[CHIP] += mean
             self.kf.P[CHIP, CHIP] += var
-        self.chipped = self._chip_gate(z)
+        self.chipped = self.alarm is None and self._chip_gate(z)  # a declared chip is in c already
         if self.chipped:  # the measurement says a chip: the jump's variance in this pass's Q
             self.kf.Q = self.kf.Q.copy()
             self.kf.Q[0, 0] += self.settings.chip_mean_square

@@ -39,7 +39,8 @@ V_s(i, a) = min(K_s(i, a), C + mean_j K_s(j, 0)), V_H = 0, where continuing cost
 E[cost] - lambda E[good] over the shift -- the first tool's C is the same for every policy --
 and lambda is iterated to E[cost] / E[good] of the policy found (Dinkelbach's method again:
 the least ratio of expectations over the shift, the cost per good part of a long sequence of
-shifts). ``ShiftOracle`` replaces where the plan says; ``shift_expectations`` evaluates any
+shifts; the benchmark reports the mean of the per-shift ratios, which differs from it by the
+shifts' spread in good parts -- a few in 600). ``ShiftOracle`` replaces where the plan says; ``shift_expectations`` evaluates any
 replacement table exactly, the same recursion without the minimum.
 
 Past a recorded life's end (the live env ends a life at VB_lim; a replayed tool kept longer)
@@ -49,6 +50,7 @@ the wear ratio grows linearly by the last recorded pass's growth, as
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -200,14 +202,21 @@ def shift_plan(lives, shift_passes: int, costs: MaintenanceCosts = DEFAULT_COSTS
     passes on tools drawn uniformly from ``lives`` (each with ``vb`` and ``vb_limit``)."""
     h = positive_int("shift_passes", shift_passes)
     tables = _shift_tables(lives, h, costs)
-    lam = renewal_plan(lives, costs).cost_per_good_part  # a good start; Dinkelbach needs none
+    with np.errstate(invalid="ignore"):  # inf where no plan makes a good part (refused below)
+        lam = renewal_plan(lives, costs).cost_per_good_part  # a good start; Dinkelbach needs none
+    if not np.isfinite(lam):
+        raise ValueError("shift_plan: no replacement plan makes a good part on these tools (every pass worn or broken)")
     for iteration in range(1, MAX_ITERATIONS + 1):
         table, cost, good = _backward(tables, h, costs, lam)
-        new = cost / good if good > 0 else float("inf")
+        if not good > 0:
+            raise ValueError(f"shift_plan: the plan at lambda = {lam!r} makes no good part in {h} passes")
+        new = cost / good
         done = abs(new - lam) <= TOLERANCE * abs(lam)
         lam = new
         if done:
             break
+    else:
+        warnings.warn(f"shift_plan: Dinkelbach's lambda did not settle in {MAX_ITERATIONS} iterations", stacklevel=2)
     return ShiftPlan(table, cost, good, iteration)
 
 
@@ -221,8 +230,10 @@ class ShiftOracle:
         self.plan = shift_plan(lives, shift_passes, costs)
 
     def decide(self, env) -> int:
-        s, a = env.shift_step, env.pass_index
-        if s >= self.plan.replace.shape[0] or a > self.plan.replace.shape[0]:
-            raise ValueError(f"the shift oracle was planned for {self.plan.replace.shape[0]} passes; the replay is "
-                             f"at step {s}, pass {a}")
-        return int(self.plan.replace[s, env.tool_index, a])
+        """Replace (1) or not (0) at the replay's step, tool and pass; ``ValueError`` for a replay
+        of another shift length or tool set than the plan's."""
+        h, n = self.plan.replace.shape[:2]
+        if env.shift_passes != h or len(env.tools) != n:
+            raise ValueError(f"the shift oracle was planned for {h}-pass shifts of {n} tools; the replay has "
+                             f"shift_passes={env.shift_passes} and {len(env.tools)} tools")
+        return int(self.plan.replace[env.shift_step, env.tool_index, env.pass_index])

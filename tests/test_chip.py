@@ -49,6 +49,25 @@ def test_a_level_shift_of_four_spreads_is_declared_within_three_passes_either_wa
     assert all(a.pass_index > 100 for a in alarms)
 
 
+def test_a_second_chip_is_declared_after_the_first_restart():
+    """Two 4-spread shifts 40 passes apart: both declared within 4 passes; the passes between
+    the shift and its alarm leave the level, so the spread kept across the restart is the
+    in-control one, not one the shift inflated."""
+    rng = np.random.default_rng(3)
+    l = 0.3 + 0.02 * rng.standard_normal(220)
+    l[100:] += 0.08
+    l[140:] += 0.08
+    m = ChipMonitor()
+    m.reset(DEFAULT_LAYOUT)
+    for o in _observations(l):
+        m.update(o)
+    passes = [a.pass_index for a in m.alarms]
+    assert len(passes) == 2 and 101 <= passes[0] <= 104 and 141 <= passes[1] <= 144, passes
+    kept_variance = next(iter(m._levels.values())).kept[0]  # kept at the second restart
+    # three passes of a 4-spread shift left in would make it ~2.5 x 0.02^2
+    assert 0.5 * 0.02**2 < kept_variance < 1.5 * 0.02**2, kept_variance / 0.02**2
+
+
 def test_jobs_keep_levels_of_their_own():
     """Two jobs alternating (path ids 0 and 1) whose levels differ by 20 spreads: no alarm --
     one pooled level would alarm on the first pass of the other job."""

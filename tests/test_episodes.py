@@ -128,9 +128,11 @@ def test_replay_maintenance_breakage_uses_common_random_numbers():
         hazard.append(float(DEFAULT_COSTS.breakage.probability((before + 1) / 9.5)))  # linear wear, 1/9.5 a pass
         assert info["broke"] == bool(uniforms[len(hazard) - 1] < hazard[-1])
     assert sum(u < h for u, h in zip(uniforms, hazard)) >= 5  # the test sees breakages
-    # a sequence that replaces every 5 passes never reaches the hazard's knee ...
+    # a sequence that replaces every 5 passes breaks where the same uniforms are below its hazard
     every5 = [int(s % 5 == 4) for s in range(200)]
     brk5 = _breakage_steps(env, every5, 11)
+    ages = [(s % 5) + 1 for s in range(200)]  # a replacement before pass 5, 10, ...: ages 1..5 (none breaks)
+    assert brk5 == [bool(u < DEFAULT_COSTS.breakage.probability(a / 9.5)) for u, a in zip(uniforms, ages)]
     # ... and one that does so for 100 steps, then runs its tools out, breaks as it did there
     mixed = every5[:100] + never[:100]
     brk_mixed = _breakage_steps(env, mixed, 11)

@@ -121,6 +121,24 @@ def test_shift_expectations_match_the_replayed_shifts():
         assert abs(mc.mean() - exact) < 4 * mc.std() / np.sqrt(mc.size), (mc.mean(), exact)
 
 
+def test_the_shift_oracle_s_own_expectations_match_its_replayed_shifts():
+    """The shift oracle's table depends on the step (it lets the last tool run out the shift):
+    its plan's E[cost] and E[good] against 3,000 replays of the oracle itself, within 4
+    standard errors -- an off-by-one between the recursion's step and the replay's
+    ``shift_step`` would move the end-of-shift decisions and show here."""
+    rng = np.random.default_rng(4)
+    tools = ToolSet([_toollife(life) for life in _lives(2, rng, passes=(8, 12))])
+    h = 30
+    oracle = ShiftOracle(list(tools), h)
+    table = oracle.plan.replace
+    assert not all(np.array_equal(table[0], table[s]) for s in range(h))  # step-dependent indeed
+    runs = [run_shift(tools, oracle, None, s, h) for s in range(3000)]
+    totals = np.array([r["cost"] * max(r["good"], 1) for r in runs])
+    goods = np.array([r["good"] for r in runs], dtype=float)
+    for mc, exact in ((totals, oracle.plan.expected_cost), (goods, oracle.plan.expected_good)):
+        assert abs(mc.mean() - exact) < 4 * mc.std() / np.sqrt(mc.size), (mc.mean(), exact)
+
+
 def test_the_shift_oracle_is_at_or_below_every_plan():
     """600-pass shifts of 250-400-pass tools (the benchmark's sizes): the shift plan's expected
     cost per good part is strictly below the renewal plan's (which buys a tool for the last
@@ -165,14 +183,20 @@ def test_the_shift_oracle_is_not_beaten_on_replayed_shifts():
 def test_the_shift_oracle_refuses_a_longer_shift_and_bad_tables():
     lives = _lives(2, np.random.default_rng(1))
     oracle = ShiftOracle(lives, 10)
-    with pytest.raises(ValueError, match="planned for 10 passes"):
-        oracle.decide(SimpleNamespace(shift_step=10, tool_index=0, pass_index=0))
+    with pytest.raises(ValueError, match="planned for 10-pass shifts of 2 tools"):
+        oracle.decide(SimpleNamespace(shift_passes=12, tools=lives, shift_step=0, tool_index=0, pass_index=0))
+    with pytest.raises(ValueError, match="3 tools"):
+        oracle.decide(SimpleNamespace(shift_passes=10, tools=lives + lives[:1], shift_step=0, tool_index=0,
+                                      pass_index=0))
     with pytest.raises(ValueError, match="replace must have shape"):
         shift_expectations(lives, 10, np.zeros((10, 2, 10), bool))
     with pytest.raises(ValueError, match="shift_passes"):
         shift_plan(lives, 0)
     with pytest.raises(ValueError, match="at least one tool life"):
         shift_plan([], 10)
+    worn = [SimpleNamespace(vb=np.array([2 * LIMIT, 3 * LIMIT]), vb_limit=LIMIT)]  # past the limit from new
+    with pytest.raises(ValueError, match="no replacement plan makes a good part"):
+        shift_plan(worn, 10)
 
 
 def test_percentile_ratio_interval_keeps_a_tie_dominated_sample_honest():
