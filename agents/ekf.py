@@ -604,9 +604,9 @@ class WearEKF:
         """Q and R of this pass: the base terms plus the published spreads (``settings``)."""
         st = self.settings
         q = self._q.copy()
-        if st.chip_hazard is not None:  # the chips the filter has not seen: on c with the monitor, else on VB_n
-            q[CHIP if self.chips is not None else 0] += (
-                float(st.chip_hazard.probability(self.vb_max_of(x) / self.context.vb_limit)) * st.chip_mean_square)
+        if st.chip_hazard is not None:  # the chips no one declared, as VB_n's noise (on c, clamped at 0 and seen
+            # through c / N only, the trickle biased c upwards: +2.4 um VB RMSE on chip-free shop steel-slot lives)
+            q[0] += float(st.chip_hazard.probability(self.vb_max_of(x) / self.context.vb_limit)) * st.chip_mean_square
         R = self._measurement_noise(x)
         if st.part_strength_std > 0:
             y, h = _inside(x), FD_STEP[2]
