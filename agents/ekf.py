@@ -166,9 +166,9 @@ class PassModel:
         """Predicted [mean torque, tooth amplitude] [N m] at VB [m] and strength factor s."""
         return self.coefficients @ self.basis(vb / self.vb_limit, strength)
 
-    def rate(self, strength: float) -> float:
-        """Clock rate [m/s] per engaged second at strength s (k = 1)."""
-        return self.clock_rate * max(1.0 + self.clock_slope * (strength - 1.0), K_FLOOR)
+    def rate(self, strength):
+        """Clock rate [m/s] per engaged second at strength s (k = 1); s may be an array."""
+        return self.clock_rate * np.maximum(1.0 + self.clock_slope * (np.asarray(strength, dtype=float) - 1.0), K_FLOOR)
 
 
 def measured(observation: np.ndarray, referenced: bool = False, columns: np.ndarray = DEFAULT_COLUMNS) -> np.ndarray:
@@ -711,10 +711,15 @@ class WearEKF:
         """Engaged seconds from the state's clock to the limit's at multiplier k (the last
         job's rate; the shape modes vanish at VB_lim: every shape has the same life); with a
         chip excess c the unchipped wear need only reach VB_lim - c."""
+        return float(self._time_to_limit(vb_n, k, float(self.kf.x[2]), self._chip(self.kf.x)))
+
+    def _time_to_limit(self, vb_n, k, strength, chip):
+        """Engaged seconds for VB_n to reach VB_lim - c at multiplier k and strength s (the last
+        job's rate); arrays or scalars: the clock RUL's and the predictive RUL's one formula."""
         law = self._law()
-        target = max(self.context.vb_limit - self._chip(self.kf.x), 0.0)
-        remaining = law.clock(target) - law.clock(min(vb_n, target))
-        return max(float(remaining / (k * self._rate(self.kf.x))), 0.0)
+        target = np.maximum(self.context.vb_limit - chip, 0.0)
+        remaining = law.clock(target) - law.clock(np.minimum(vb_n, target))
+        return np.maximum(remaining / (k * self.models[self._job].rate(strength)), 0.0)
 
     def rul_samples(self) -> np.ndarray:
         """The predictive RUL [s of engaged cutting]: ``RUL_SAMPLES`` states x + L n (L L^T = P,
@@ -723,14 +728,8 @@ class WearEKF:
         x, P = self.kf.x, self.kf.P
         w, V = np.linalg.eigh(0.5 * (P + P.T))
         draws = x + (_standard_normals(x.size) * np.sqrt(np.maximum(w, 0.0))) @ V.T
-        law, model = self._law(), self.models[self._job]
-        vb_n = np.maximum(draws[:, 0], 0.0)
-        k = np.maximum(draws[:, 1], K_FLOOR)
-        rate = model.clock_rate * np.maximum(1.0 + model.clock_slope * (draws[:, 2] - 1.0), K_FLOOR)
         chip = np.maximum(draws[:, CHIP], 0.0) if self.chips is not None else 0.0
-        target = np.maximum(self.context.vb_limit - chip, 0.0)
-        remaining = law.clock(target) - law.clock(np.minimum(vb_n, target))
-        return np.maximum(remaining / (k * rate), 0.0)
+        return self._time_to_limit(np.maximum(draws[:, 0], 0.0), np.maximum(draws[:, 1], K_FLOOR), draws[:, 2], chip)
 
     def rul_interval(self, level_z: float = Z_90) -> tuple[float, float]:
         """RUL [s of engaged cutting] at k -+ z sigma_k (a faster-wearing tool has the shorter
