@@ -46,6 +46,14 @@ N_BELIEF = len(BELIEF_FEATURES)
 RUL_CAP = 1000.0
 
 
+def belief_filter() -> WearEKF:
+    """The belief's filter: the one the shipped belief agents were trained on (torque only,
+    chip-blind, the clock RUL). ``WearEKF()``'s defaults follow its chip state and predictive
+    RUL; the belief moves to them when the belief agents are retrained on them
+    (``cnc_gym.benchmarks.rl_training``, docs/model.md sec. 9.4)."""
+    return WearEKF(chip_monitor=False, rul="clock", feed_currents=False)
+
+
 def belief_vector(estimate: Estimate) -> np.ndarray:
     """The appended entries of one ``Estimate`` (module docstring), float32."""
     rul = float(estimate.rul_passes)
@@ -62,7 +70,7 @@ class BeliefFeatures:
     ``keep_features=False`` the belief entries alone: an observation that does not depend on
     the material's magnitudes)."""
 
-    def __init__(self, make_filter=WearEKF, keep_features: bool = True) -> None:
+    def __init__(self, make_filter=belief_filter, keep_features: bool = True) -> None:
         self.make_filter = make_filter
         self.filter = make_filter()
         self.keep_features = bool(keep_features)
@@ -111,7 +119,7 @@ def context_for(scenario: str, realism) -> EstimatorContext:
     return EstimatorContext.from_scenario(get_scenario(scenario), get_realism(realism))
 
 
-def augment_life(life: ToolLife, context: EstimatorContext, make_filter=WearEKF) -> ToolLife:
+def augment_life(life: ToolLife, context: EstimatorContext, make_filter=belief_filter) -> ToolLife:
     """``life`` with the filter's belief appended to every observation (row 0: the prior's)."""
     belief = BeliefFeatures(make_filter)
     rows = [belief.reset(context, life.observations[0])]
@@ -119,7 +127,7 @@ def augment_life(life: ToolLife, context: EstimatorContext, make_filter=WearEKF)
     return replace(life, observations=np.stack(rows).astype(np.float32))
 
 
-def with_belief(tools: ToolSet, realism="shop", make_filter=WearEKF) -> ToolSet:
+def with_belief(tools: ToolSet, realism="shop", make_filter=belief_filter) -> ToolSet:
     """Every life of ``tools`` augmented (``augment_life``), each with its scenario's context."""
     contexts: dict[str, EstimatorContext] = {}
     out = []
@@ -144,7 +152,7 @@ class BeliefEstimator:
 
     wants_first_observation = True
 
-    def __init__(self, agent, make_filter=WearEKF) -> None:
+    def __init__(self, agent, make_filter=belief_filter) -> None:
         self.agent = agent
         self.belief = BeliefFeatures(make_filter, _keeps_features(agent))
 
@@ -187,7 +195,7 @@ class BeliefPolicy:
 
     benchmark_kind = "policy"
 
-    def __init__(self, agent, context: EstimatorContext | None = None, make_filter=WearEKF) -> None:
+    def __init__(self, agent, context: EstimatorContext | None = None, make_filter=belief_filter) -> None:
         self.agent = agent
         self.context = context
         self.belief = BeliefFeatures(make_filter, _keeps_features(agent))

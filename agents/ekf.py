@@ -44,11 +44,12 @@ from functools import lru_cache
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
-from scipy.stats import norm
+from scipy.stats import chi2, norm
 
 from cnc_gym.agents.baselines import CUT_TIME, Estimate, EstimatorContext
 from cnc_gym.agents.chip import ChipMonitor, ChipMonitorParams, jump_moments
-from cnc_gym.features import DEFAULT_LAYOUT, pass_features
+from cnc_gym.agents.measurements import Family, columns, feed_families, measure
+from cnc_gym.features import DEFAULT_LAYOUT, layout, pass_features
 from cnc_gym.materials import get_tool
 from cnc_gym.realism import EdgeHazard, ToolDraws
 from cnc_gym.scenarios import Scenario, build_simulator, episode
@@ -64,6 +65,9 @@ FD_STEP = np.array([1e-8, 1e-5, 1e-5, 1e-5, 1e-5, 1e-4, 1e-4, 1e-8])
 MEASURED = ("torque.mean", "torque.tooth_energy", "torque.air_mean")
 DEFAULT_COLUMNS = np.array([DEFAULT_LAYOUT.index(n) for n in MEASURED])
 TORQUE_MEAN_FEATURE, TOOTH_ENERGY_FEATURE, TORQUE_AIR_FEATURE = (int(k) for k in DEFAULT_COLUMNS)
+#: Central finite-difference step of the feed families' states (the radial edge factors, the
+#: feed channels' gains; ``cnc_gym.agents.measurements``).
+FEED_FD_STEP = 1e-5
 #: Calibration grid of the pass model: VB / VB_lim from 0 to this, and this many points.
 CALIBRATION_VB_MAX, CALIBRATION_VB_POINTS, CALIBRATION_S_POINTS = 1.3, 5, 3
 #: Passes per calibration machine (each starts at another spindle angle).
@@ -83,8 +87,9 @@ K_FLOOR = 1e-3  # smallest wear-rate multiplier the filter evaluates
 #: change with the speed drop in the cut. Measured as the clairvoyant's residual on recorded
 #: shop lives (0.13-0.33 % torque, 0.32-0.37 % amplitude, docs/model.md sec. 9.1): 0.4 %.
 RELATIVE_NOISE = 0.004
-#: Gate of the chip test on the normalised innovation: chi-square with 2 dof at p = 1e-4.
-CHIP_GATE = 18.42
+#: Gate of the chip test on the normalised innovation: chi-square with dim z dof at p =
+#: ``CHIP_GATE_P`` (18.42 for the torque's two features; ``chip_gate``).
+CHIP_GATE, CHIP_GATE_P = 18.42, 1e-4
 #: The clairvoyant's per-tool calibration grid (VB points, strengths, passes): it is told the
 #: strength, so two strengths span its blanks' range (the model is linear in s).
 CLAIRVOYANT_GRID = (4, 2, 2)
@@ -173,18 +178,22 @@ class PassModel:
 
 def measured(observation: np.ndarray, referenced: bool = False, columns: np.ndarray = DEFAULT_COLUMNS) -> np.ndarray:
     """The filter's measurement from a CNCMill-v0 feature observation: [mean in-cut torque
-    (less the part's air-cut mean when ``referenced``), sqrt(tooth-passing energy)];
-    ``columns``: the positions of ``MEASURED`` in the observation's layout."""
-    mean, energy, air = np.asarray(observation, dtype=float)[columns]
-    torque = mean - (air if referenced else 0.0)
-    return np.array([torque, np.sqrt(max(energy, 0.0))])
+    (less the part's air-cut mean when ``referenced``), sqrt(tooth-passing energy)], then the
+    same pair of each further family (``cnc_gym.agents.measurements``); ``columns``: the
+    positions of ``MEASURED`` in the observation's layout, (3,) or per family (F, 3)."""
+    return measure(observation, columns, referenced)
+
+
+def chip_gate(dim: int) -> float:
+    """The chip test's gate for a measurement of ``dim`` features (``CHIP_GATE``)."""
+    return CHIP_GATE if dim == 2 else float(chi2.isf(CHIP_GATE_P, dim))
 
 
 @lru_cache(maxsize=256)
 def calibrate_pass_model(scenario: Scenario, referenced: bool = False, tool: ToolDraws = ToolDraws(),
                          strength_range: tuple[float, float] | None = None, job: int = 0,
                          grid: tuple[int, int, int] = (CALIBRATION_VB_POINTS, CALIBRATION_S_POINTS,
-                                                       CALIBRATION_PASSES)) -> PassModel:
+                                                       CALIBRATION_PASSES), feed: tuple[str, ...] = ()) -> PassModel:
     """Simulate ``passes`` noise-free passes of job ``job`` of ``scenario`` for a grid of
     ``vb_points`` initial wears and ``s_points`` strengths (``grid``; one batched simulator,
     the env's own recipe ``scenarios.build_simulator``, every machine kept on the job) and
@@ -198,8 +207,9 @@ def calibrate_pass_model(scenario: Scenario, referenced: bool = False, tool: Too
     ``tool`` (runout, edge factors, wear shape; nominal ones for the honest filter).
     Successive passes start at other spindle angles (as in an episode), so the fit averages
     the entry/exit phase and its residual spread is the pass-to-pass model error.
+    ``feed``: feed-drive channels measured besides the torque (their pairs follow the
+    torque's in z, ``cnc_gym.agents.measurements``).
     """
-    from cnc_gym.materials import get_tool
 
     vb_points, s_points, passes = grid
     jobs = scenario.job_scenarios()
@@ -217,11 +227,15 @@ def calibrate_pass_model(scenario: Scenario, referenced: bool = False, tool: Too
     cases = [(vb, s) for s in s_grid for vb in vb_grid]
     strength = np.array([s for _, s in cases])
     n = len(cases)
+    channels = DEFAULT_LAYOUT.channels + tuple(c for c in feed if c not in DEFAULT_LAYOUT.channels)
+    lay = layout(channels)
+    cols = columns(lay, (Family("torque"),) + tuple(Family(c) for c in feed))
     if blank:
-        episodes = [episode(scenario, initial_vb=vb, noise=0.0, tool=tool) for vb, _ in cases]
+        episodes = [episode(scenario, initial_vb=vb, noise=0.0, tool=tool, channels=channels) for vb, _ in cases]
     else:
-        episodes = [episode(scenario, strength=s, initial_vb=vb, noise=0.0, tool=tool) for vb, s in cases]
-    sim = build_simulator(scenario, [replace(p, job=job) for p in episodes])
+        episodes = [episode(scenario, strength=s, initial_vb=vb, noise=0.0, tool=tool, channels=channels)
+                    for vb, s in cases]
+    sim = build_simulator(scenario, [replace(p, job=job) for p in episodes], channels=channels)
     if blank:
         sim.state.strength[:] = strength
     law = episodes[0].wear_law
@@ -233,9 +247,8 @@ def calibrate_pass_model(scenario: Scenario, referenced: bool = False, tool: Too
         clock_before, time_before = law.clock(sim.vb.copy()), sim.cut_time.copy()
         res = sim.run_pass(rngs)
         rates.append((law.clock(sim.vb) - clock_before) / (sim.cut_time - time_before))
-        feats = pass_features(res, np.arange(n), part, sim.cut_time, scenario.sample_rate)
-        torque = feats[:, TORQUE_MEAN_FEATURE] - (feats[:, TORQUE_AIR_FEATURE] if referenced else 0.0)
-        rows.append(np.column_stack([torque, np.sqrt(feats[:, TOOTH_ENERGY_FEATURE])]))
+        feats = pass_features(res, np.arange(n), part, sim.cut_time, scenario.sample_rate, lay)
+        rows.append(measure(feats, cols, referenced))
         design.append(PassModel.basis(sim.vb / limit, strength))
     z, design = np.concatenate(rows), np.concatenate(design)
     coefficients, *_ = np.linalg.lstsq(design, z, rcond=None)
@@ -277,6 +290,11 @@ class FilterSettings:
     chip_range : the published chip sizes (low, high) [m] (0, 0 without chipping)
     chip_monitor : follow declared chips in a state of their own (``CHIP_STATE``: the largest
         flute's chip excess c, ``cnc_gym.agents.chip``); off, the filter is the 7-state one
+    gain_std : the published std of a drifting channel's sensor gain (a feed family's gain
+        state; the torque's acts as a strength and is in ``strength_std``)
+    torque_drift : (largest |k_t drift| as a share, shortest warm-up time constant [s]) of the
+        spindle's warm-up (0, 0 without): with feed families the torque's gain is a state of
+        its own (the feed currents pin s), walking over a warm-up by this much
     noise_floor : floor of R's std per feature [N m]
     process_std : base process noise per pass [VB m, k, s]
     relative_noise : floor of R's std as a share of each predicted feature (the shop's sensor
@@ -302,6 +320,8 @@ class FilterSettings:
     relative_noise: float = 0.0
     chip_range: tuple[float, float] = (0.0, 0.0)
     chip_monitor: bool = False
+    gain_std: float = 0.0
+    torque_drift: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         if not isinstance(self.chip_monitor, (bool, np.bool_)):
@@ -311,10 +331,13 @@ class FilterSettings:
         if self.chip_monitor and self.chip_range[1] <= 0:
             raise ValueError(f"chip_monitor needs the published chip sizes (chip_range), got {self.chip_range!r}")
         for name in ("vb0_max", "rate_std", "strength_std", "edge_std", "strength_walk", "part_strength_std",
-                     "chip_mean_square", "relative_noise"):
+                     "chip_mean_square", "relative_noise", "gain_std"):
             value = getattr(self, name)
             if isinstance(value, bool) or not np.isfinite(value) or value < 0:
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        if len(self.torque_drift) != 2 or any(not np.isfinite(v) or v < 0 for v in self.torque_drift) or (
+                self.torque_drift[0] > 0 and self.torque_drift[1] <= 0):
+            raise ValueError(f"torque_drift must be (share >= 0, time constant > 0 [s]), got {self.torque_drift!r}")
         if len(self.shape_std) != 2 or any(not np.isfinite(v) or v < 0 for v in self.shape_std):
             raise ValueError(f"shape_std must be two numbers >= 0, got {self.shape_std!r}")
         for name in ("noise_floor", "process_std"):
@@ -346,8 +369,10 @@ class FilterSettings:
             part = 2 * real.material.part_spread / np.sqrt(12)
         if real.sensors.enabled:
             var_s += real.sensors.gain_std**2  # a torque-sensor gain acts as a strength
+        drift = (0.0, 0.0)
         if real.thermal.enabled:  # k_t falls as the spindle warms: a gain 1 / (1 + c_k dT) <= rise_max c_k
             var_s += (abs(real.thermal.kt_per_kelvin) * real.thermal.rise_range[1]) ** 2 / 12
+            drift = (abs(real.thermal.kt_per_kelvin) * real.thermal.rise_range[1], real.thermal.time_constant_range[0])
         s_std = float(np.sqrt(var_s))
         shape = (real.wear_shape.break_in_std, real.wear_shape.accel_std) if real.wear_shape.enabled else (0.0, 0.0)
         chip_hazard, chip_ms, chip_range = None, 0.0, (0.0, 0.0)
@@ -359,7 +384,9 @@ class FilterSettings:
         return cls(True, True, True, rnd.initial_vb_max, 2 * rnd.wear_rate_spread / np.sqrt(12), s_std,
                    (max(1 - 3 * s_std, 0.5), 1 + 3 * s_std), edge, tuple(shape), float(walk), float(part),
                    chip_hazard, chip_ms, noise_floor=(torque_std, amplitude_std),
-                   relative_noise=RELATIVE_NOISE if real.sensors.enabled else 0.0, chip_range=chip_range)
+                   relative_noise=RELATIVE_NOISE if real.sensors.enabled else 0.0, chip_range=chip_range,
+                   gain_std=float(real.sensors.gain_std) if real.sensors.enabled else 0.0,
+                   torque_drift=tuple(float(v) for v in drift))
 
 
 #: Relative step of the edge-factor calibrations (K_tc, K_te x (1 + EDGE_STEP)).
@@ -368,14 +395,26 @@ EDGE_STEP = 0.07
 SHAPE_GRID = 1.5 * np.linspace(0.0, 1.0, 601) ** 2  # dense near 0: a break-in can be over in 1 % of a life
 
 
+#: The edge factors ``edge_models`` steps, as ``ToolDraws.edge_factors`` (K_tc, K_rc, K_te, K_re):
+#: K_tc and K_te, then with feed families K_rc and K_re.
+EDGE_FACTORS = ((0, 2), (0, 2, 1, 3))
+
+
 @lru_cache(maxsize=64)
-def edge_models(scenario: Scenario, strength_range: tuple[float, float], job: int = 0) -> tuple[PassModel, PassModel]:
+def edge_models(scenario: Scenario, strength_range: tuple[float, float], job: int = 0,
+                feed: tuple[str, ...] = ()) -> tuple[PassModel, ...]:
     """Pass models of a nominal tool with K_tc, then K_te, x (1 + ``EDGE_STEP``): their
     difference to the nominal model is dh/de_c, dh/de_e (the torque's response to a tool's
-    edge factors; K_rc and K_re act radially and leave the spindle torque alone)."""
-    step = 1.0 + EDGE_STEP
-    return tuple(calibrate_pass_model(scenario, True, ToolDraws(edge_factors=e), strength_range, job)
-                 for e in ((step, 1.0, 1.0, 1.0), (1.0, 1.0, step, 1.0)))
+    edge factors; K_rc and K_re act radially and leave the spindle torque alone). With
+    ``feed`` channels (``calibrate_pass_model``) also K_rc, then K_re: the table's force holds
+    the radial ones."""
+    models = []
+    for i in EDGE_FACTORS[bool(feed)]:
+        factors = [1.0] * 4
+        factors[i] = 1.0 + EDGE_STEP
+        models.append(calibrate_pass_model(scenario, True, ToolDraws(edge_factors=tuple(factors)), strength_range, job,
+                                           feed=tuple(feed)))
+    return tuple(models)
 
 
 @dataclass(frozen=True)
@@ -418,6 +457,7 @@ class ToolTruth:
     strength: np.ndarray = field(repr=False)  # (T,)
     spindle_rise: np.ndarray = field(repr=False)  # (T,) K at the pass's end
     job: np.ndarray = field(repr=False)  # (T,)
+    sensor_gain: tuple = ()  # every channel's gain, in the recording's channel order (() : nominal)
 
     @classmethod
     def from_draws(cls, draws: dict, context: EstimatorContext) -> "ToolTruth":
@@ -430,7 +470,8 @@ class ToolTruth:
         return cls(float(draws["rate_multiplier"]), float(draws["initial_vb"]), tool, torque_gain,
                    thermal.kt_per_kelvin if thermal.enabled else 0.0,
                    float(draws["strength_factor"]) * np.asarray(draws["part_strength"], dtype=float),
-                   np.asarray(draws["spindle_rise"], dtype=float), np.asarray(draws["job"], dtype=int))
+                   np.asarray(draws["spindle_rise"], dtype=float), np.asarray(draws["job"], dtype=int),
+                   () if gain is None or np.size(gain) == 0 else tuple(float(v) for v in np.ravel(gain)))
 
 
 # --------------------------------------------------------------------------- the filter
@@ -451,6 +492,10 @@ class WearEKF:
     the largest flute's chip excess: the tool's VB is vb_of(x) + c, the mean torque rubs on
     vb_of(x) + c / flutes (a chip on one of N flutes), and a declared chip adds the jump's
     moments (``chip.jump_moments``) to c and its variance. Off, nothing of it is built.
+    ``feed_currents``: where the layout has the feed-drive currents' features, measure them too
+    (``cnc_gym.agents.measurements``): z gains each channel's [mean - air mean, tooth
+    amplitude], and the state the tool's radial edge factors e_rc, e_re (which the table's
+    force weighs) and each feed channel's sensor gain less 1 (prior ``gain_std``).
     ``rul``: ``"clock"`` -- the engaged time from the state's clock to VB_lim at its mean
     multiplier, the interval at k -+ z sigma_k; ``"predictive"`` -- the filter's own predictive
     distribution: ``RUL_SAMPLES`` states drawn from N(x, P) (VB_n, k, s and c, correlated as P
@@ -464,7 +509,8 @@ class WearEKF:
     alarm = None  # the monitor's ChipAlarm of the last pass
 
     def __init__(self, torque_std: float = TORQUE_STD, amplitude_std: float = AMPLITUDE_STD,
-                 settings=FilterSettings.nominal, chip_monitor: bool = False, rul: str = "clock") -> None:
+                 settings=FilterSettings.nominal, chip_monitor: bool = True, rul: str = "predictive",
+                 feed_currents: bool = False) -> None:
         for name, value in (("torque_std", torque_std), ("amplitude_std", amplitude_std)):
             if not np.isfinite(value) or value <= 0:
                 raise ValueError(f"{name} must be a positive number [N m], got {value!r}")
@@ -472,9 +518,12 @@ class WearEKF:
             raise ValueError(f"settings must be a FilterSettings or a function of the context, got {settings!r}")
         if not isinstance(chip_monitor, (bool, np.bool_)):
             raise ValueError(f"chip_monitor must be a bool, got {chip_monitor!r}")
+        if not isinstance(feed_currents, (bool, np.bool_)):
+            raise ValueError(f"feed_currents must be a bool, got {feed_currents!r}")
         self.noise_floor = np.array([torque_std, amplitude_std])
         self._settings = settings
         self._chip_monitor = bool(chip_monitor)
+        self._feed_currents = bool(feed_currents)
         if rul not in RUL_MODES:
             raise ValueError(f"rul must be one of {list(RUL_MODES)}, got {rul!r}")
         self.rul_mode = rul
@@ -482,8 +531,8 @@ class WearEKF:
 
     @classmethod
     def v1(cls, **kwargs) -> "WearEKF":
-        """cnc-gym 0.1's filter (``ekf_v1``)."""
-        return cls(settings=FilterSettings.v1, **kwargs)
+        """cnc-gym 0.1's filter (``ekf_v1``): the torque only, chip-blind, the clock RUL."""
+        return cls(settings=FilterSettings.v1, **{"feed_currents": False, "chip_monitor": False, "rul": "clock", **kwargs})
 
     # ------------------------------------------------------------------ set-up
     def _settings_for(self, context: EstimatorContext) -> FilterSettings:
@@ -497,19 +546,24 @@ class WearEKF:
         """The pass models (and edge responses) of every job the filter tells apart."""
         sc = context.scenario
         jobs = range(len(context.jobs) if settings.per_job else 1)
+        feed = tuple(f.channel for f in self._feed)
         if settings.blank_strength:
-            self.models = [calibrate_pass_model(sc, settings.referenced, tool, settings.strength_range, j, grid)
+            self.models = [calibrate_pass_model(sc, settings.referenced, tool, settings.strength_range, j, grid, feed)
                            for j in jobs]
         else:
-            self.models = [calibrate_pass_model(sc, job=j) for j in jobs]
-        self.edges = [edge_models(sc, settings.strength_range, j) for j in jobs] if settings.edge_std > 0 else None
+            self.models = [calibrate_pass_model(sc, job=j, feed=feed) for j in jobs]
+        self.edges = ([edge_models(sc, settings.strength_range, j, feed) for j in jobs] if settings.edge_std > 0
+                      else None)
         self.model = self.models[0]
 
     def _read_layout(self, context: EstimatorContext) -> None:
         """The positions of the features the filter reads, by name (``ValueError`` naming the
         ones ``context.layout`` lacks)."""
         found = context.require(MEASURED + (CUT_TIME,), type(self).__name__)
+        self._feed = feed_families(context.layout, self._feed_currents)
         self._columns, self._cut = found[:3], int(found[3])
+        if self._feed:
+            self._columns = np.vstack([found[None, :3], columns(context.layout, self._feed)])
         self._width = context.layout.size
 
     def reset(self, context: EstimatorContext, first_observation=None) -> None:
@@ -533,11 +587,40 @@ class WearEKF:
             self.chips.reset(context.layout)  # ValueError naming the torque energies a layout lacks
             self._flutes = int(get_tool(context.scenario.tool).geometry.flutes)
             x0, var0 = x0 + [0.0], var0 + [told]
+        x0, var0 = self._feed_states(x0, var0, [0.0] * len(self._feed), st.gain_std**2,
+                                     st.gain_std**2 + 1e-8 if st.torque_drift[0] > 0 or st.gain_std > 0 else 0.0)
         self._init_filter(np.array(x0), np.array(var0))
+
+    def _feed_states(self, x0: list, var0: list, gains: list, gain_var: float,
+                     torque_var: float) -> tuple[list, list]:
+        """Append the feed families' states to the prior: the radial edge factors e_rc, e_re
+        (where the edges are modelled), each feed channel's gain less 1 (at ``gains``,
+        variance ``gain_var``; where a gain is published) and the torque's gain less 1
+        (variance ``torque_var``, where positive; it walks with the warm-up,
+        ``torque_drift``). Sets the states' positions and the finite-difference steps."""
+        st = self.settings
+        self._edge_index = [3, 4]
+        self._gain_index = []
+        self._torque_gain = None
+        n = len(x0)
+        if self._feed and st.edge_std > 0:
+            self._edge_index += [n, n + 1]
+            x0, var0 = x0 + [0.0, 0.0], var0 + [st.edge_std**2] * 2
+        if self._feed and gain_var > 0:
+            self._gain_index = list(range(len(x0), len(x0) + len(gains)))
+            x0, var0 = x0 + list(gains), var0 + [gain_var] * len(gains)
+        if self._feed and torque_var > 0:
+            self._torque_gain = len(x0)
+            x0, var0 = x0 + [0.0], var0 + [torque_var]
+        base = FD_STEP[:CHIP + 1] if self.chips is not None else FD_STEP[:CHIP]
+        self._steps = np.concatenate([base, np.full(len(x0) - base.size, FEED_FD_STEP)])
+        self._floor = np.concatenate([np.asarray(st.noise_floor, dtype=float)] + [f.floor for f in self._feed])
+        self._relative = np.concatenate([np.zeros(2)] + [np.full(2, f.relative_noise) for f in self._feed])
+        return x0, var0
 
     def _init_filter(self, x0: np.ndarray, var0: np.ndarray) -> None:
         st = self.settings
-        self.kf = ExtendedKalmanFilter(dim_x=x0.size, dim_z=2)
+        self.kf = ExtendedKalmanFilter(dim_x=x0.size, dim_z=self._floor.size)
         self.kf.x = x0.astype(float)
         self.kf.P = np.diag(var0)
         self._q = np.zeros(x0.size)
@@ -593,12 +676,18 @@ class WearEKF:
         z = self.models[self._job].features(vb, strength)
         if self.edges is not None:
             base = z.copy()
-            for e, model in zip(x[3:5], self.edges[self._job]):
-                z = z + float(e) / EDGE_STEP * (model.features(vb, strength) - base)
-        return self._gain() * z
+            for i, model in zip(self._edge_index, self.edges[self._job]):
+                z = z + float(x[i]) / EDGE_STEP * (model.features(vb, strength) - base)
+        if not self._feed:
+            return self._gain() * z
+        z = z.copy()
+        z[:2] *= self._gain() * (1.0 + (float(x[self._torque_gain]) if self._torque_gain is not None else 0.0))
+        for j, i in enumerate(self._gain_index):
+            z[2 + 2 * j:4 + 2 * j] *= 1.0 + float(x[i])
+        return z
 
     def _H(self, x):
-        return finite_difference_jacobian(self._hx, _inside(x), FD_STEP)
+        return finite_difference_jacobian(self._hx, _inside(x), self._steps)
 
     def _noise(self, x, dt):
         """Q and R of this pass: the base terms plus the published spreads (``settings``)."""
@@ -607,6 +696,9 @@ class WearEKF:
         if st.chip_hazard is not None:  # the chips no one declared, as VB_n's noise (on c, clamped at 0 and seen
             # through c / N only, the trickle biased c upwards: +2.4 um VB RMSE on chip-free shop steel-slot lives)
             q[0] += float(st.chip_hazard.probability(self.vb_max_of(x) / self.context.vb_limit)) * st.chip_mean_square
+        if self._torque_gain is not None and st.torque_drift[0] > 0:  # the warm-up's k_t drift, a walk
+            share, tau = st.torque_drift
+            q[self._torque_gain] += share**2 * min(dt / tau, 1.0)
         R = self._measurement_noise(x)
         if st.part_strength_std > 0:
             y, h = _inside(x), FD_STEP[2]
@@ -620,9 +712,9 @@ class WearEKF:
         """R's diagonal: the largest of the noise floor, the pass model's residual spread and
         ``relative_noise`` x the predicted features."""
         st, model = self.settings, self.models[self._job]
-        std = np.maximum(np.asarray(st.noise_floor), model.residual_std)
+        std = np.maximum(self._floor, model.residual_std)
         if st.relative_noise > 0:
-            std = np.maximum(std, st.relative_noise * np.abs(self._hx(x)))
+            std = np.maximum(std, np.maximum(st.relative_noise, self._relative) * np.abs(self._hx(x)))
         return np.diag(std**2)
 
     # ------------------------------------------------------------------ interface
@@ -643,7 +735,7 @@ class WearEKF:
         self._before(obs)
         self.kf.Q, self.kf.R = self._noise(self.kf.x, dt)
         fx = lambda x: self._fx(x, dt)  # noqa: E731
-        f_jacobian = lambda x: finite_difference_jacobian(lambda y: self._fx(y, dt), _inside(x), FD_STEP)  # noqa: E731
+        f_jacobian = lambda x: finite_difference_jacobian(lambda y: self._fx(y, dt), _inside(x), self._steps)  # noqa: E731
         z = measured(obs, self.settings.referenced, self._columns)
         predict(self.kf, fx, f_jacobian)
         self.alarm = self.chips.update(obs) if self.chips is not None else None
@@ -675,11 +767,11 @@ class WearEKF:
         H = self._H(x)
         S = H @ P @ H.T + self.kf.R
         y = z - self._hx(x)
-        return bool(y @ np.linalg.solve(S, y) > CHIP_GATE)
+        return bool(y @ np.linalg.solve(S, y) > chip_gate(y.size))
 
     def vb_variance(self) -> float:
         """Var(VB) [m^2] of the state: J P J^T, J = d vb_max_of / dx."""
-        J = finite_difference_jacobian(lambda y: np.array([self.vb_max_of(y)]), _inside(self.kf.x), FD_STEP)[0]
+        J = finite_difference_jacobian(lambda y: np.array([self.vb_max_of(y)]), _inside(self.kf.x), self._steps)[0]
         return float(max(J @ self.kf.P @ J, 0.0))
 
     def estimate(self) -> Estimate:
@@ -703,7 +795,7 @@ class WearEKF:
         reported SOH spread adds it to the state's."""
         model = self.models[self._job]
         H = self._H(self.kf.x)[:, [0, 2]]
-        R = np.diag(np.maximum(self.settings.noise_floor, model.residual_std) ** 2)  # the fit's own spread
+        R = np.diag(np.maximum(self._floor, model.residual_std) ** 2)  # the fit's own spread
         info = H.T @ np.linalg.inv(R / CALIBRATION_PASSES) @ H
         return float(np.linalg.inv(info)[0, 0])
 
@@ -773,7 +865,7 @@ class ClairvoyantEKF(WearEKF):
     """
 
     def __init__(self, torque_std: float = TORQUE_STD, amplitude_std: float = AMPLITUDE_STD) -> None:
-        super().__init__(torque_std, amplitude_std, FilterSettings.nominal)
+        super().__init__(torque_std, amplitude_std, FilterSettings.nominal, chip_monitor=False, rul="clock")
 
     def tell(self, truth: ToolTruth) -> None:
         """The draws of the tool the next ``reset`` starts (the reference's privilege)."""
@@ -803,8 +895,13 @@ class ClairvoyantEKF(WearEKF):
         self.shapes = None
         self._pass = 0
         told = TOLD_VARIANCE
-        self._init_filter(np.array([truth.initial_vb, truth.rate_multiplier, float(truth.strength[0]), 0, 0, 0, 0]),
-                          np.array([told * 1e-6, told, told, told, told, told, told]))
+        self.chips = None
+        channels = tuple(context.layout.channels)
+        gains = [truth.sensor_gain[channels.index(f.channel)] - 1.0 if len(truth.sensor_gain) == len(channels) else 0.0
+                 for f in self._feed]  # the feed channels' gains, told
+        x0, var0 = self._feed_states([truth.initial_vb, truth.rate_multiplier, float(truth.strength[0]), 0, 0, 0, 0],
+                                     [told * 1e-6, told, told, told, told, told, told], gains, told, 0.0)
+        self._init_filter(np.array(x0, dtype=float), np.array(var0))
         self._q[1:] = 0.0
 
     def _gain(self) -> float:

@@ -151,8 +151,14 @@ def _soh(d):
     tracks = d["tracks"]
     seeds = {name: len(T["seeds_completed"]) for name, T in tracks.items()}
     parts = ", ".join(f"{name} {T['wall_time_s'] / 60:.1f} min" for name, T in tracks.items())
-    lives = ("recorded lives from the cache" if d.get("config", {}).get("cache")
-             else "cold: every life recorded in the run")
+    counts = [T["recordings"] for T in tracks.values() if "recordings" in T]
+    if len(counts) == len(tracks):  # what the run read from its cache, counted before it recorded
+        cached, total = sum(c["from_cache"] for c in counts), sum(c["from_cache"] + c["recorded"] for c in counts)
+        lives = ("cold: every life recorded in the run" if cached == 0 else "recorded lives from the cache"
+                 if cached == total else f"{cached} of {total} recordings from the cache")
+    else:  # results from before the count: the cache option alone
+        lives = ("recorded lives from the cache" if d.get("config", {}).get("cache")
+                 else "cold: every life recorded in the run")
     return ("`cnc-gym benchmark` (`benchmarks/soh.py`): SOH methods, tracks "
             + ", ".join(f"`{n}` ({k} seeds)" for n, k in seeds.items()),
             f"tables below (generated); {d['wall_time_s'] / 60:.1f} min ({parts}; {lives}, "

@@ -107,7 +107,7 @@ from cnc_gym.benchmarks.soh_results import (PROVENANCE_FIELDS, SHIFT_METRICS, ag
                                             targets)
 from cnc_gym.benchmarks.soh_tracks import (ALPHA, CACHE_VERSION, LAMBDA_START, MAX_SEEDS, ROBUST_SEED,  # noqa: F401
                                            SCENARIO_STRIDE, SEED_STRIDE, TEST_SEED, TOOL_METRICS, TRAIN_SEED, Z_90,
-                                           Track, _tools, end_of_life, tool_metrics, tool_seed, track)
+                                           Track, _tools, cache_path, end_of_life, tool_metrics, tool_seed, track)
 from cnc_gym.realism import EFFECTS, Realism, get_realism
 from cnc_gym.scenarios import get_scenario
 
@@ -452,6 +452,8 @@ def run_track(spec: TrackSpec, config: BenchmarkConfig, progress: bool = True, d
     cells = [(seed, sc) for seed in seeds for sc in spec.test_scenarios]
     recordings = [(sc, config.train_tools, tool_seed(TRAIN_SEED, sc)) for sc in spec.train_scenarios]
     recordings += [(sc, config.test_tools, tool_seed(TEST_SEED, sc, seed)) for seed, sc in cells]
+    paths = [cache_path(config.cache, realism, sc, n, s) for sc, n, s in recordings]
+    cached = sum(1 for p in paths if p is not None and p.exists())  # before the run records any
     lives = _gather(backend, _tools, [(sc, n, s, config.cache, progress, realism) for sc, n, s in recordings],
                     f"{spec.name} tool lives", progress)
     train_by_scenario = dict(zip(spec.train_scenarios, lives))
@@ -495,6 +497,7 @@ def run_track(spec: TrackSpec, config: BenchmarkConfig, progress: bool = True, d
     if spec.robustness and 0 in models:
         out["robustness"] = robustness_profile(models[0].estimators, config, realism, progress, backend)
     out["wall_time_s"] = time.perf_counter() - track_start
+    out["recordings"] = {"from_cache": cached, "recorded": len(recordings) - cached}
     out["_examples"] = examples
     return out
 

@@ -41,10 +41,15 @@ def tool_seed(base: int, scenario: str, seed: int = 0) -> int:
     return base + SCENARIO_STRIDE * sorted(SCENARIOS).index(scenario) + SEED_STRIDE * seed
 
 
+def cache_path(cache: str | None, realism: Realism | str, scenario: str, n: int, seed: int) -> Path | None:
+    """Where ``_tools`` keeps ``n`` lives of ``scenario`` (None without a cache folder)."""
+    return None if cache is None else Path(cache) / f"{get_realism(realism).name}_{scenario}_{n}_{seed}_v{CACHE_VERSION}.npz"
+
+
 def _tools(scenario: str, n: int, seed: int, cache: str | None, progress: bool, realism: Realism | str) -> ToolSet:
     """``n`` recorded lives of ``scenario`` under ``realism`` (from ``cache`` when there)."""
     realism = get_realism(realism)
-    path = None if cache is None else Path(cache) / f"{realism.name}_{scenario}_{n}_{seed}_v{CACHE_VERSION}.npz"
+    path = cache_path(cache, realism, scenario, n, seed)
     if path is not None and path.exists():
         return ToolSet.load(path)
     tools = record_tools(scenario, n, seed, num_envs=min(n, 8), progress=progress, realism=realism)

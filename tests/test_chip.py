@@ -159,7 +159,7 @@ def test_the_ekf_follows_a_declared_chip(chipped_life):
 
     life = chipped_life
     ctx = context_for("steel-slot", "shop")  # the published chips: U(20, 60) um at the shop's hazard
-    on, off = WearEKF(chip_monitor=True), WearEKF()
+    on, off = WearEKF(chip_monitor=True), WearEKF(chip_monitor=False)
     tr_on, tr_off = track(on, ctx, life), track(off, ctx, life)
     assert on.kf.x.size == len(STATES) + 1 and off.kf.x.size == len(STATES)
     assert [a.pass_index for a in on.chips.alarms] == [250]

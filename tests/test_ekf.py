@@ -223,7 +223,7 @@ def test_honest_filter_tracks_shop_tools_and_v1_does_not():
             tool.append(e.vb - info["vb"])
             sig.append(e.soh_std * ctx.vb_limit)
             tool_v1.append(v1.estimate().vb - info["vb"])
-        assert honest.kf.x.size == len(STATES)
+        assert honest.kf.x.size == len(STATES) + 1  # the chip state: the shop publishes chipping
         errs += tool
         rmse.append(np.sqrt(np.mean(np.square(tool))))
         rmse_v1.append(np.sqrt(np.mean(np.square(tool_v1))))

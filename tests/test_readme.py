@@ -26,3 +26,19 @@ def test_benchmark_table_from_the_results(tmp_path):
 def test_published_results_fill_every_row():
     text = readme.table()
     assert "not run yet" not in text and len(text.strip().splitlines()) == len(readme.ROWS) + 2
+
+
+def test_the_soh_row_says_where_the_lives_came_from():
+    def row(recordings, cache="/tmp/lives"):
+        tracks = {"clean": {"seeds_completed": [0], "wall_time_s": 60.0},
+                  "shop": {"seeds_completed": [0], "wall_time_s": 120.0}}
+        if recordings is not None:
+            for T, r in zip(tracks.values(), recordings):
+                T["recordings"] = {"from_cache": r[0], "recorded": r[1]}
+        return readme._soh({"tracks": tracks, "wall_time_s": 180.0, "config": {"cache": cache}})[1]
+
+    assert "cold: every life recorded in the run" in row([(0, 9), (0, 12)])  # a cold run into an empty cache
+    assert "recorded lives from the cache" in row([(9, 0), (12, 0)])
+    assert "15 of 21 recordings from the cache" in row([(9, 0), (6, 6)])
+    assert "recorded lives from the cache" in row(None)  # results from before the count: the option alone
+    assert "cold" in row(None, cache=None)
