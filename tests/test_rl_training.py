@@ -11,7 +11,6 @@ from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
 
 from cnc_gym.agents import belief, rl  # noqa: E402
 from cnc_gym.agents.baselines import EstimatorContext  # noqa: E402
-from cnc_gym.agents.ekf import WearEKF  # noqa: E402
 from cnc_gym.agents.episodes import ReplayEstimationEnv, ReplayMaintenanceEnv, ToolSet, record_tools  # noqa: E402
 from dataclasses import replace  # noqa: E402
 from cnc_gym.scenarios import get_scenario  # noqa: E402
@@ -133,7 +132,7 @@ def test_belief_features_are_the_ekf_on_the_observations_only(tools):
     n = life.observations.shape[1]
     assert augmented.observations.shape == (life.observations.shape[0], n + belief.N_BELIEF)
     np.testing.assert_array_equal(augmented.observations[:, :n], life.observations)
-    ekf = WearEKF()
+    ekf = belief.belief_filter()
     ekf.reset(context)
     first = ekf.estimate()
     np.testing.assert_allclose(augmented.observations[0, n:], [first.soh, first.soh_std, min(first.rul_passes, 1000)],
@@ -257,7 +256,7 @@ def test_a_belief_only_agent_sees_the_filter_alone_and_reports_its_rul(tools):
     assert agent.n_features == belief.N_BELIEF
     est = belief.BeliefEstimator(agent)
     context = belief.context_for(SCENARIO, "shop")
-    ekf = WearEKF()
+    ekf = belief.belief_filter()  # the filter the shipped belief agents were trained on
     ekf.reset(context)
     life = tools[0]
     est.reset(context, first_observation=life.observations[0])

@@ -296,10 +296,11 @@ def test_an_estimator_sees_the_context_and_the_observations_only(shop_life):
     rng = np.random.default_rng(0)
     blind = ToolLife(shop_life.scenario, shop_life.observations, rng.uniform(0, 1e-3, shop_life.vb.size),
                      rng.uniform(size=shop_life.soh.size), shop_life.vb_limit, 9.0, None)
-    for est in (TaylorPrior(), WearEKF.v1(), WearEKF()):
+    for est in (TaylorPrior(), WearEKF.v1(), WearEKF(), WearEKF(chip_monitor=False, rul="clock")):
         a, b = soh.track(est, ctx, shop_life), soh.track(est, ctx, blind)
         np.testing.assert_array_equal(a.vb, b.vb)
         np.testing.assert_array_equal(a.soh_std, b.soh_std)
+        np.testing.assert_array_equal(a.rul_passes, b.rul_passes)
 
 
 def test_only_the_clairvoyant_is_told_the_draws(shop_life):
