@@ -23,7 +23,12 @@ keeping the spread of the passes before the change.
 While a job's window is short the score is the Student-t normal score
 z = Phi^-1(T_{n-1}((l - mean) / (s sqrt(1 + 1/n)))) (the prediction interval of one new value
 of a normal sample of n, mean and s unknown), so a few passes of level do not read as
-certainty; after a restart s is pooled with the spread before it.
+certainty; after a restart s is pooled with the spread before it. s is floored at
+``SPREAD_FLOOR``: without runout l sits 5-10x steadier from pass to pass (0.02-0.04 against
+0.2-0.3 on shop tools) and climbs ~0.15 per 100 passes as the tool wears, so the window's mean,
+15 passes behind, reads the climb as a shift of one spread and more (8 false chips in a
+steel-slot life with the spindle's warm-up as its only nuisance, sec. 9.4 of docs/model.md);
+a chip moves l by far more than the floor.
 
 Nominal knowledge only: the features of the observation, the job (programmed conditions: what
 the controller knows of the program it runs) and the published chip sizes (``jump_prior``).
@@ -46,6 +51,8 @@ REQUIRED = ("torque.rev_energy", "torque.tooth_energy")
 JOB_FEATURES = ("path_id", "spindle_speed", "feed", "depth", "radial_depth", "material_id")
 #: |z| is clipped here (a pass far outside the level adds at most this to the CUSUM).
 Z_CLIP = 8.0
+#: Least spread of l the score is taken against (an amplitude ratio's 5 %; module docstring).
+SPREAD_FLOOR = 0.05
 
 
 @dataclass(frozen=True)
@@ -109,7 +116,7 @@ class _Level:
         """The Student-t normal score of ``value`` against the level (module docstring)."""
         x = np.asarray(self.values)
         var, dof = self._spread()
-        scale = math.sqrt(max(var, 1e-300) * (1.0 + 1.0 / x.size))
+        scale = math.sqrt(max(var, SPREAD_FLOOR**2) * (1.0 + 1.0 / x.size))
         t = (value - float(x.mean())) / scale
         z = float(stats.norm.ppf(stats.t.cdf(t, dof))) if abs(t) < 1e6 else math.copysign(Z_CLIP, t)
         return float(np.clip(z if np.isfinite(z) else math.copysign(Z_CLIP, t), -Z_CLIP, Z_CLIP))
@@ -181,10 +188,11 @@ class ChipMonitor:
         up, down = max(0.0, up + self.z - k), max(0.0, down - self.z - k)
         self.cusum = (up, down)
         if up > h or down > h:
+            before = float(np.mean(level.values))
             for changed in reversed(self._run):  # the passes since the change leave the level
                 changed.drop_last()
             self._run = []
-            alarm = ChipAlarm(self.passes, 1 if up > h else -1, float(np.mean(level.values)))
+            alarm = ChipAlarm(self.passes, 1 if up > h else -1, before)
             self.alarms.append(alarm)
             self.cusum = (0.0, 0.0)
             for other in self._levels.values():  # the tool changed: every job's level restarts

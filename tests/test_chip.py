@@ -37,15 +37,15 @@ def test_the_statistic_is_the_log_amplitude_ratio():
 
 @pytest.mark.parametrize("sign", [1, -1])
 def test_a_level_shift_of_four_spreads_is_declared_within_three_passes_either_way(sign):
-    """l at 0.3 +- 0.02 for 100 passes, then 0.3 +- 0.08 (a chip on either flute of the runout's
-    pair): each pass adds z - k ~ 3 to the CUSUM, which passes h = 6 on the shift's third pass
-    at the latest; on its side, and nothing before."""
+    """l at 0.3 +- 0.1 for 100 passes (a shop tool's spread with runout), then 0.3 +- 0.4 (a chip
+    on either flute of the runout's pair): each pass adds z - k ~ 3 to the CUSUM, which passes
+    h = 6 on the shift's third pass at the latest; on its side, and nothing before."""
     rng = np.random.default_rng(1)
-    l = 0.3 + 0.02 * rng.standard_normal(160)
-    l[100:] += sign * 0.08
+    l = 0.3 + 0.1 * rng.standard_normal(160)
+    l[100:] += sign * 0.4
     alarms = _alarms(_observations(l))
     assert alarms and 101 <= alarms[0].pass_index <= 103 and alarms[0].side == sign
-    assert alarms[0].level == pytest.approx(0.3, abs=0.01)
+    assert alarms[0].level == pytest.approx(0.3, abs=0.05)
     assert all(a.pass_index > 100 for a in alarms)
 
 
@@ -54,9 +54,9 @@ def test_a_second_chip_is_declared_after_the_first_restart():
     the shift and its alarm leave the level, so the spread kept across the restart is the
     in-control one, not one the shift inflated."""
     rng = np.random.default_rng(3)
-    l = 0.3 + 0.02 * rng.standard_normal(220)
-    l[100:] += 0.08
-    l[140:] += 0.08
+    l = 0.3 + 0.1 * rng.standard_normal(220)
+    l[100:] += 0.4
+    l[140:] += 0.4
     m = ChipMonitor()
     m.reset(DEFAULT_LAYOUT)
     for o in _observations(l):
@@ -64,8 +64,8 @@ def test_a_second_chip_is_declared_after_the_first_restart():
     passes = [a.pass_index for a in m.alarms]
     assert len(passes) == 2 and 101 <= passes[0] <= 104 and 141 <= passes[1] <= 144, passes
     kept_variance = next(iter(m._levels.values())).kept[0]  # kept at the second restart
-    # three passes of a 4-spread shift left in would make it ~2.5 x 0.02^2
-    assert 0.5 * 0.02**2 < kept_variance < 1.5 * 0.02**2, kept_variance / 0.02**2
+    # three passes of a 4-spread shift left in would make it ~2.5 x 0.1^2
+    assert 0.5 * 0.1**2 < kept_variance < 1.5 * 0.1**2, kept_variance / 0.1**2
 
 
 def test_jobs_keep_levels_of_their_own():
@@ -84,7 +84,7 @@ def test_false_alarms_on_in_control_lives_are_rare():
     rng = np.random.default_rng(0)
     total = 0
     for _ in range(300):
-        l = rng.uniform(-0.5, 0.5) + rng.uniform(0.01, 0.05) * rng.standard_normal(300)
+        l = rng.uniform(-0.5, 0.5) + rng.uniform(0.05, 0.3) * rng.standard_normal(300)
         total += len(_alarms(_observations(l)))
     assert total <= 2
 
@@ -173,3 +173,22 @@ def test_the_ekf_follows_a_declared_chip(chipped_life):
     clean = WearEKF(chip_monitor=True)
     clean.reset(context_for("steel-slot", "clean"))
     assert clean.chips is None and clean.kf.x.size == len(STATES)
+
+
+def test_a_steady_climbing_level_is_not_a_chip():
+    """Without runout l is steadier (0.02-0.04 from pass to pass) and climbs ~0.15 per 100
+    passes with the wear (measured on steel-slot lives with one nuisance each): the spread's
+    floor keeps the window's lag from reading as a shift, on 100 such lives of 400 passes; and
+    a chip there (+0.5 in l) is still declared within 3 passes."""
+    from cnc_gym.agents.chip import SPREAD_FLOOR
+
+    rng = np.random.default_rng(5)
+    total = 0
+    for _ in range(100):
+        l = -3.1 + 0.0018 * np.arange(400) + rng.uniform(0.02, 0.04) * rng.standard_normal(400)
+        total += len(_alarms(_observations(l)))
+    assert total == 0 and SPREAD_FLOOR == 0.05
+    l = -3.1 + 0.0018 * np.arange(300) + 0.03 * rng.standard_normal(300)
+    l[200:] += 0.5
+    alarms = _alarms(_observations(l))
+    assert [a.pass_index for a in alarms][:1] and 201 <= alarms[0].pass_index <= 203
