@@ -495,7 +495,11 @@ class WearEKF:
     ``feed_currents``: where the layout has the feed-drive currents' features, measure them too
     (``cnc_gym.agents.measurements``): z gains each channel's [mean - air mean, tooth
     amplitude], and the state the tool's radial edge factors e_rc, e_re (which the table's
-    force weighs) and each feed channel's sensor gain less 1 (prior ``gain_std``).
+    force weighs), each feed channel's sensor gain less 1 (prior ``gain_std``) and the
+    torque's own gain less 1 (the feed currents pin s, which otherwise absorbs the torque
+    sensor's gain and the k_t drift of the warm-up: that state starts with each tool, cold, and
+    walks by ``torque_drift``). Off by default (docs/model.md sec. 9.4: on shop lives it narrows
+    the interval more than it cuts the error).
     ``rul``: ``"clock"`` -- the engaged time from the state's clock to VB_lim at its mean
     multiplier, the interval at k -+ z sigma_k; ``"predictive"`` -- the filter's own predictive
     distribution: ``RUL_SAMPLES`` states drawn from N(x, P) (VB_n, k, s and c, correlated as P
