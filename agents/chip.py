@@ -188,9 +188,10 @@ class ChipMonitor:
         up, down = max(0.0, up + self.z - k), max(0.0, down - self.z - k)
         self.cusum = (up, down)
         if up > h or down > h:
-            before = float(np.mean(level.values))
+            earlier = float(np.mean(level.values))
             for changed in reversed(self._run):  # the passes since the change leave the level
                 changed.drop_last()
+            before = float(np.mean(level.values)) if level.values else earlier  # the level before the run
             self._run = []
             alarm = ChipAlarm(self.passes, 1 if up > h else -1, before)
             self.alarms.append(alarm)

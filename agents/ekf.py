@@ -148,17 +148,18 @@ class PassModel:
 
     clock_rate : wear-clock advance per second of engaged cutting at rate multiplier 1 and s = 1
     clock_slope : d ln(clock rate) / d s (the wear-land stress scales with the strength)
-    coefficients : (2, (MODEL_DEGREE + 1) * 2) fit of z = [mean torque, tooth amplitude]
-        on the basis (u^i, s u^i), u = VB / vb_limit, with VB the wear at the pass's end
+    coefficients : (2F, (MODEL_DEGREE + 1) * 2) fit of z = [mean torque, tooth amplitude]
+        (then the same pair of each feed family, ``calibrate_pass_model(feed=...)``) on the
+        basis (u^i, s u^i), u = VB / vb_limit, with VB the wear at the pass's end
     vb_limit : [m]
-    residual_std : spread of the simulated passes about the fit, per feature [N m]
+    residual_std : spread of the simulated passes about the fit, per feature [N m; A]
     referenced : z[0] is the in-cut mean less the air-cut mean of the pass
     """
 
     clock_rate: float
     coefficients: np.ndarray
     vb_limit: float
-    residual_std: tuple[float, float]
+    residual_std: tuple[float, ...]
     clock_slope: float = 0.0
     referenced: bool = False
 
@@ -168,7 +169,8 @@ class PassModel:
         return np.concatenate([powers, np.asarray(strength, dtype=float)[..., None] * powers], axis=-1)
 
     def features(self, vb: float, strength: float) -> np.ndarray:
-        """Predicted [mean torque, tooth amplitude] [N m] at VB [m] and strength factor s."""
+        """Predicted z ([mean torque, tooth amplitude] [N m], then each feed family's pair [A])
+        at VB [m] and strength factor s."""
         return self.coefficients @ self.basis(vb / self.vb_limit, strength)
 
     def rate(self, strength):
@@ -289,12 +291,12 @@ class FilterSettings:
         process noise p(VB / VB_lim) E[j^2]; ``None``: no chipping)
     chip_range : the published chip sizes (low, high) [m] (0, 0 without chipping)
     chip_monitor : follow declared chips in a state of their own (``CHIP_STATE``: the largest
-        flute's chip excess c, ``cnc_gym.agents.chip``); off, the filter is the 7-state one
+        flute's chip excess c, ``cnc_gym.agents.chip``); off, no chip state
     gain_std : the published std of a drifting channel's sensor gain (a feed family's gain
         state; the torque's acts as a strength and is in ``strength_std``)
     torque_drift : (largest |k_t drift| as a share, shortest warm-up time constant [s]) of the
         spindle's warm-up (0, 0 without): with feed families the torque's gain is a state of
-        its own (the feed currents pin s), walking over a warm-up by this much
+        its own (the feed currents pin s), walking along a warm-up curve by at most this much
     noise_floor : floor of R's std per feature [N m]
     process_std : base process noise per pass [VB m, k, s]
     relative_noise : floor of R's std as a share of each predicted feature (the shop's sensor
@@ -335,9 +337,11 @@ class FilterSettings:
             value = getattr(self, name)
             if isinstance(value, bool) or not np.isfinite(value) or value < 0:
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-        if len(self.torque_drift) != 2 or any(not np.isfinite(v) or v < 0 for v in self.torque_drift) or (
-                self.torque_drift[0] > 0 and self.torque_drift[1] <= 0):
-            raise ValueError(f"torque_drift must be (share >= 0, time constant > 0 [s]), got {self.torque_drift!r}")
+        drift = self.torque_drift
+        if (not isinstance(drift, (tuple, list)) or len(drift) != 2 or any(isinstance(v, bool) for v in drift)
+                or not all(np.isfinite(v) and v >= 0 for v in drift) or (drift[0] > 0 and drift[1] <= 0)):
+            raise ValueError(f"torque_drift must be (share >= 0, time constant > 0 [s]), got {drift!r}")
+        object.__setattr__(self, "torque_drift", (float(drift[0]), float(drift[1])))
         if len(self.shape_std) != 2 or any(not np.isfinite(v) or v < 0 for v in self.shape_std):
             raise ValueError(f"shape_std must be two numbers >= 0, got {self.shape_std!r}")
         for name in ("noise_floor", "process_std"):
@@ -700,9 +704,12 @@ class WearEKF:
         if st.chip_hazard is not None:  # the chips no one declared, as VB_n's noise (on c, clamped at 0 and seen
             # through c / N only, the trickle biased c upwards: +2.4 um VB RMSE on chip-free shop steel-slot lives)
             q[0] += float(st.chip_hazard.probability(self.vb_max_of(x) / self.context.vb_limit)) * st.chip_mean_square
-        if self._torque_gain is not None and st.torque_drift[0] > 0:  # the warm-up's k_t drift, a walk
+        if self._torque_gain is not None and st.torque_drift[0] > 0:  # the warm-up's k_t drift
+            # up to share (1 - e^(-t/tau)) from a cold start: its increment over the pass, squared, as
+            # the walk's variance (bounded: the squares sum to at most share^2). t runs on the engaged
+            # clock, slower than the spindle's running time: the walk comes later than the drift.
             share, tau = st.torque_drift
-            q[self._torque_gain] += share**2 * min(dt / tau, 1.0)
+            q[self._torque_gain] += (share * (np.exp(-(self._time - dt) / tau) - np.exp(-self._time / tau))) ** 2
         R = self._measurement_noise(x)
         if st.part_strength_std > 0:
             y, h = _inside(x), FD_STEP[2]
@@ -761,9 +768,10 @@ class WearEKF:
     def _chip_gate(self, z) -> bool:
         """A chip is a jump, not the Gaussian trickle of its hazard in Q: when the chipping
         hazard is published and the predicted measurement's normalised innovation
-        y^T S^-1 y exceeds ``CHIP_GATE`` (chi-square, 2 dof, p = 1e-4), the pass is taken to
-        have chipped (called between ``predict`` and ``correct``; Willsky & Jones 1976: a jump detected on the innovation, handled by
-        widening the process noise of that step)."""
+        y^T S^-1 y exceeds ``chip_gate(dim z)`` (chi-square with dim z dof, p = 1e-4: 18.42 for
+        the torque's two features), the pass is taken to have chipped (called between
+        ``predict`` and ``correct``; Willsky & Jones 1976: a jump detected on the innovation,
+        handled by widening the process noise of that step)."""
         st = self.settings
         if st.chip_hazard is None or st.chip_mean_square <= 0:
             return False
@@ -795,7 +803,7 @@ class WearEKF:
         average down: the fit's offset is the mean over ``CALIBRATION_PASSES`` spindle phases
         (every calibration machine runs the same phase sequence), standard error
         residual_std / sqrt(CALIBRATION_PASSES) per feature; mapped to VB as if VB and s were
-        solved from those two features: (H^T R_c^-1 H)^-1 [0, 0], H = dh/d(VB, s). The
+        solved from the measured features: (H^T R_c^-1 H)^-1 [0, 0], H = dh/d(VB, s). The
         reported SOH spread adds it to the state's."""
         model = self.models[self._job]
         H = self._H(self.kf.x)[:, [0, 2]]
@@ -868,8 +876,10 @@ class ClairvoyantEKF(WearEKF):
     the tool it is about to follow; nothing else gets them.
     """
 
-    def __init__(self, torque_std: float = TORQUE_STD, amplitude_std: float = AMPLITUDE_STD) -> None:
-        super().__init__(torque_std, amplitude_std, FilterSettings.nominal, chip_monitor=False, rul="clock")
+    def __init__(self, torque_std: float = TORQUE_STD, amplitude_std: float = AMPLITUDE_STD,
+                 feed_currents: bool = False) -> None:
+        super().__init__(torque_std, amplitude_std, FilterSettings.nominal, chip_monitor=False, rul="clock",
+                         feed_currents=feed_currents)
 
     def tell(self, truth: ToolTruth) -> None:
         """The draws of the tool the next ``reset`` starts (the reference's privilege)."""
@@ -901,8 +911,11 @@ class ClairvoyantEKF(WearEKF):
         told = TOLD_VARIANCE
         self.chips = None
         channels = tuple(context.layout.channels)
-        gains = [truth.sensor_gain[channels.index(f.channel)] - 1.0 if len(truth.sensor_gain) == len(channels) else 0.0
-                 for f in self._feed]  # the feed channels' gains, told
+        if self._feed and len(truth.sensor_gain) not in (0, len(channels)):
+            raise ValueError(f"ClairvoyantEKF: the tool's {len(truth.sensor_gain)} sensor gains do not match the layout's "
+                             f"channels {list(channels)}")
+        gains = [truth.sensor_gain[channels.index(f.channel)] - 1.0 if truth.sensor_gain else 0.0
+                 for f in self._feed]  # the feed channels' gains, told (nominal: none drawn)
         x0, var0 = self._feed_states([truth.initial_vb, truth.rate_multiplier, float(truth.strength[0]), 0, 0, 0, 0],
                                      [told * 1e-6, told, told, told, told, told, told], gains, told, 0.0)
         self._init_filter(np.array(x0, dtype=float), np.array(var0))

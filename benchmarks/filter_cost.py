@@ -1,15 +1,16 @@
 """Cost of the shipped estimators per pass: ``reset`` once, then ``update`` + ``estimate``.
 
-    python -m cnc_gym.benchmarks.filter_cost [--tools 2] [--scenario steel-slot] [--out DIR]
+    python -m cnc_gym.benchmarks.filter_cost [--tools 3] [--scenario steel-slot] [--out DIR]
 
 ``--tools`` shop-floor lives of ``--scenario`` are recorded once with the feed-drive currents
 among the channels; each estimator replays every life (the benchmark's ``track``: reset, then
 update and estimate after every pass) on the layout it reads: the prior, cnc-gym 0.1's EKF,
 the shipped EKF (chip state, predictive RUL), its chip-blind clock-RUL variant (the belief's
 filter), the EKF with the feed-current family (on the feed layout) and the clairvoyant. The
-first life's replay includes the pass models' calibration (cached after it: one per job and
-process); the figure reported is the per-pass time of the other lives, their median, in
-microseconds. Writes ``filter_cost.json`` to ``--out`` (default the results folder).
+first replay of a filter's settings includes the pass models' calibration (cached after it,
+per job and process: the belief variant reuses the EKF's); the figure reported is the median
+per-pass time of the lives after the first, in microseconds -- the clairvoyant's includes its
+calibration, which it does on every tool. Writes ``filter_cost.json`` to ``--out`` (default the results folder).
 """
 
 from __future__ import annotations

@@ -45,7 +45,7 @@ def test_a_level_shift_of_four_spreads_is_declared_within_three_passes_either_wa
     l[100:] += sign * 0.4
     alarms = _alarms(_observations(l))
     assert alarms and 101 <= alarms[0].pass_index <= 103 and alarms[0].side == sign
-    assert alarms[0].level == pytest.approx(0.3, abs=0.05)
+    assert alarms[0].level == pytest.approx(0.3, abs=0.025)  # the in-control level: the run's passes left it
     assert all(a.pass_index > 100 for a in alarms)
 
 

@@ -91,10 +91,11 @@ def test_ekf_learns_a_fast_tool_the_prior_misses():
     assert abs(est.vb - vb_true) < 3e-6 and abs(est.vb - vb_true) < 0.2 * abs(prior.vb - vb_true)
 
 
-def test_ekf_rul_interval_brackets_the_mean_and_narrows():
+@pytest.mark.parametrize("rul", ["clock", "predictive"])
+def test_ekf_rul_interval_brackets_the_mean_and_narrows(rul):
     env = gym.make("CNCMill-v0", scenario="steel-slot")
     env.reset(seed=5)
-    ekf = WearEKF()
+    ekf = WearEKF(rul=rul)
     ekf.reset(EstimatorContext.from_scenario(get_scenario("steel-slot")))
     widths = []
     for _ in range(40):
@@ -242,7 +243,7 @@ def test_predictive_rul_agrees_with_the_clock_and_widens_with_vb_uncertainty():
     env = gym.make("CNCMill-v0", scenario="steel-slot")
     env.reset(seed=5)
     ctx = EstimatorContext.from_scenario(get_scenario("steel-slot"))
-    clock, pred = WearEKF(), WearEKF(rul="predictive")
+    clock, pred = WearEKF(rul="clock"), WearEKF(rul="predictive")
     clock.reset(ctx)
     pred.reset(ctx)
     for t in range(60):
