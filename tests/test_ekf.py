@@ -266,3 +266,32 @@ def test_predictive_rul_agrees_with_the_clock_and_widens_with_vb_uncertainty():
     assert lo == pytest.approx(exact[0], rel=0.02) and hi == pytest.approx(exact[1], rel=0.02)
     with pytest.raises(ValueError, match="rul"):
         WearEKF(rul="trend")
+
+
+#: (VB [m], SOH std, RUL [s]) after passes 1, 6 and 12 of a shop steel-slot tool (seed 11),
+#: computed with the filters of commit f7da30a (before the chip state's default, the feed
+#: families and the predictive RUL's default); cnc-gym 0.1's filter and the chip-blind,
+#: clock-RUL honest filter must still give them.
+GOLDEN_TORQUE_ONLY = {
+    "v1": [(1.2231807021853082e-05, 0.0051787731319390285, 1654.4066570739708),
+           (2.266067975921779e-05, 0.002772875776111413, 517.1769139468262),
+           (2.6547254533878192e-05, 0.0025294249067576713, 895.2185247695757)],
+    "nominal": [(1.3181089994676338e-05, 0.017412495336210906, 1648.4647347482235),
+                (1.8595202741013608e-05, 0.01791291798426836, 1571.544157815237),
+                (2.2708800883865055e-05, 0.01815256509751298, 1729.956142767939)],
+}
+
+
+def test_the_torque_only_filters_keep_their_numbers():
+    env = gym.make("CNCMill-v0", scenario="steel-slot", realism="shop")
+    env.reset(seed=11)
+    obs = [env.step(np.zeros(1, np.float32))[0] for _ in range(12)]
+    ctx = EstimatorContext.from_scenario(get_scenario("steel-slot"), "shop")
+    for name, ekf in (("v1", WearEKF.v1()), ("nominal", WearEKF(chip_monitor=False, rul="clock"))):
+        ekf.reset(ctx)
+        rows = []
+        for o in obs:
+            ekf.update(o)
+            e = ekf.estimate()
+            rows.append((e.vb, e.soh_std, e.rul_seconds))
+        np.testing.assert_allclose([rows[i] for i in (0, 5, 11)], GOLDEN_TORQUE_ONLY[name], rtol=1e-9, err_msg=name)
