@@ -64,7 +64,6 @@ FD_STEP = np.array([1e-8, 1e-5, 1e-5, 1e-5, 1e-5, 1e-4, 1e-4, 1e-8])
 #: torque's air-cut level; and their positions in the default layout.
 MEASURED = ("torque.mean", "torque.tooth_energy", "torque.air_mean")
 DEFAULT_COLUMNS = np.array([DEFAULT_LAYOUT.index(n) for n in MEASURED])
-TORQUE_MEAN_FEATURE, TOOTH_ENERGY_FEATURE, TORQUE_AIR_FEATURE = (int(k) for k in DEFAULT_COLUMNS)
 #: Central finite-difference step of the feed families' states (the radial edge factors, the
 #: feed channels' gains; ``cnc_gym.agents.measurements``).
 FEED_FD_STEP = 1e-5
@@ -623,7 +622,6 @@ class WearEKF:
         base = FD_STEP[:CHIP + 1] if self.chips is not None else FD_STEP[:CHIP]
         self._steps = np.concatenate([base, np.full(len(x0) - base.size, FEED_FD_STEP)])
         self._floor = np.concatenate([np.asarray(st.noise_floor, dtype=float)] + [f.floor for f in self._feed])
-        self._relative = np.concatenate([np.zeros(2)] + [np.full(2, f.relative_noise) for f in self._feed])
         return x0, var0
 
     def _init_filter(self, x0: np.ndarray, var0: np.ndarray) -> None:
@@ -725,7 +723,7 @@ class WearEKF:
         st, model = self.settings, self.models[self._job]
         std = np.maximum(self._floor, model.residual_std)
         if st.relative_noise > 0:
-            std = np.maximum(std, np.maximum(st.relative_noise, self._relative) * np.abs(self._hx(x)))
+            std = np.maximum(std, st.relative_noise * np.abs(self._hx(x)))
         return np.diag(std**2)
 
     # ------------------------------------------------------------------ interface

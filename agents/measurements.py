@@ -18,7 +18,8 @@ the table; ``cnc_gym.machines.FeedDrive``).
 
 Each family's noise floor is its channel's nominal noise averaged over a pass's samples, in
 the torque's proportion (``FLOOR_SHARE`` x the channel's per-sample noise std: the torque's
-0.002 N m of 0.05 N m).
+0.002 N m of 0.05 N m); the shop's floor as a share of each predicted feature
+(``ekf.RELATIVE_NOISE``) applies to every family alike.
 """
 
 from __future__ import annotations
@@ -38,9 +39,6 @@ STATISTICS = ("mean", "tooth_energy", "air_mean")
 #: A feed family's noise floor [A] as a share of its channel's per-sample noise std (the
 #: torque's floor, ``ekf.TORQUE_STD`` 0.002 N m, is 0.04 of its 0.05 N m).
 FLOOR_SHARE = 0.04
-#: A feed family's share of its predicted features in R's floor where the shop's sensor chain
-#: is published (the torque's is ``ekf.RELATIVE_NOISE``, 0.4 %).
-FEED_RELATIVE_NOISE = 0.004
 
 
 @dataclass(frozen=True)
@@ -57,11 +55,6 @@ class Family:
     def names(self) -> tuple[str, ...]:
         """The layout features the family reads (``STATISTICS``)."""
         return tuple(f"{self.channel}.{s}" for s in STATISTICS)
-
-    @property
-    def relative_noise(self) -> float:
-        """R's floor as a share of the predicted features (where the sensor chain is published)."""
-        return FEED_RELATIVE_NOISE
 
     @property
     def floor(self) -> tuple[float, float]:

@@ -23,13 +23,14 @@ from cnc_gym.agents.baselines import EstimatorContext, TaylorPrior
 from cnc_gym.agents.belief import belief_filter
 from cnc_gym.agents.ekf import ClairvoyantEKF, WearEKF
 from cnc_gym.agents.episodes import ToolLife, record_tools
+from cnc_gym.agents.measurements import FEED_CHANNELS as FEED
 from cnc_gym.benchmarks._io import RESULTS_DIR, machine_info, shown, write_json
 from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks.soh_tracks import track
 from cnc_gym.features import DEFAULT_LAYOUT, layout
 from cnc_gym.scenarios import get_scenario
 
-FEED_CHANNELS = DEFAULT_LAYOUT.channels + ("feed_current_x", "feed_current_y")
+FEED_CHANNELS = DEFAULT_LAYOUT.channels + FEED
 #: name -> (factory, reads the feed layout)
 ESTIMATORS = {
     "taylor_prior": (TaylorPrior, False),
