@@ -6,7 +6,8 @@
 among the channels; each estimator replays every life (the benchmark's ``track``: reset, then
 update and estimate after every pass) on the layout it reads: the prior, cnc-gym 0.1's EKF,
 the shipped EKF (chip state, predictive RUL), its chip-blind clock-RUL variant (the belief's
-filter), the EKF with the feed-current family (on the feed layout) and the clairvoyant. The
+filter), the EKF with the feed-current family (on the feed layout), the clairvoyant and the particle
+filter (``pf``). The
 first replay of a filter's settings includes the pass models' calibration (cached after it,
 per job and process: the belief variant reuses the EKF's); the figure reported is the median
 per-pass time of the lives after the first, in microseconds -- the clairvoyant's includes its
@@ -23,6 +24,7 @@ from cnc_gym.agents.baselines import EstimatorContext, TaylorPrior
 from cnc_gym.agents.belief import belief_filter
 from cnc_gym.agents.ekf import ClairvoyantEKF, WearEKF
 from cnc_gym.agents.episodes import ToolLife, record_tools
+from cnc_gym.agents.pf import WearPF
 from cnc_gym.agents.measurements import FEED_CHANNELS as FEED
 from cnc_gym.benchmarks._io import RESULTS_DIR, machine_info, shown, write_json
 from cnc_gym.benchmarks._io import parser as benchmark_parser
@@ -39,6 +41,7 @@ ESTIMATORS = {
     "ekf_belief": (belief_filter, False),
     "ekf_feed": (lambda: WearEKF(feed_currents=True), True),
     "clairvoyant": (ClairvoyantEKF, False),
+    "pf": (WearPF, False),
 }
 
 

@@ -59,6 +59,12 @@ def _ekf():
     return WearEKF()
 
 
+def _pf():
+    from cnc_gym.agents.pf import WearPF
+
+    return WearPF()
+
+
 class _Supervised:
     """The supervised regressor's factory with the benchmark's sizes (``epochs``,
     ``calibration_tools``: ``BenchmarkConfig``)."""
@@ -83,7 +89,7 @@ class _RL:
 
 
 #: The shipped estimators, in the results' order, then the shipped maintenance policies.
-BUILTIN_ESTIMATORS = {"taylor_prior": _taylor_prior, "clairvoyant": _clairvoyant, "ekf_v1": _ekf_v1, "ekf": _ekf,
+BUILTIN_ESTIMATORS = {"taylor_prior": _taylor_prior, "clairvoyant": _clairvoyant, "ekf_v1": _ekf_v1, "ekf": _ekf, "pf": _pf,
                       "supervised": _Supervised(),
                       **{name: _RL(name, False) for name in rl_models.ESTIMATORS}}
 BUILTIN_POLICIES = {name: _RL(name, True) for name in rl_models.POLICIES}

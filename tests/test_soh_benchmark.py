@@ -108,7 +108,7 @@ def test_the_tracks_are_the_issue_s():
     for t in soh.TRACKS:  # one held-out scenario per track, never trained on
         assert len(t.held_out_scenarios) == 1 and not set(t.held_out_scenarios) & set(t.train_scenarios)
     assert soh.BenchmarkConfig().seeds == 5
-    assert soh.METHODS == ("taylor_prior", "clairvoyant", "ekf_v1", "ekf", "supervised", "rl_lstm", "rl_stack",
+    assert soh.METHODS == ("taylor_prior", "clairvoyant", "ekf_v1", "ekf", "pf", "supervised", "rl_lstm", "rl_stack",
                            "rl_belief", "rl_belief_only")
     assert soh.RL_POLICIES == ("rl_belief_maintenance", "rl_belief_only_maintenance", "rl_maintenance")
 
@@ -153,7 +153,7 @@ def test_the_benchmark_end_to_end_on_a_small_split(small_results):
     for T in (clean, shop):
         assert T["estimation"]["taylor_prior"]["nasa-steel"]["gap_closed"]["mean"] == pytest.approx(0.0)
         assert T["estimation"]["clairvoyant"]["nasa-steel"]["gap_closed"]["mean"] == pytest.approx(1.0)
-    for policy in ("oracle", "fixed_interval", "threshold_ekf", "threshold_ekf_v1", "rl_belief_maintenance",
+    for policy in ("oracle", "fixed_interval", "threshold_ekf", "threshold_ekf_v1", "threshold_pf", "rl_belief_maintenance",
                    "rl_belief_only_maintenance", "rl_maintenance", "threshold_rl_belief"):
         assert results["tracks"]["clean"]["maintenance"][policy]["nasa-steel"]["cost"]["mean"] > 0
     import json
@@ -296,7 +296,9 @@ def test_an_estimator_sees_the_context_and_the_observations_only(shop_life):
     rng = np.random.default_rng(0)
     blind = ToolLife(shop_life.scenario, shop_life.observations, rng.uniform(0, 1e-3, shop_life.vb.size),
                      rng.uniform(size=shop_life.soh.size), shop_life.vb_limit, 9.0, None)
-    for est in (TaylorPrior(), WearEKF.v1(), WearEKF(), WearEKF(chip_monitor=False, rul="clock")):
+    from cnc_gym.agents.pf import WearPF
+
+    for est in (TaylorPrior(), WearEKF.v1(), WearEKF(), WearEKF(chip_monitor=False, rul="clock"), WearPF(particles=200)):
         a, b = soh.track(est, ctx, shop_life), soh.track(est, ctx, blind)
         np.testing.assert_array_equal(a.vb, b.vb)
         np.testing.assert_array_equal(a.soh_std, b.soh_std)

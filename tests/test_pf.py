@@ -1,0 +1,159 @@
+"""The particle filter (``cnc_gym.agents.pf.WearPF``): the EKF's model on particles, seeded,
+nominal knowledge only, tempering that keeps the sample alive, declared chips as jumps."""
+
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("progpy")
+
+from cnc_gym.agents.baselines import EstimatorContext  # noqa: E402
+from cnc_gym.agents.ekf import CHIP, WearEKF  # noqa: E402
+from cnc_gym.agents.pf import DISCOUNT, NOISE_SCALE, PF_STATES, WearPF, _temper  # noqa: E402
+from cnc_gym.features import layout  # noqa: E402
+from cnc_gym.scenarios import get_scenario  # noqa: E402
+
+RESULTS = Path(__file__).resolve().parents[1] / "benchmarks" / "results"
+
+
+def _life(seed: int, passes: int, realism: str = "shop", scenario: str = "steel-slot"):
+    env = gym.make("CNCMill-v0", scenario=scenario, realism=realism)
+    obs, _ = env.reset(seed=seed)
+    rows, vb = [obs], [0.0]
+    for _ in range(passes):
+        obs, _, term, trunc, info = env.step(np.zeros(1, np.float32))
+        rows.append(obs)
+        vb.append(info["vb"])
+        if term or trunc:
+            break
+    return np.array(rows), np.array(vb)
+
+
+def _run(est, ctx, obs):
+    est.reset(ctx, first_observation=obs[0])
+    out = []
+    for row in obs[1:]:
+        est.update(row)
+        out.append(est.estimate())
+    return out
+
+
+@pytest.fixture(scope="module")
+def shop():
+    ctx = EstimatorContext.from_scenario(get_scenario("steel-slot"), "shop")
+    obs, vb = _life(5, 60)
+    return ctx, obs, vb
+
+
+def test_the_particles_run_the_ekfs_model(shop):
+    """Per particle, the next state, the tool's VB and the predicted features are the EKF's
+    (``_fx``, ``vb_of``, ``_hx``) at the same state: one model, two filters."""
+    ctx, obs, _ = shop
+    ekf, pf = WearEKF(), WearPF(particles=16)
+    ekf.reset(ctx)
+    pf.reset(ctx)
+    for row in obs[1:30]:
+        ekf.update(row)
+        pf.update(row)
+    states = pf.particles()
+    for i in (0, 7, 15):
+        x = states[:ekf.kf.x.size, i]
+        assert pf._vb(states[:, [i]])[0] == pytest.approx(ekf.vb_of(x), rel=1e-12)
+        pf.ekf._job = ekf._job
+        assert pf._step(states[:, [i]], 2.5)[0, 0] == pytest.approx(ekf._fx(x, 2.5)[0], rel=1e-12)
+        np.testing.assert_allclose(np.linalg.solve(pf._W, pf._h(states[:, [i]])[0]), ekf._hx(x), rtol=1e-10)
+    assert states.shape == (len(PF_STATES), 16)
+    assert np.all(states[0] >= 0) and np.all(states[CHIP] >= 0)  # ProgPy's state limits
+
+
+def test_seeded_and_blind_to_the_truth(shop):
+    """The same life twice gives the same track bit for bit; another seed another one; the
+    filter sees observations only (a scrambled truth is not among its inputs)."""
+    ctx, obs, _ = shop
+    a = _run(WearPF(particles=200), ctx, obs[:25])
+    b = _run(WearPF(particles=200), ctx, obs[:25])
+    c = _run(WearPF(particles=200, seed=7), ctx, obs[:25])
+    assert [e.vb for e in a] == [e.vb for e in b] and [e.soh_std for e in a] == [e.soh_std for e in b]
+    assert [e.vb for e in a] != [e.vb for e in c]
+    state = np.random.get_state()[1].copy()
+    _run(WearPF(particles=50), ctx, obs[:5])
+    np.testing.assert_array_equal(np.random.get_state()[1], state)  # numpy's global generator untouched
+
+
+def test_tracks_a_shop_tool_with_an_honest_interval(shop):
+    """Sixty shop-floor passes: the VB error stays within ~3 of the filter's sigmas and the
+    RUL falls as the tool wears; the estimate is a proper SOH."""
+    ctx, obs, vb = shop
+    out = _run(WearPF(), ctx, obs)
+    err = np.array([e.vb for e in out]) - vb[1:]
+    sigma = np.array([e.soh_std for e in out]) * ctx.vb_limit
+    assert np.sqrt(np.mean(err**2)) < 10e-6
+    assert np.mean(np.abs(err) <= 3 * sigma) > 0.9
+    assert all(0.0 < e.soh <= 1.0 and e.soh_std > 0 for e in out)
+    assert out[-1].rul_passes < out[5].rul_passes
+    assert np.isfinite(out[-1].rul_seconds)
+
+
+def test_learns_a_fast_tool_the_prior_misses():
+    """A clean steel-slot tool that wears off-nominal (the EKF's test tool, seed 3): after
+    120 passes the filter is within 4 um where the prior is > 10 um off."""
+    from cnc_gym.agents.baselines import TaylorPrior
+
+    ctx = EstimatorContext.from_scenario(get_scenario("steel-slot"))
+    obs, vb = _life(3, 120, realism="clean")
+    pf, prior = _run(WearPF(), ctx, obs), _run(TaylorPrior(), ctx, obs)
+    assert abs(prior[-1].vb - vb[-1]) > 10e-6
+    assert abs(pf[-1].vb - vb[-1]) < 4e-6
+
+
+def test_tempering_keeps_the_effective_sample_size():
+    rng = np.random.default_rng(0)
+    log_lik = -0.5 * (rng.standard_normal(1000) * 30.0) ** 2  # an outlier pass: one particle near it
+    phi = _temper(log_lik, 1.0, 500.0)
+    w = np.exp(phi * (log_lik - log_lik.max()))
+    assert 0 < phi < 1 and w.sum() ** 2 / np.sum(w * w) == pytest.approx(500.0, rel=0.01)
+    assert _temper(np.zeros(1000), 1.0, 500.0) == 1.0  # a flat likelihood in one step
+    assert _temper(-0.5 * rng.standard_normal(1000) ** 2 * 1e-3, 0.25, 500.0) == 0.25  # never past what is left
+
+
+def test_a_declared_chip_is_a_jump_in_every_particle(shop):
+    """The monitor's alarm adds a chip of U(chip range) on one of N flutes to each particle:
+    c rises from 0 to between the smallest chip and the largest, and VB_max with it."""
+    ctx, obs, _ = shop
+    pf = WearPF(particles=400)
+    pf.reset(ctx)
+    for row in obs[1:20]:
+        pf.update(row)
+    before = pf.estimate().vb
+    lo, hi = pf.ekf.settings.chip_range
+    c = pf._jump(np.zeros(4000))
+    assert np.all((c >= 0) & (c <= hi)) and np.mean(c >= lo) > 0.99  # from c = 0 every flute chips by j
+    pf.ekf.chips.update = lambda obs: object()  # the next pass's alarm (the monitor's own test: test_chip)
+    pf.update(obs[20])
+    assert pf.alarm is not None
+    x = pf.particles()
+    assert np.all(x[CHIP] > 0) and lo <= np.median(x[CHIP]) <= hi
+    assert pf.estimate().vb > before + 0.5 * lo
+
+
+def test_refuses_bad_arguments_and_a_layout_without_the_torque():
+    for kwargs, name in (({"particles": 5}, "particles"), ({"particles": 10.5}, "particles"), ({"seed": -1}, "seed"),
+                         ({"discount": 0.3}, "discount"), ({"noise_scale": 0.0}, "noise_scale"),
+                         ({"noise_scale": float("nan")}, "noise_scale"), ({"hazard_chips": 1}, "hazard_chips")):
+        with pytest.raises(ValueError, match=name):
+            WearPF(**kwargs)
+    ctx = EstimatorContext.from_scenario(get_scenario("steel-slot"), "shop", layout(("speed", "current")))
+    with pytest.raises(ValueError, match="torque"):
+        WearPF().reset(ctx)
+    with pytest.raises(RuntimeError, match="reset"):
+        WearPF().update(np.zeros(3))
+
+
+def test_the_defaults_are_the_tuning_benchmarks_best():
+    """``DISCOUNT`` and ``NOISE_SCALE`` are the pair ``benchmarks/pf_tuning.py`` found best on
+    the SOH benchmark's training lives (results/pf_tuning.json)."""
+    best = json.loads((RESULTS / "pf_tuning.json").read_text())["best"]
+    assert (DISCOUNT, NOISE_SCALE) == (best["discount"], best["noise_scale"])
