@@ -46,12 +46,20 @@ N_BELIEF = len(BELIEF_FEATURES)
 RUL_CAP = 1000.0
 
 
-def belief_filter() -> WearEKF:
-    """The belief's filter: the one the shipped belief agents were trained on (torque only,
-    chip-blind, the clock RUL). ``WearEKF()``'s defaults follow its chip state and predictive
-    RUL; the belief moves to them when the belief agents are retrained on them
-    (``cnc_gym.benchmarks.rl_training``, docs/model.md sec. 9.4)."""
-    return WearEKF(chip_monitor=False, rul="clock", feed_currents=False)
+#: The filters a belief runs (``belief_filter``): ``"chip"`` -- ``WearEKF()``, which follows chips
+#: and reports the predictive RUL; ``"clock"`` -- the chip-blind filter with the clock RUL, the
+#: belief of the agents trained before issue 27. A trained agent names its own
+#: (``cnc_gym.benchmarks.rl_models.RunSpec.belief``).
+FILTER_KINDS = ("chip", "clock")
+
+
+def belief_filter(kind: str = "chip") -> WearEKF:
+    """A fresh filter of belief ``kind`` (``FILTER_KINDS``; torque only, nominal knowledge)."""
+    if kind == "chip":
+        return WearEKF()
+    if kind == "clock":
+        return WearEKF(chip_monitor=False, rul="clock", feed_currents=False)
+    raise ValueError(f"belief filter kind must be one of {list(FILTER_KINDS)}, got {kind!r}")
 
 
 def belief_vector(estimate: Estimate) -> np.ndarray:

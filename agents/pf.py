@@ -1,44 +1,56 @@
 """A particle filter of the tool wear on the EKF's pass model: ``WearPF`` (the benchmark's ``pf``).
 
-A chip is a jump of 20-60 um in one flute's wear. A Gaussian filter can only widen its
-covariance when it sees one; a particle filter carries the jump itself -- each particle chips
-with the published hazard at its own wear, by a published size, on one of the tool's flutes --
-and the measurements weigh the particles that did against those that did not. Where the wear
-curve's shape or the edge/wear confound makes the posterior skewed or two-humped, the particles
-hold that too.
+A chip is a jump of 20-60 um in one flute's wear. A Gaussian filter can only add the jump's
+moments when it sees one; a particle filter carries the jump itself -- each particle chips by its
+own size, on one of the tool's flutes -- and the measurements weigh the particles that chipped
+large against those that chipped small. Where the edge/wear confound makes the posterior skewed
+or two-humped, the particles hold that too.
 
 **The filter** is ProgPy's ``ParticleFilter`` (NASA's Prognostics Python Packages,
-``progpy.state_estimators``: a bootstrap filter -- propagate with process noise, weigh by the
-measurement likelihood, resample every pass -- with filterpy's ``systematic_resample``) on a
-vectorised ``PrognosticsModel`` of the pass model (``_model_class``).
+``progpy.state_estimators``: propagate with process noise, weigh by the measurement likelihood,
+resample, with filterpy's ``systematic_resample``) on a vectorised ``PrognosticsModel`` of the
+pass model (``_model_class``).
 
 **The model** is the shipped EKF's, nominal knowledge only (``cnc_gym.agents.ekf.WearEKF`` reset
 on the same context: ``FilterSettings.nominal``, the pass models and edge responses of every job,
 the shape modes, the chip monitor):
 
 * state x = [VB_n, k, s, e_c, e_e, g_b, g_a, c] (``WearEKF``'s ``STATES`` and its chip state c,
-  the largest flute's chip excess, 0 where no chipping is published), bounded by ProgPy's
-  ``state_limits`` (VB_n >= 0, k >= ``K_FLOOR``, c >= 0);
+  the largest flute's chip excess, 0 where no chipping is published), bounded as ProgPy's
+  ``state_limits`` declare (VB_n >= 0, k >= ``K_FLOOR``, c >= 0);
+* prior of a new tool: VB_n ~ U(0, VB0_max) itself (the EKF takes its moments), the rest the
+  EKF's Gaussians;
 * next state: VB_n moves along the nominal law's clock by k rho_j(s) per engaged second;
-* process noise: the EKF's per-pass std of VB_n, k and s (and the strength's walk); a chip per
-  particle with probability hazard(VB_max / VB_lim) per pass, of size U(chip_range) on one of
-  N flutes (on the largest flute c rises by j, on another by max(0, j - c)); a chip the
-  monitor declares (``cnc_gym.agents.chip.ChipMonitor``, the 1 x rev energy) is such a jump in
-  every particle; after each resampling the states are moved by Liu & West's kernel (Liu &
-  West 2001, "Combined parameter and state estimation in simulation-based filtering", in
-  Doucet, de Freitas & Gordon, *Sequential Monte Carlo Methods in Practice*, ch. 10):
-  theta <- a theta + (1 - a) mean + h sd n, a = (3 delta - 1) / (2 delta), h^2 = 1 - a^2,
-  which keeps the particles' mean and variance while it refreshes the static states that
-  resampling every pass would otherwise collapse onto a few values;
-* measurement: the pass model h(VB_n + shapes + c / N, s + d) with its edge responses, the
-  blank-to-blank strength deviate d ~ N(0, part_strength_std) drawn per particle and pass (the
-  EKF's R term dh/ds var(d), here as a pseudo-marginal likelihood); R's diagonal is the EKF's
-  at the particles' mean (ProgPy's likelihood: one independent Gaussian per feature).
+* process noise: the EKF's per-pass std of VB_n, k and s (and the strength's walk); the chips
+  no one declared as VB_n's noise p(VB_max / VB_lim) E[j^2], as the EKF's Q (``hazard_chips``:
+  instead each particle chips at the hazard -- measured worse, docs/model.md sec. 9.5); a chip
+  the monitor declares (``cnc_gym.agents.chip.ChipMonitor``, the 1 x rev energy) is a jump in
+  every particle, j ~ U(chip_range) on one of N flutes (on the largest flute c rises by j, on
+  another by max(0, j - c)); after each resampling the states are moved by Liu & West's kernel
+  (Liu & West 2001, "Combined parameter and state estimation in simulation-based filtering",
+  in Doucet, de Freitas & Gordon, *Sequential Monte Carlo Methods in Practice*, ch. 10):
+  theta <- a theta + (1 - a) mean + h sd n, a = (3 delta - 1) / (2 delta), h^2 = 1 - a^2, which
+  keeps the particles' mean and variance while it refreshes the static states that resampling
+  would otherwise collapse onto a few values;
+* measurement: the pass model h(VB_n + shapes + c / N, s) with its edge responses; R is the
+  EKF's at the particles' mean (with the blank-to-blank strength's dh/ds term) times
+  ``NOISE_SCALE``^2, whitened (ProgPy's likelihood is one independent Gaussian per output: the
+  outputs are W h, W = L^-1, L L^T = R);
+* tempering: a pass's likelihood is taken in powers phi_1 + phi_2 + ... = 1, each the largest
+  that keeps the effective sample size at ``ESS_TARGET`` x N (``_temper``), with a resampling
+  and the kernel between them (progressive correction: Oudjane & Musso 2000; adaptive as in
+  Jasra et al. 2011): an outlier pass, which would leave one particle, moves the cloud in
+  steps instead.
+
+``NOISE_SCALE`` and ``DISCOUNT`` are fitted on the SOH benchmark's training lives
+(``cnc_gym.benchmarks.pf_tuning``, ``results/pf_tuning.json``): at R as published the exact
+posterior of the nominal model is far narrower than the EKF's linearised one, and on shop lives,
+whose truth is richer than the model, confidently wrong (90 % coverage 0.4-0.5).
 
 **Outputs**: VB = VB_n + shapes + c, the SOH and its std over the particles plus the pass model's
 systematic error (``WearEKF.model_vb_variance`` at the particles' mean, which no filter can
-average down); the RUL is the median over the particles of each one's engaged time to VB_lim
-(its own predictive distribution; ``rul_samples``, ``rul_interval``).
+average down); the RUL is the median over the particles of each one's engaged time to
+VB_lim - c (its own predictive distribution; ``rul_samples``, ``rul_interval``).
 
 Seeded: every tool starts from ``seed`` (the prior draws, the process noise and the resampling;
 filterpy's resampler draws from numpy's global generator, which the filter seeds from its own and
@@ -136,7 +148,9 @@ def _count(name: str, value, low: int) -> int:
 class WearPF:
     """The particle filter of the module docstring, with the baselines' interface (reset /
     update / estimate). ``particles``: how many per tool; ``seed``: every tool's first draw;
-    ``discount``: Liu & West's delta in (0, 1] (1: no kernel)."""
+    ``discount``: Liu & West's delta in (0.5, 1] (1: no kernel); ``noise_scale``: R's std x
+    this; ``hazard_chips``: each particle chips at the published hazard (else the undeclared
+    chips are VB_n's noise, as in the EKF)."""
 
     def __init__(self, particles: int = PARTICLES, seed: int = SEED, discount: float = DISCOUNT,
                  noise_scale: float = NOISE_SCALE, hazard_chips: bool = False) -> None:

@@ -5,8 +5,8 @@
 ``--tools`` shop-floor lives of ``--scenario`` are recorded once with the feed-drive currents
 among the channels; each estimator replays every life (the benchmark's ``track``: reset, then
 update and estimate after every pass) on the layout it reads: the prior, cnc-gym 0.1's EKF,
-the shipped EKF (chip state, predictive RUL), its chip-blind clock-RUL variant (the belief's
-filter), the EKF with the feed-current family (on the feed layout), the clairvoyant and the particle
+the shipped EKF (chip state, predictive RUL), its chip-blind clock-RUL variant (``ekf_clock``,
+the older belief agents' filter), the EKF with the feed-current family (on the feed layout), the clairvoyant and the particle
 filter (``pf``). The
 first replay of a filter's settings includes the pass models' calibration (cached after it,
 per job and process: the belief variant reuses the EKF's); the figure reported is the median
@@ -38,7 +38,7 @@ ESTIMATORS = {
     "taylor_prior": (TaylorPrior, False),
     "ekf_v1": (WearEKF.v1, False),
     "ekf": (WearEKF, False),
-    "ekf_belief": (belief_filter, False),
+    "ekf_clock": (lambda: belief_filter("clock"), False),
     "ekf_feed": (lambda: WearEKF(feed_currents=True), True),
     "clairvoyant": (ClairvoyantEKF, False),
     "pf": (WearPF, False),

@@ -38,6 +38,13 @@ class RunSpec:
     obs: str  # "features", "belief" or "belief_only"
     n_stack: int
     timesteps: int | None = None  # None: the command's default for the task and algo
+    belief: str = "chip"  # the belief's filter a belief run was trained on (cnc_gym.agents.belief.FILTER_KINDS)
+
+    def make_filter(self):
+        """A fresh filter of this run's belief (``cnc_gym.agents.belief.belief_filter``)."""
+        from cnc_gym.agents.belief import belief_filter
+
+        return belief_filter(self.belief)
 
     @property
     def name(self) -> str:
@@ -48,13 +55,16 @@ class RunSpec:
         extra = "" if self.obs == "features" else f" --obs {self.obs}"
         if self.timesteps is not None:
             extra += f" --timesteps {self.timesteps}"
+        if self.obs in BELIEF_KINDS and self.belief != "chip":
+            extra += f" --belief {self.belief}"
         return f"python -m cnc_gym.benchmarks.rl_training --task {self.task} --algo {self.algo}{extra}"
 
 
 ESTIMATORS = {
     "rl_lstm": RunSpec("estimation", "recurrent_ppo", "features", 1),
     "rl_stack": RunSpec("estimation", "ppo", "features", 4),
-    "rl_belief": RunSpec("estimation", "ppo", "belief", 4),
+    # trained on the chip-blind, clock-RUL belief; to be retrained on "chip" (issue 27: 10 M steps, ~3.3 h)
+    "rl_belief": RunSpec("estimation", "ppo", "belief", 4, belief="clock"),
     "rl_belief_only": RunSpec("estimation", "ppo", "belief_only", 4, timesteps=2_000_000),
 }
 POLICIES = {
@@ -82,7 +92,7 @@ def estimator(name: str, models: Path | None = None):
 
     spec = ESTIMATORS[name]
     agent = load(spec, models)
-    return BeliefEstimator(agent) if spec.obs in BELIEF_KINDS else agent
+    return BeliefEstimator(agent, spec.make_filter) if spec.obs in BELIEF_KINDS else agent
 
 
 def policy(name: str, models: Path | None = None):
@@ -93,4 +103,4 @@ def policy(name: str, models: Path | None = None):
 
     spec = POLICIES[name]
     agent = load(spec, models)
-    return BeliefPolicy(agent) if spec.obs in BELIEF_KINDS else agent
+    return BeliefPolicy(agent, make_filter=spec.make_filter) if spec.obs in BELIEF_KINDS else agent

@@ -1,7 +1,7 @@
 """Long training runs of the RL baselines: the models the SOH benchmark uses.
 
     python -m cnc_gym.benchmarks.rl_training --task estimation|maintenance --algo ppo|recurrent_ppo|dqn
-        [--obs features|belief] [--n-stack 4] [--timesteps 2000000] [--seed 0]
+        [--obs features|belief|belief_only] [--belief chip|clock] [--n-stack 4] [--timesteps 2000000] [--seed 0]
         [--checkpoint-every 10] [--checkpoint-dir DIR] [--cache DIR] [--no-progress]
     python -m cnc_gym.benchmarks.rl_training --figure     (redraw the learning-curve figure only)
 
@@ -25,7 +25,10 @@ lags one pass, ~10 µm on the short nasa-steel lives). ``maintenance``: ``Replay
 ``belief`` -- the features and the shipped EKF's SOH, its standard deviation and RUL
 (``cnc_gym.agents.belief``: the filter runs beside the policy, nominal knowledge only);
 ``belief_only`` -- the EKF's three entries alone (nothing in them scales with the material:
-what a policy needs to carry over to a material it never saw).
+what a policy needs to carry over to a material it never saw). ``--belief`` names the belief's
+filter (``cnc_gym.agents.belief.FILTER_KINDS``): ``chip`` (default) -- ``WearEKF()``, with its chip
+state and predictive RUL; ``clock`` -- the chip-blind, clock-RUL filter of the agents trained
+before issue 27. The run's entry records it, and ``rl_models.RunSpec.belief`` must name it.
 **Algorithms**: ``ppo`` (an MLP on the last ``--n-stack`` observations), ``recurrent_ppo``
 (sb3-contrib's LSTM policy; ``--n-stack`` 1), ``dqn`` (maintenance; no checkpoints).
 
@@ -102,10 +105,12 @@ POLICY_KWARGS = {"ppo": {"net_arch": [128, 128]}, "recurrent_ppo": {"net_arch": 
 
 # --------------------------------------------------------------------------- data
 
-def pool(cache: str | None = None, belief: bool = False, progress: bool = True) -> dict:
-    """{scenario: ToolSet}: the training pool (with the EKF's belief appended if ``belief``),
-    from ``cache`` when it is there."""
-    from cnc_gym.agents.belief import with_belief
+def pool(cache: str | None = None, belief: bool = False, progress: bool = True, kind: str = "chip") -> dict:
+    """{scenario: ToolSet}: the training pool (with the belief of filter ``kind`` appended if
+    ``belief``: ``cnc_gym.agents.belief.FILTER_KINDS``), from ``cache`` when it is there."""
+    from functools import partial
+
+    from cnc_gym.agents.belief import belief_filter, with_belief
     from cnc_gym.agents.episodes import ToolSet
     from cnc_gym.benchmarks import soh
 
@@ -114,11 +119,12 @@ def pool(cache: str | None = None, belief: bool = False, progress: bool = True) 
         seed = soh.tool_seed(POOL_SEED, sc)
         tools = soh._tools(sc, n, seed, cache, progress, REALISM)
         if belief:
-            path = None if cache is None else Path(cache) / f"belief_{REALISM}_{sc}_{n}_{seed}_v{soh.CACHE_VERSION}.npz"
+            name = f"belief-{kind}_{REALISM}_{sc}_{n}_{seed}_v{soh.CACHE_VERSION}.npz"
+            path = None if cache is None else Path(cache) / name
             if path is not None and path.exists():
                 tools = ToolSet.load(path)
             else:
-                tools = with_belief(tools, REALISM)
+                tools = with_belief(tools, REALISM, partial(belief_filter, kind))
                 if path is not None:
                     tools.save(path)
         out[sc] = tools
@@ -281,12 +287,15 @@ def figure(results: dict | None = None, path: Path | None = None) -> Path:
 # --------------------------------------------------------------------------- the command
 
 def parse(argv=None) -> argparse.Namespace:
+    from cnc_gym.agents.belief import FILTER_KINDS
     from cnc_gym.agents.rl import ALGOS, TASK_ALGOS, TASKS
 
     parser = benchmark_parser(__spec__, __doc__)
     parser.add_argument("--task", choices=TASKS)
     parser.add_argument("--algo", choices=tuple(ALGOS))
     parser.add_argument("--obs", choices=OBS_KINDS, default="features")
+    parser.add_argument("--belief", choices=FILTER_KINDS, default="chip",
+                        help="the belief's filter (cnc_gym.agents.belief.FILTER_KINDS; default chip)")
     parser.add_argument("--n-stack", type=int, default=None, help="frame stack (default 4; recurrent_ppo 1)")
     parser.add_argument("--timesteps", type=int, default=None,
                         help=f"environment steps (default {DEFAULT_TIMESTEPS}; PPO estimation 10 M: TIMESTEPS)")
@@ -320,9 +329,9 @@ def main(argv=None) -> dict:
     if args.figure:
         figure()
         return _load_results()
-    spec = RunSpec(args.task, args.algo, args.obs, args.n_stack)
+    spec = RunSpec(args.task, args.algo, args.obs, args.n_stack, belief=args.belief)
     t0 = time.perf_counter()
-    pools = pool(args.cache, belief=True, progress=not args.no_progress)
+    pools = pool(args.cache, belief=True, progress=not args.no_progress, kind=args.belief)
     refs = references(args.task, pools)
     if args.obs != "belief":
         from cnc_gym.agents.belief import N_BELIEF
@@ -335,6 +344,8 @@ def main(argv=None) -> dict:
     env = make_env(args.task, pools)
     checkpoint = Path(args.checkpoint_dir) if args.checkpoint_dir else CHECKPOINTS / spec.name
     pool_id = f"{REALISM}-pool-{POOL_SEED}-" + "-".join(f"{sc}:{n}" for sc, n in POOL.items()) + f"-{args.obs}"
+    if args.belief != "chip":  # a checkpoint of one belief is refused by a run of another
+        pool_id += f"-{args.belief}"
     resumed_from = _checkpoint_steps(checkpoint)
     agent = rl.train(env, task=args.task, algo=args.algo, total_timesteps=args.timesteps, seed=args.seed,
                      n_stack=args.n_stack, algo_kwargs=ALGO_KWARGS[(args.task, args.algo)],
@@ -347,7 +358,8 @@ def main(argv=None) -> dict:
     text = curve_csv(args.task, agent.learning_curve)
     atomic_write(CURVES / f"{spec.name}.csv", lambda handle: handle.write(text))
     entry = {
-        "task": args.task, "algo": args.algo, "obs": args.obs, "n_stack": args.n_stack, "seed": args.seed,
+        "task": args.task, "algo": args.algo, "obs": args.obs, "belief": args.belief, "n_stack": args.n_stack,
+        "seed": args.seed,
         "timesteps": args.timesteps, "resumed_from_timesteps": resumed_from, "train_wall_s": train_s,
         "steps_per_s": args.timesteps / train_s if train_s > 0 else None, "data_wall_s": data_s,
         "hyperparameters": agent.hyperparameters, "policy_kwargs": agent.policy_kwargs,

@@ -145,7 +145,7 @@ def targets(results: dict) -> dict:
             clair, v1 = cell("clairvoyant", "vb_rmse_um"), cell("ekf_v1", "vb_rmse_um")
             if clair and v1:
                 out[f"{name}/ekf_v1_over_clairvoyant/{sc}"] = v1 / clair
-            gaps = {m: cell(m, "gap_closed") for m in ("ekf", "supervised", *rl_models.ESTIMATORS)
+            gaps = {m: cell(m, "gap_closed") for m in ("ekf", "pf", "supervised", *rl_models.ESTIMATORS)
                     if cell(m, "gap_closed") is not None}
             if gaps:
                 best = max(gaps, key=gaps.get)
@@ -154,8 +154,9 @@ def targets(results: dict) -> dict:
             if prior and clair and cell("ekf", "vb_rmse_um"):  # the gap of the seed-mean RMSEs (robust to one lucky prior)
                 out[f"{name}/ekf_gap_closed_of_means/{sc}"] = gap_closed(prior, cell("ekf", "vb_rmse_um"), clair)
             for key in ("coverage_90", "alpha_lambda"):
-                if cell("ekf", key) is not None:
-                    out[f"{name}/ekf_{key}/{sc}"] = cell("ekf", key)
+                for m in ("ekf", "pf"):  # issue 27: the EKF's or the particle filter's
+                    if cell(m, key) is not None:
+                        out[f"{name}/{m}_{key}/{sc}"] = cell(m, key)
             maint = T["maintenance"]
             oracle = ((maint.get("oracle", {}).get(sc) or {}).get("cost") or {}).get("mean")
             for policy, per in maint.items():

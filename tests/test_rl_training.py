@@ -1,6 +1,8 @@
 """Long RL training (issue 15): recurrent agents, belief-state observations, checkpoints that
 resume exactly, and the training command's pieces."""
 
+import json
+
 import numpy as np
 import pytest
 import torch
@@ -236,6 +238,30 @@ def test_benchmark_models_are_named_runs_and_missing_ones_say_how_to_train(tmp_p
     assert spec.name == "estimation-ppo-belief" and "--obs belief" in spec.command
     with pytest.raises(FileNotFoundError, match="python -m cnc_gym.benchmarks.rl_training --task maintenance --algo ppo"):
         rl_models.policy("rl_maintenance", models=tmp_path)
+
+
+def test_every_belief_run_names_the_filter_it_was_trained_on():
+    """A belief agent is run with the filter its training pool was augmented by: the run's spec
+    (``RunSpec.belief``) is its results entry's (entries from before issue 27 have none: their
+    belief was the chip-blind, clock-RUL filter), and the two kinds are different filters."""
+    from cnc_gym.agents.belief import FILTER_KINDS, belief_filter
+    from cnc_gym.benchmarks import rl_models
+    from cnc_gym.benchmarks._io import RESULTS_DIR
+
+    runs = json.loads((RESULTS_DIR / "rl_training.json").read_text())["runs"]
+    for spec in (*rl_models.ESTIMATORS.values(), *rl_models.POLICIES.values()):
+        if spec.obs in rl_models.BELIEF_KINDS:
+            assert spec.belief in FILTER_KINDS
+            assert runs[spec.name].get("belief", "clock") == spec.belief, spec.name
+            assert ("--belief clock" in spec.command) == (spec.belief == "clock")
+    ctx = belief.context_for(SCENARIO, "shop")
+    chip, clock = belief_filter("chip"), belief_filter("clock")
+    chip.reset(ctx)
+    clock.reset(ctx)
+    assert chip.chips is not None and chip.rul_mode == "predictive"
+    assert clock.chips is None and clock.rul_mode == "clock"
+    with pytest.raises(ValueError, match="kind"):
+        belief_filter("v1")
 
 
 def test_training_command_rejects_bad_arguments(small_training, capsys):
