@@ -26,12 +26,14 @@ the shape modes, the chip monitor):
   instead each particle chips at the hazard -- measured worse, docs/model.md sec. 9.5); a chip
   the monitor declares (``cnc_gym.agents.chip.ChipMonitor``, the 1 x rev energy) is a jump in
   every particle, j ~ U(chip_range) on one of N flutes (on the largest flute c rises by j, on
-  another by max(0, j - c)); after each resampling the states are moved by Liu & West's kernel
+  another by max(0, j - c)); after each resampling every state is moved by Liu & West's kernel
   (Liu & West 2001, "Combined parameter and state estimation in simulation-based filtering",
   in Doucet, de Freitas & Gordon, *Sequential Monte Carlo Methods in Practice*, ch. 10):
-  theta <- a theta + (1 - a) mean + h sd n, a = (3 delta - 1) / (2 delta), h^2 = 1 - a^2, which
-  keeps the particles' mean and variance while it refreshes the static states that resampling
-  would otherwise collapse onto a few values;
+  x <- a x + (1 - a) mean + h L n, L L^T the particles' covariance, a = (3 delta - 1) /
+  (2 delta), h^2 = 1 - a^2, which keeps the cloud's mean and covariance (the correlations of
+  the edge/wear confound with them) while it refreshes the states that do not move (k, the edge
+  factors, the shape deviates, c between chips) and that resampling would otherwise collapse
+  onto a few values;
 * measurement: the pass model h(VB_n + shapes + c / N, s) with its edge responses; R is the
   EKF's at the particles' mean (with the blank-to-blank strength's dh/ds term) times
   ``NOISE_SCALE``^2, whitened (ProgPy's likelihood is one independent Gaussian per output: the
@@ -71,10 +73,10 @@ from cnc_gym.agents.baselines import Estimate, EstimatorContext
 from cnc_gym.agents.ekf import CHIP, CHIP_STATE, EDGE_STEP, K_FLOOR, STATES, Z_90, WearEKF, measured
 
 #: Particles per tool, Liu & West's discount delta and every tool's seed.
-PARTICLES, DISCOUNT, SEED = 1000, 0.99, 2027
+PARTICLES, DISCOUNT, SEED = 1000, 0.995, 2027
 #: R's standard deviation x this: the pass model's discrepancy on the shop floor (fitted on the
 #: SOH benchmark's training lives: ``cnc_gym.benchmarks.pf_tuning``).
-NOISE_SCALE = 4.0
+NOISE_SCALE = 6.0
 #: Adaptive tempering (progressive correction): each step's power of the pass's likelihood keeps
 #: the effective sample size at ``ESS_TARGET`` x N, in at most ``MAX_TEMPER_STEPS`` steps.
 ESS_TARGET, MAX_TEMPER_STEPS = 0.5, 50
@@ -187,6 +189,7 @@ class WearPF:
         self._q = np.sqrt(ekf._q[:3])
         self._W = np.eye(2)
         self._roughen, self._walk = False, True
+        self.temper_steps = 0
         self.model = _model_class()(self)
         mean = self.model.StateContainer({k: float(v) for k, v in zip(PF_STATES, x.mean(axis=1))})
         self.filter = ParticleFilter(self.model, mean, num_particles=n, t0=0.0, dt=np.inf,
@@ -197,13 +200,23 @@ class WearPF:
 
     def _resample(self, weights) -> np.ndarray:
         """filterpy's systematic resampling, its draws from numpy's global generator seeded from
-        the filter's own (the global state restored); the next noise step roughens."""
+        the filter's own (the global state restored); the next step applies the kernel. (filterpy
+        walks the weights' cumulative sum, which rounding can leave a hair below the last
+        position, ~1e-12 per call: then it draws again.)"""
         from filterpy.monte_carlo import systematic_resample
 
+        w = np.asarray(weights, dtype=float)
+        w = w / w.sum()
         state = np.random.get_state()
         try:
-            np.random.seed(int(self.rng.integers(2**32)))
-            index = systematic_resample(np.asarray(weights, dtype=float))
+            for attempt in range(3):
+                np.random.seed(int(self.rng.integers(2**32)))
+                try:
+                    index = systematic_resample(w)
+                    break
+                except IndexError:
+                    if attempt == 2:
+                        raise
         finally:
             np.random.set_state(state)
         self._roughen = True
@@ -232,18 +245,32 @@ class WearPF:
         out[0] = law.vb_at_clock(law.clock(np.maximum(x[0], 0.0)) + k * model.rate(x[2]) * dt)
         return out
 
+    def _kernel(self, x) -> np.ndarray:
+        """Liu & West's kernel on every state (module docstring): x <- a x + (1 - a) mean + h L n,
+        L L^T the particles' covariance, so the cloud keeps its mean and covariance, the states'
+        correlations (the edge/wear confound) included; then the states' bounds."""
+        if self.discount >= 1.0:
+            return x
+        a = (3.0 * self.discount - 1.0) / (2.0 * self.discount)
+        mean = x.mean(axis=1, keepdims=True)
+        w, V = np.linalg.eigh(np.cov(x, bias=True))
+        L = V * np.sqrt(np.maximum(w, 0.0))
+        return self._bounded(a * x + (1.0 - a) * mean + np.sqrt(1.0 - a * a) * (L @ self.rng.standard_normal(x.shape)))
+
+    @staticmethod
+    def _bounded(x) -> np.ndarray:
+        """The states' bounds (``state_limits``; ProgPy would clip them with a warning)."""
+        x[0] = np.maximum(x[0], 0.0)
+        x[1] = np.maximum(x[1], K_FLOOR)
+        x[CHIP] = np.maximum(x[CHIP], 0.0)
+        return x
+
     def _noise(self, x) -> np.ndarray:
-        """The process noise of one pass (module docstring): the Liu & West kernel after a
-        resampling, the EKF's Gaussian walk, the chips of the hazard; then the states' bounds
-        (``state_limits``: ProgPy would clip them with a warning)."""
+        """The process noise of a pass (module docstring): the EKF's Gaussian walk and the
+        chips of the hazard, once per pass (``_walk``); ProgPy's calls within a pass's tempering
+        steps only bound the states."""
         rng, st, n = self.rng, self.ekf.settings, x.shape[1]
         out = np.array(x, dtype=float)
-        if self._roughen and self.discount < 1.0:
-            a = (3.0 * self.discount - 1.0) / (2.0 * self.discount)
-            theta = out[:CHIP]
-            mean, sd = theta.mean(axis=1, keepdims=True), theta.std(axis=1, keepdims=True)
-            out[:CHIP] = a * theta + (1.0 - a) * mean + np.sqrt(1.0 - a * a) * sd * rng.standard_normal(theta.shape)
-        self._roughen = False
         if self._walk:
             out[:3] += self._q[:, None] * rng.standard_normal((3, n))
             if st.chip_hazard is not None:
@@ -253,10 +280,7 @@ class WearPF:
                     out[CHIP] += np.where(hit, self._jump(out[CHIP]), 0.0)
                 else:  # the chips no one declared as VB_n's noise, as the EKF's Q
                     out[0] += np.sqrt(p * st.chip_mean_square) * rng.standard_normal(n)
-        out[0] = np.maximum(out[0], 0.0)
-        out[1] = np.maximum(out[1], K_FLOOR)
-        out[CHIP] = np.maximum(out[CHIP], 0.0)
-        return out
+        return self._bounded(out)
 
     def _jump(self, c) -> np.ndarray:
         """The rise of the largest flute's excess when each particle chips once: j ~ U(chip_range)
@@ -299,7 +323,9 @@ class WearPF:
         # likelihood is one independent Gaussian per output, so the outputs are W h, W = L^-1
         self._W = np.linalg.inv(np.linalg.cholesky(ekf._noise(ekf.kf.x, dt)[1])) / self.noise_scale
         self.alarm = ekf.chips.update(obs) if self._chips else None
-        self._walk = True  # the pass's process noise (and the kernel after the last resampling)
+        if self._roughen:  # the kernel after the last resampling
+            x, self._roughen = self._kernel(np.array(x, dtype=float)), False
+        self._walk = True  # the pass's process noise
         x = self._noise(self._step(x, dt))
         if self.alarm is not None:  # a declared chip: a jump in every particle
             x[CHIP] += self._jump(x[CHIP])
@@ -310,6 +336,9 @@ class WearPF:
         self._t += 1
         done, step = 0.0, 0
         while done < 1.0:  # adaptive tempering: the likelihood in powers that keep ESS >= N / 2
+            if self._roughen:  # the kernel after the last step's resampling, before the power is chosen
+                self.filter.particles = self.model.StateContainer(self._kernel(self.particles()))
+                self._roughen = False
             log_lik = -0.5 * np.sum((self._h(self.filter.particles.matrix) - z) ** 2, axis=1)
             phi = 1.0 - done if step + 1 >= MAX_TEMPER_STEPS else _temper(log_lik, 1.0 - done, ESS_TARGET * self.n)
             self.filter.parameters["measurement_noise"] = dict.fromkeys(OUTPUTS, 1.0 / np.sqrt(phi))

@@ -12,8 +12,10 @@ scenario, seeds ``tool_seed(TRAIN_SEED, scenario)``, the benchmark's cache) thro
 of ``GRID`` (each with the ``FILTER_SEEDS``) and scores each by the mean Gaussian log score of the true VB under the filter's
 N(VB, sigma) over all passes (a proper scoring rule: it rewards calibration and sharpness
 together; Gneiting & Raftery 2007, JASA 102), with the VB RMSE and the 90 % coverage beside it.
-The best pair is ``WearPF``'s default (``PARTICLES``, ``DISCOUNT``, ``NOISE_SCALE``); a test
-checks that the two agree.
+The best pair is ``WearPF``'s default (``DISCOUNT``, ``NOISE_SCALE``; a test checks that the two
+agree; the particle count is not tuned). Neighbouring pairs' scores differ by about their
+Monte Carlo noise: the choice is the best of a flat top, not a sharp optimum (docs/model.md
+sec. 9.5 gives the table).
 
 Writes ``pf_tuning.json`` to ``--out`` (default the results folder).
 """
@@ -30,7 +32,7 @@ from cnc_gym.benchmarks._io import RESULTS_DIR, machine_info, shown, write_json
 from cnc_gym.benchmarks._io import parser as benchmark_parser
 
 #: (discount, noise_scale) pairs tried.
-GRID = tuple(itertools.product((0.98, 0.99), (1.5, 3.0, 4.0, 6.0)))
+GRID = tuple(itertools.product((0.98, 0.99, 0.995, 1.0), (3.0, 4.0, 6.0, 8.0)))
 #: Each pair runs with these filter seeds and is scored on all their passes together (one seed's
 #: Monte Carlo noise moves the log score by ~0.5 between neighbouring pairs).
 FILTER_SEEDS = (2027, 1)
@@ -99,7 +101,7 @@ def main(argv=None) -> None:
     e = result["ekf"]
     print(f"the EKF (reference): log score {e['log_score']:7.3f} RMSE {e['vb_rmse_um']:5.1f} um coverage {e['coverage_90']:.2f}")
     for r in result["grid"]:
-        print(f"discount {r['discount']:.2f} noise x{r['noise_scale']:.1f}: log score {r['log_score']:7.3f} "
+        print(f"discount {r['discount']:.3f} noise x{r['noise_scale']:.1f}: log score {r['log_score']:7.3f} "
               f"RMSE {r['vb_rmse_um']:5.1f} um coverage {r['coverage_90']:.2f}")
     print(f"best {result['best']} -> {shown(out)}")
 

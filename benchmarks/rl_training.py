@@ -344,7 +344,7 @@ def main(argv=None) -> dict:
     env = make_env(args.task, pools)
     checkpoint = Path(args.checkpoint_dir) if args.checkpoint_dir else CHECKPOINTS / spec.name
     pool_id = f"{REALISM}-pool-{POOL_SEED}-" + "-".join(f"{sc}:{n}" for sc, n in POOL.items()) + f"-{args.obs}"
-    if args.belief != "chip":  # a checkpoint of one belief is refused by a run of another
+    if args.obs != "features":  # a checkpoint of one belief is refused by a run on another
         pool_id += f"-{args.belief}"
     resumed_from = _checkpoint_steps(checkpoint)
     agent = rl.train(env, task=args.task, algo=args.algo, total_timesteps=args.timesteps, seed=args.seed,

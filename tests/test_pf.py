@@ -69,18 +69,23 @@ def test_the_particles_run_the_ekfs_model(shop):
     assert np.all(states[0] >= 0) and np.all(states[CHIP] >= 0)  # ProgPy's state limits
 
 
-def test_seeded_and_blind_to_the_truth(shop):
-    """The same life twice gives the same track bit for bit; another seed another one; the
-    filter sees observations only (a scrambled truth is not among its inputs)."""
+def test_seeded(shop):
+    """The same life twice gives the same track bit for bit, another seed another one, and
+    numpy's global generator (which filterpy's resampler draws from) is left as it was. (A
+    scrambled truth leaves the track bit-identical: tests/test_soh_benchmark.py.)"""
     ctx, obs, _ = shop
     a = _run(WearPF(particles=200), ctx, obs[:25])
     b = _run(WearPF(particles=200), ctx, obs[:25])
     c = _run(WearPF(particles=200, seed=7), ctx, obs[:25])
     assert [e.vb for e in a] == [e.vb for e in b] and [e.soh_std for e in a] == [e.soh_std for e in b]
     assert [e.vb for e in a] != [e.vb for e in c]
-    state = np.random.get_state()[1].copy()
+    np.random.seed(11)
+    np.random.random(7)
+    state = np.random.get_state()
     _run(WearPF(particles=50), ctx, obs[:5])
-    np.testing.assert_array_equal(np.random.get_state()[1], state)  # numpy's global generator untouched
+    after = np.random.get_state()
+    assert after[0] == state[0] and after[2:] == state[2:]  # the position in the stream too
+    np.testing.assert_array_equal(after[1], state[1])
 
 
 def test_tracks_a_shop_tool_with_an_honest_interval(shop):
@@ -107,6 +112,24 @@ def test_learns_a_fast_tool_the_prior_misses():
     pf, prior = _run(WearPF(), ctx, obs), _run(TaylorPrior(), ctx, obs)
     assert abs(prior[-1].vb - vb[-1]) > 10e-6
     assert abs(pf[-1].vb - vb[-1]) < 4e-6
+
+
+def test_the_kernel_keeps_the_clouds_mean_and_covariance(shop):
+    """Liu & West's kernel: over many draws the cloud's mean and covariance, correlations
+    included, are what they were (a per-state kernel would shrink each correlation by a^2)."""
+    ctx, _, _ = shop
+    pf = WearPF(particles=20000, discount=0.95)
+    pf.reset(ctx)
+    rng = np.random.default_rng(3)
+    x = np.zeros((len(PF_STATES), 20000))
+    x[0] = 100e-6 + 10e-6 * rng.standard_normal(20000)
+    x[1] = 1.0 + 0.1 * (0.9 * (x[0] - 100e-6) / 10e-6 + np.sqrt(1 - 0.81) * rng.standard_normal(20000))
+    x[2] = 1.0 + 0.05 * rng.standard_normal(20000)
+    y = pf._kernel(x.copy())
+    np.testing.assert_allclose(y[:3].mean(axis=1), x[:3].mean(axis=1), rtol=2e-3)
+    np.testing.assert_allclose(y[:3].std(axis=1), x[:3].std(axis=1), rtol=0.02)
+    assert np.corrcoef(y[0], y[1])[0, 1] == pytest.approx(np.corrcoef(x[0], x[1])[0, 1], abs=0.01)
+    assert np.corrcoef(x[0], y[0])[0, 1] < 0.999  # it moved the particles
 
 
 def test_tempering_keeps_the_effective_sample_size():

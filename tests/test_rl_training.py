@@ -282,7 +282,7 @@ def test_a_belief_only_agent_sees_the_filter_alone_and_reports_its_rul(tools):
     assert agent.n_features == belief.N_BELIEF
     est = belief.BeliefEstimator(agent)
     context = belief.context_for(SCENARIO, "shop")
-    ekf = belief.belief_filter()  # the filter the shipped belief agents were trained on
+    ekf = belief.belief_filter()  # the default belief ("chip"), which with_belief appends
     ekf.reset(context)
     life = tools[0]
     est.reset(context, first_observation=life.observations[0])
