@@ -63,8 +63,7 @@ class RunSpec:
 ESTIMATORS = {
     "rl_lstm": RunSpec("estimation", "recurrent_ppo", "features", 1),
     "rl_stack": RunSpec("estimation", "ppo", "features", 4),
-    # trained on the chip-blind, clock-RUL belief; to be retrained on "chip" (issue 27: 10 M steps, ~3.3 h)
-    "rl_belief": RunSpec("estimation", "ppo", "belief", 4, belief="clock"),
+    "rl_belief": RunSpec("estimation", "ppo", "belief", 4),
     "rl_belief_only": RunSpec("estimation", "ppo", "belief_only", 4, timesteps=2_000_000),
 }
 POLICIES = {
