@@ -69,6 +69,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.stats import norm
 
+from cnc_gym._validation import finite_scalar, flag, integer
 from cnc_gym.agents.baselines import Estimate, EstimatorContext
 from cnc_gym.agents.ekf import CHIP, CHIP_STATE, EDGE_STEP, K_FLOOR, STATES, Z_90, WearEKF, measured
 
@@ -141,12 +142,6 @@ def _temper(log_lik: np.ndarray, left: float, target: float) -> float:
     return max(low, 1e-6 * left)
 
 
-def _count(name: str, value, low: int) -> int:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < low:
-        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
-    return int(value)
-
-
 class WearPF:
     """The particle filter of the module docstring, with the baselines' interface (reset /
     update / estimate). ``particles``: how many per tool; ``seed``: every tool's first draw;
@@ -156,17 +151,13 @@ class WearPF:
 
     def __init__(self, particles: int = PARTICLES, seed: int = SEED, discount: float = DISCOUNT,
                  noise_scale: float = NOISE_SCALE, hazard_chips: bool = False) -> None:
-        if not isinstance(hazard_chips, (bool, np.bool_)):
-            raise ValueError(f"hazard_chips must be a bool, got {hazard_chips!r}")
-        self.hazard_chips = bool(hazard_chips)
-        self.n = _count("particles", particles, 10)
-        self.seed = _count("seed", seed, 0)
-        if not (isinstance(discount, (int, float, np.floating)) and 0.5 < float(discount) <= 1.0):
-            raise ValueError(f"discount must be a number in (0.5, 1], got {discount!r}")
-        self.discount = float(discount)
-        if not (isinstance(noise_scale, (int, float, np.floating)) and 0.0 < float(noise_scale) < np.inf):
-            raise ValueError(f"noise_scale must be a positive number, got {noise_scale!r}")
-        self.noise_scale = float(noise_scale)
+        self.hazard_chips = flag("hazard_chips", hazard_chips)
+        self.n = integer("particles", particles, minimum=10)
+        self.seed = integer("seed", seed, minimum=0)
+        self.discount = finite_scalar("discount", discount)
+        if not 0.5 < self.discount <= 1.0:
+            raise ValueError(f"discount must be in (0.5, 1], got {discount!r}")
+        self.noise_scale = finite_scalar("noise_scale", noise_scale, positive=True)
         self.context: EstimatorContext | None = None
 
     # ------------------------------------------------------------------ set-up

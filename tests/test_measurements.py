@@ -13,6 +13,8 @@ from cnc_gym.features import DEFAULT_LAYOUT, layout
 from cnc_gym.realism import get_realism
 from cnc_gym.scenarios import get_scenario
 
+from _lives import live_passes
+
 FEED = ("torque", "speed", "current", "feed_current_x", "feed_current_y")
 
 
@@ -74,20 +76,7 @@ def test_the_table_force_holds_the_radial_coefficients():
 
 
 def _life(channels, seed=3, passes=40):
-    import gymnasium as gym
-
-    import cnc_gym  # noqa: F401
-
-    env = gym.make("CNCMill-v0", scenario="steel-slot", realism="shop", channels=channels, wear_scale=4.0)
-    obs, _ = env.reset(seed=seed)
-    rows, vb = [obs], [0.0]
-    for _ in range(passes):
-        obs, _, term, trunc, info = env.step(np.zeros(1, np.float32))
-        rows.append(obs)
-        vb.append(info["vb"])
-        if term or trunc:
-            break
-    return np.array(rows, dtype=float), np.array(vb)
+    return live_passes(seed, passes, scenario="steel-slot", realism="shop", channels=channels, wear_scale=4.0)
 
 
 def test_the_filter_uses_what_the_layout_has():

@@ -4,11 +4,12 @@ nominal knowledge only, tempering that keeps the sample alive, declared chips as
 import json
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 import pytest
 
 pytest.importorskip("progpy")
+
+from _lives import live_passes  # noqa: E402
 
 from cnc_gym.agents.baselines import EstimatorContext  # noqa: E402
 from cnc_gym.agents.ekf import CHIP, WearEKF  # noqa: E402
@@ -20,16 +21,7 @@ RESULTS = Path(__file__).resolve().parents[1] / "benchmarks" / "results"
 
 
 def _life(seed: int, passes: int, realism: str = "shop", scenario: str = "steel-slot"):
-    env = gym.make("CNCMill-v0", scenario=scenario, realism=realism)
-    obs, _ = env.reset(seed=seed)
-    rows, vb = [obs], [0.0]
-    for _ in range(passes):
-        obs, _, term, trunc, info = env.step(np.zeros(1, np.float32))
-        rows.append(obs)
-        vb.append(info["vb"])
-        if term or trunc:
-            break
-    return np.array(rows), np.array(vb)
+    return live_passes(seed, passes, scenario=scenario, realism=realism)
 
 
 def _run(est, ctx, obs):
