@@ -48,7 +48,7 @@ def envs() -> None:
     import numpy as np
 
     import cnc_gym  # noqa: F401  (registers the envs)
-    from cnc_gym.scenarios import SCENARIOS
+    from cnc_gym.shop.scenarios import SCENARIOS
 
     for env_id in ("CNCMill-v0", "CNCMillMaintenance-v0"):
         for scenario in sorted(SCENARIOS):

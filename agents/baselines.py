@@ -22,10 +22,10 @@ from functools import lru_cache
 
 import numpy as np
 
-from cnc_gym.features import DEFAULT_LAYOUT, FeatureLayout, conditions_vector
-from cnc_gym.realism import Realism, get_realism
-from cnc_gym.scenarios import Scenario
-from cnc_gym.wear import WearLaw
+from cnc_gym.machine.features import DEFAULT_LAYOUT, FeatureLayout, conditions_vector
+from cnc_gym.effects.realism import Realism, get_realism
+from cnc_gym.shop.scenarios import Scenario
+from cnc_gym.process.wear import WearLaw
 
 Z_90 = 1.6449  # the standard normal's 95 % quantile: a two-sided 90 % interval is +-Z_90 sigma
 
@@ -62,14 +62,14 @@ class EstimatorContext:
 
     def __post_init__(self) -> None:
         if not isinstance(self.realism, Realism):
-            raise ValueError(f"realism must be a cnc_gym.realism.Realism, got {type(self.realism).__name__}")
+            raise ValueError(f"realism must be a cnc_gym.effects.realism.Realism, got {type(self.realism).__name__}")
         if not isinstance(self.layout, FeatureLayout):
-            raise ValueError(f"layout must be a cnc_gym.features.FeatureLayout, got {type(self.layout).__name__}")
+            raise ValueError(f"layout must be a cnc_gym.machine.features.FeatureLayout, got {type(self.layout).__name__}")
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, realism: Realism | str = "clean",
                       layout: FeatureLayout = DEFAULT_LAYOUT) -> "EstimatorContext":
-        from cnc_gym.materials import get_tool
+        from cnc_gym.process.materials import get_tool
 
         tool = get_tool(scenario.tool)
         return cls(scenario.wear_law(), scenario.spindle_speed * tool.geometry.radius, scenario.feed_per_tooth,
@@ -119,7 +119,7 @@ class EstimatorContext:
 
     def clock_rates(self) -> np.ndarray:
         """Nominal wear-clock rate R_j [m/s] of each job at its programmed conditions (eq. 3)."""
-        from cnc_gym.materials import get_tool
+        from cnc_gym.process.materials import get_tool
 
         if self.scenario is None:
             return np.array([float(self.wear_law.clock_rate(self.cutting_speed, self.feed_per_tooth, self.depth_of_cut))])

@@ -12,7 +12,7 @@ with the observation, and its belief is appended to the observation:
 | n + 1 | its standard deviation (the reported one: state and model error) | - |
 | n + 2 | its RUL in passes, min(RUL, ``RUL_CAP``) (``RUL_CAP`` when it is infinite or undefined) | passes |
 
-``n`` is the env's feature count (28 by default, ``cnc_gym.features``). The reset observation
+``n`` is the env's feature count (28 by default, ``cnc_gym.machine.features``). The reset observation
 (before the first pass) carries the EKF's prior belief after ``reset`` (SOH of a new tool,
 its prior spread, the nominal life). The cap keeps the RUL finite for ``VecNormalize``: a
 policy only needs to tell "far" from "near", and the benchmark's longest nominal life is well
@@ -34,9 +34,9 @@ import numpy as np
 from cnc_gym.agents.baselines import Estimate, EstimatorContext
 from cnc_gym.agents.episodes import ToolLife, ToolSet
 from cnc_gym.agents.ekf import WearEKF
-from cnc_gym.features import DEFAULT_LAYOUT, PROGRAMMED
-from cnc_gym.realism import get_realism
-from cnc_gym.scenarios import get_scenario
+from cnc_gym.machine.features import DEFAULT_LAYOUT, PROGRAMMED
+from cnc_gym.effects.realism import get_realism
+from cnc_gym.shop.scenarios import get_scenario
 
 #: Names and units of the appended entries (``BELIEF_UNITS``), in order.
 BELIEF_FEATURES = ("ekf_soh", "ekf_soh_std", "ekf_rul_passes")

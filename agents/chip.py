@@ -9,7 +9,7 @@ passing line. The monitor watches the log amplitude ratio
     l = 1/2 ln(E_rev / E_tooth)
 
 (``torque.rev_energy``, ``torque.tooth_energy``: squared DFT amplitudes of the in-cut torque,
-``cnc_gym.features``; the ratio is free of the cut's scale -- depth, material). Runout puts
+``cnc_gym.machine.features``; the ratio is free of the cut's scale -- depth, material). Runout puts
 energy at 1 x rev too, so l has a level of its own per tool and per job: the monitor learns
 it over the last ``window`` passes of the job, standardises each new pass against it and runs
 a two-sided CUSUM (Page 1954, *Continuous inspection schemes*, Biometrika 41; Montgomery,
@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-from cnc_gym._validation import finite_scalar, positive_int
+from cnc_gym._util.validation import finite_scalar, positive_int
 from cnc_gym.effects.chipping import Chipping
 
 #: The features the monitor reads (by name; a layout without them is refused).

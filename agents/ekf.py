@@ -49,10 +49,10 @@ from scipy.stats import chi2, norm
 from cnc_gym.agents.baselines import CUT_TIME, Estimate, EstimatorContext
 from cnc_gym.agents.chip import ChipMonitor, ChipMonitorParams, jump_moments
 from cnc_gym.agents.measurements import Family, columns, feed_families, measure
-from cnc_gym.features import DEFAULT_LAYOUT, layout, pass_features
-from cnc_gym.materials import get_tool
-from cnc_gym.realism import EdgeHazard, ToolDraws
-from cnc_gym.scenarios import Scenario, build_simulator, episode
+from cnc_gym.machine.features import DEFAULT_LAYOUT, layout, pass_features
+from cnc_gym.process.materials import get_tool
+from cnc_gym.effects.realism import EdgeHazard, ToolDraws
+from cnc_gym.shop.scenarios import Scenario, build_simulator, episode
 
 #: The filter's states (``WearEKF``) and the central finite-difference steps of its Jacobians;
 #: with the chip monitor (``FilterSettings.chip_monitor``) an eighth, ``CHIP_STATE``.

@@ -14,7 +14,7 @@ they separate a tool's wear land from its edge coefficients, which the torque al
 confounds (docs/model.md sec. 9.4: the snapshot VB spread on steel-slot 13.4 -> 7.4 um).
 The feed current along a slot's feed rises 4.8 % per 10 um of VB (Altintas, *Manufacturing
 Automation*, 2nd ed., 2012, sec. 6.2: the ball-screw drive torque holds the cutting force on
-the table; ``cnc_gym.machines.FeedDrive``).
+the table; ``cnc_gym.machine.presets.FeedDrive``).
 
 Each family's noise floor is its channel's nominal noise averaged over a pass's samples, in
 the torque's proportion (``FLOOR_SHARE`` x the channel's per-sample noise std: the torque's
@@ -28,8 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cnc_gym.features import FeatureLayout
-from cnc_gym.sensors import CHANNELS
+from cnc_gym.machine.features import FeatureLayout
+from cnc_gym.machine.sensors import CHANNELS
 
 #: The channel every filter measures, and the feed-drive channels measured when present.
 TORQUE = "torque"

@@ -69,7 +69,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.stats import norm
 
-from cnc_gym._validation import finite_scalar, flag, integer
+from cnc_gym._util.validation import finite_scalar, flag, integer
 from cnc_gym.agents.baselines import Estimate, EstimatorContext
 from cnc_gym.agents.ekf import CHIP, CHIP_STATE, EDGE_STEP, K_FLOOR, STATES, Z_90, WearEKF, measured
 

@@ -6,7 +6,7 @@ for SOH estimation, PPO, RecurrentPPO or DQN for tool maintenance.
 history, so ``n_stack`` 1 is the usual choice) on
 
 * ``task="estimation"`` -- ``CNCMill-v0``'s problem: observation the pass features (28 by default, see
-  ``cnc_gym.env``), action Box(-1, 1, (1,)) read as SOH = (a + 1) / 2, reward -|SOH_est -
+  ``cnc_gym.envs.env``), action Box(-1, 1, (1,)) read as SOH = (a + 1) / 2, reward -|SOH_est -
   SOH_true|. PPO only (DQN needs a discrete action: ``ValueError``). The action does not change
   the machine, so future rewards do not depend on it: the problem is a contextual bandit and
   PPO runs with ``ESTIMATION_GAMMA`` = 0 (the advantage is the immediate reward minus the
@@ -112,11 +112,11 @@ from stable_baselines3.common.vec_env.stacked_observations import StackedObserva
 
 from cnc_gym.agents._torch import torch_threads
 from cnc_gym.agents.baselines import CUT_TIME_FEATURE, Estimate, EstimatorContext
-from cnc_gym.features import DEFAULT_LAYOUT, PROGRAMMED
+from cnc_gym.machine.features import DEFAULT_LAYOUT, PROGRAMMED
 from cnc_gym.agents.episodes import ReplayEstimationEnv, ReplayMaintenanceEnv, ToolSet
-from cnc_gym._atomic import atomic_write
-from cnc_gym._validation import positive_int
-from cnc_gym.env import soh_from_action
+from cnc_gym._util.atomic import atomic_write
+from cnc_gym._util.validation import positive_int
+from cnc_gym.envs.env import soh_from_action
 
 TASKS = ("estimation", "maintenance")
 ALGOS: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "dqn": DQN, "recurrent_ppo": RecurrentPPO}
@@ -169,7 +169,7 @@ REBUILT_AT_LOAD = ("lr_schedule", "exploration_schedule", "rollout_buffer_class"
 UNSAVED_TRAINING_STATE = ("_last_obs", "_last_episode_starts", "_last_original_obs", "ep_info_buffer",
                           "ep_success_buffer")
 
-#: Features of the env's reset observation: the programmed conditions (``cnc_gym.features``:
+#: Features of the env's reset observation: the programmed conditions (``cnc_gym.machine.features``:
 #: what the controller knows before the first pass). The others are zero before the first pass.
 RESET_FEATURES = np.array([DEFAULT_LAYOUT.index(name) for name in PROGRAMMED])
 #: RUL of the estimator: SOH trend over the last RUL_WINDOW estimates, at least RUL_MIN_POINTS.

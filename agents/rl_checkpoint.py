@@ -17,7 +17,7 @@ reaches its total (not when a callback stops it), into one folder:
   training seconds up to the checkpoint (``wall_s``: a resumed run's steps/s counts them). Written last:
   a checkpoint without it is incomplete and is ignored.
 
-Each file is written atomically (``cnc_gym._atomic``); the previous checkpoint is replaced only
+Each file is written atomically (``cnc_gym._util.atomic``); the previous checkpoint is replaced only
 by a complete new one (the new one goes to ``<folder>.new`` and is renamed over it).
 
 **Exactness.** A run resumed from a checkpoint -- after the process was killed, an exception
@@ -45,7 +45,7 @@ import torch
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
-from cnc_gym._atomic import atomic_write
+from cnc_gym._util.atomic import atomic_write
 
 STATE_FILE = "training.json"
 ARRAYS_FILE = "training.npz"

@@ -3,8 +3,8 @@
 The way most tool-wear papers work on real data (e.g. NASA milling, PHM 2010): recorded tool
 lives with measured VB train a regressor; here the lives are simulated (``cnc_gym.agents.episodes``).
 
-**Inputs.** The features of a pass (``cnc_gym.features.DEFAULT_LAYOUT``, 28) (``CNCMill-v0``, ``obs_mode="features"``; see
-``cnc_gym.env``), post-pass rows only (``observations[t]``, t >= 1: row 0, the reset
+**Inputs.** The features of a pass (``cnc_gym.machine.features.DEFAULT_LAYOUT``, 28) (``CNCMill-v0``, ``obs_mode="features"``; see
+``cnc_gym.envs.env``), post-pass rows only (``observations[t]``, t >= 1: row 0, the reset
 observation, carries no signal). With ``history=h`` a row is the pass's features followed by
 those of the h previous passes of the same tool, newest first (at the start of a life the first
 post-pass row stands in for the passes before it); with ``first_pass=True`` the tool's first
@@ -72,10 +72,10 @@ from torch import nn
 
 from cnc_gym.agents._torch import torch_threads
 from cnc_gym.agents.baselines import CUT_TIME_FEATURE, Estimate, EstimatorContext
-from cnc_gym.features import DEFAULT_LAYOUT
+from cnc_gym.machine.features import DEFAULT_LAYOUT
 from cnc_gym.agents.episodes import ToolLife, ToolSet
-from cnc_gym._atomic import atomic_write
-from cnc_gym._validation import finite_scalar, positive_int
+from cnc_gym._util.atomic import atomic_write
+from cnc_gym._util.validation import finite_scalar, positive_int
 
 #: Features of one pass (CNCMill-v0's feature observation).
 N_FEATURES = DEFAULT_LAYOUT.size

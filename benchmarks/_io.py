@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cnc_gym._atomic import atomic_write, atomic_write_json
+from cnc_gym._util.atomic import atomic_write, atomic_write_json
 
 _HERE = Path(__file__).resolve().parents[1]
 #: The source checkout this runs from (the folder holding pyproject.toml, benchmarks/ and

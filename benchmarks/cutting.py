@@ -22,9 +22,9 @@ import numpy as np
 
 from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks._io import best_of, machine_info, write_json
-from cnc_gym.contact import ZMap, edge_cloud, engage_points, engagement_profile
-from cnc_gym.cutting import EdgeCoefficients, mechanistic_forces
-from cnc_gym.materials import get_material, get_tool
+from cnc_gym.process.contact import ZMap, edge_cloud, engage_points, engagement_profile
+from cnc_gym.process.cutting import EdgeCoefficients, mechanistic_forces
+from cnc_gym.process.materials import get_material, get_tool
 
 TARGET = 1e6
 CHUNK = 8192  # samples per call: keeps the (chunk, 40) temporaries in cache

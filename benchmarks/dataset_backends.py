@@ -35,8 +35,8 @@ def main(argv=None) -> dict:
     ray = require("ray", "ray")
 
     from cnc_gym import datasets
-    from cnc_gym.env import CNCMillingEnv
-    from cnc_gym.backends import get_backend
+    from cnc_gym.envs.env import CNCMillingEnv
+    from cnc_gym._util.backends import get_backend
 
     spec = dict(track=args.track, scenarios=args.scenarios, tools=args.tools, seed=args.seed)
     CNCMillingEnv(scenario=args.scenarios.split(",")[0]).reset(seed=0)  # kernels from the disk cache, as a worker

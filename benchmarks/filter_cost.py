@@ -29,8 +29,8 @@ from cnc_gym.agents.measurements import FEED_CHANNELS as FEED
 from cnc_gym.benchmarks._io import RESULTS_DIR, machine_info, shown, write_json
 from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks.soh_tracks import track
-from cnc_gym.features import DEFAULT_LAYOUT, layout
-from cnc_gym.scenarios import get_scenario
+from cnc_gym.machine.features import DEFAULT_LAYOUT, layout
+from cnc_gym.shop.scenarios import get_scenario
 
 FEED_CHANNELS = DEFAULT_LAYOUT.channels + FEED
 #: name -> (factory, reads the feed layout)

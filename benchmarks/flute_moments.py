@@ -18,9 +18,9 @@ import numpy as np
 
 from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks._io import best_of
-from cnc_gym.contact import ZMap, edge_cloud, engagement_moments, engagement_profile, runout_chip_load
-from cnc_gym.cutting import EdgeCoefficients, mechanistic_forces
-from cnc_gym.materials import get_material, get_tool
+from cnc_gym.process.contact import ZMap, edge_cloud, engagement_moments, engagement_profile, runout_chip_load
+from cnc_gym.process.cutting import EdgeCoefficients, mechanistic_forces
+from cnc_gym.process.materials import get_material, get_tool
 
 MM = 1e-3
 

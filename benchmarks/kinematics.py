@@ -13,7 +13,7 @@ import numpy as np
 
 from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks._io import best_of, machine_info, write_json
-from cnc_gym.kinematics import DHChain, DHLink, tool_chain, workpiece_chain
+from cnc_gym.machine.kinematics import DHChain, DHLink, tool_chain, workpiece_chain
 
 TARGET_CONFIGS_PER_S = 1e6
 

@@ -27,11 +27,11 @@ import gymnasium as gym
 import numpy as np
 
 import cnc_gym  # noqa: F401  (registers the envs)
-from cnc_gym.scenarios import get_scenario
-from cnc_gym.acquisition import get_acquisition
+from cnc_gym.shop.scenarios import get_scenario
+from cnc_gym.machine.acquisition import get_acquisition
 from cnc_gym.benchmarks._io import FIGURES_DIR, RESULTS_DIR, machine_info, shown, write_json
 from cnc_gym.benchmarks._io import parser as benchmark_parser
-from cnc_gym.acquisition import Acquisition
+from cnc_gym.machine.acquisition import Acquisition
 from cnc_gym.datasets.nasa_signals import NASA_IDLE, NASA_SAMPLE_RATE, current_statistics, in_cut_statistics, load_nasa_runs
 
 RESULTS = "nasa_signals.json"
@@ -125,7 +125,7 @@ def same_rule(data: dict, summary: dict) -> dict:
 
 
 def plot(runs, twins, path: Path) -> Path:
-    from cnc_gym.figures import pyplot, save_figure
+    from cnc_gym.viz.figures import pyplot, save_figure
 
     plt = pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(10, 6.8), sharex=True, sharey=True)

@@ -56,7 +56,7 @@ def score(discount: float | None, noise_scale: float | None, lives: dict) -> dic
     from cnc_gym.agents.ekf import WearEKF
     from cnc_gym.agents.pf import WearPF
     from cnc_gym.benchmarks.soh_tracks import track
-    from cnc_gym.scenarios import get_scenario
+    from cnc_gym.shop.scenarios import get_scenario
 
     err, std = [], []
     start = time.perf_counter()

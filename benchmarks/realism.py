@@ -67,7 +67,7 @@ def life_spread(scenario: str, realism: str, n_tools: int, seed: int) -> dict:
     for t in tools:
         if t.vb[-1] < t.vb_limit:
             continue  # truncated at the pass budget: no time to the limit
-        lives.append(float(t.observations[-1][cnc_gym.features.DEFAULT_LAYOUT.index("cutting_time")]))
+        lives.append(float(t.observations[-1][cnc_gym.machine.features.DEFAULT_LAYOUT.index("cutting_time")]))
     return {"tools": n_tools, "reached_limit": len(lives), **pair_spread(np.array(lives))}
 
 

@@ -5,7 +5,7 @@
         [--checkpoint-every 10] [--checkpoint-dir DIR] [--cache DIR] [--no-progress]
     python -m cnc_gym.benchmarks.rl_training --figure     (redraw the learning-curve figure only)
 
-**Training data** (``shop`` track, ``cnc_gym.realism``'s every nuisance): a pool of fresh,
+**Training data** (``shop`` track, ``cnc_gym.effects.realism``'s every nuisance): a pool of fresh,
 randomized tool lives of the track's three training scenarios -- ``POOL`` lives each
 (seeds ``soh.tool_seed(POOL_SEED, scenario)``: none is a benchmark training, test or
 robustness tool), simulated once by the native vector env (``cnc_gym.agents.episodes.record_tools``)
@@ -61,7 +61,7 @@ from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks._io import CHECKOUT, FIGURES_DIR, RESULTS_DIR, machine_info, shown, write_json
 from cnc_gym.benchmarks.rl_models import MODELS as SHIPPED_MODELS
 from cnc_gym.benchmarks.rl_models import RunSpec
-from cnc_gym._atomic import atomic_write
+from cnc_gym._util.atomic import atomic_write
 
 CURVES = RESULTS_DIR / "rl_curves"
 RESULTS = "rl_training.json"
@@ -192,7 +192,7 @@ def _features_only(life):
     belief after them: ``cnc_gym.agents.belief``)."""
     from dataclasses import replace
 
-    from cnc_gym.features import DEFAULT_LAYOUT
+    from cnc_gym.machine.features import DEFAULT_LAYOUT
 
     return replace(life, observations=life.observations[:, :DEFAULT_LAYOUT.size])
 

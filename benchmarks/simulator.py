@@ -23,7 +23,7 @@ import time
 from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks._io import machine_info, write_json
 from cnc_gym.benchmarks._oracle import wanted
-from cnc_gym.figures import physical_machine_run
+from cnc_gym.viz.figures import physical_machine_run
 
 TARGET = 5000.0
 
@@ -40,7 +40,7 @@ _FIRST_STEP = """
 import time
 start = time.perf_counter()
 import numpy as np, gymnasium as gym, cnc_gym
-from cnc_gym._jit import compile_times
+from cnc_gym._util.jit import compile_times
 imported = time.perf_counter()
 env = gym.make("CNCMill-v0")
 env.reset(seed=0)
@@ -74,7 +74,7 @@ def main(argv=None) -> dict:
     parser.add_argument("--no-oracle", action="store_true", help="skip the numpy oracle's run")
     args = parser.parse_args(argv)
     run_oracle = wanted(args.no_oracle)
-    from cnc_gym._jit import compile_times
+    from cnc_gym._util.jit import compile_times
 
     start = time.perf_counter()
     _timed(1)  # warm-up: imports, kernel compile (or cache load), first-touch allocations

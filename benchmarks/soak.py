@@ -24,7 +24,7 @@ import numpy as np
 import cnc_gym  # noqa: F401
 from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks._io import machine_info, write_json
-from cnc_gym.scenarios import SCENARIOS
+from cnc_gym.shop.scenarios import SCENARIOS
 
 
 def _rss_mb() -> float:

@@ -67,7 +67,7 @@ shift seed), ``breaks``, ``scrap``, ``unused_life``.
 files only when these agree (and refuses naming the field that differs), so a method run alone
 can be set beside the published ones.
 
-**Backends** (``cnc_gym.backends``): the pieces run in this process (``--backend local``) or
+**Backends** (``cnc_gym._util.backends``): the pieces run in this process (``--backend local``) or
 as Ray tasks (``--backend ray``); the numbers do not depend on it.
 
 Results: ``benchmarks/results/soh.json`` and ``soh.md``, figures ``docs/figures/soh_<track>.png``
@@ -89,12 +89,12 @@ from pathlib import Path
 
 import numpy as np
 
-from cnc_gym._atomic import atomic_write
+from cnc_gym._util.atomic import atomic_write
 from cnc_gym.agents.baselines import EstimatorContext
 from cnc_gym.agents.episodes import ToolSet
 from cnc_gym.agents.oracle import ShiftOracle
 from cnc_gym.agents.protocols import FitContext, is_trainable
-from cnc_gym.backends import BACKENDS, LocalBackend, get_backend
+from cnc_gym._util.backends import BACKENDS, LocalBackend, get_backend
 from cnc_gym.benchmarks import soh_methods, soh_report, soh_stats
 from cnc_gym.benchmarks._io import FIGURES_DIR, README, RESULTS_DIR, is_published, machine_info, write_json
 from cnc_gym.benchmarks._io import parser as benchmark_parser
@@ -108,8 +108,8 @@ from cnc_gym.benchmarks.soh_results import (PROVENANCE_FIELDS, SHIFT_METRICS, ag
 from cnc_gym.benchmarks.soh_tracks import (ALPHA, CACHE_VERSION, LAMBDA_START, MAX_SEEDS, ROBUST_SEED,  # noqa: F401
                                            SCENARIO_STRIDE, SEED_STRIDE, TEST_SEED, TOOL_METRICS, TRAIN_SEED, Z_90,
                                            Track, _tools, cache_path, end_of_life, tool_metrics, tool_seed, track)
-from cnc_gym.realism import EFFECTS, Realism, get_realism
-from cnc_gym.scenarios import get_scenario
+from cnc_gym.effects.realism import EFFECTS, Realism, get_realism
+from cnc_gym.shop.scenarios import get_scenario
 
 #: Shift seeds of benchmark seed k are base + 100 k + j, j < shifts: at most this many shifts.
 MAX_SHIFTS = 100
@@ -234,7 +234,7 @@ def _built(name: str, known: dict):
 
 # --------------------------------------------------------------------------- the pieces
 # run_track's independent work, each piece a module-level function of its arguments only (its
-# seeds among them), so that a backend (cnc_gym.backends) runs it in this process or as a Ray
+# seeds among them), so that a backend (cnc_gym._util.backends) runs it in this process or as a Ray
 # task with the same result; _gather puts the results back in index order.
 
 def _context(scenario: str, realism: Realism) -> EstimatorContext:
@@ -439,7 +439,7 @@ def run_track(spec: TrackSpec, config: BenchmarkConfig, progress: bool = True, d
               backend: LocalBackend | None = None) -> dict:
     """One track of the benchmark (module docstring): its results dict ``T``.
 
-    Its pieces run on ``backend`` (``cnc_gym.backends``; default: in this process), stage by
+    Its pieces run on ``backend`` (``cnc_gym._util.backends``; default: in this process), stage by
     stage: the tool lives (the training tools per training scenario, the test tools per
     (seed, test scenario)); the untrained estimators' tracks of the training tools; each
     seed's training (skipped if it starts after ``deadline``, a ``time.time()``); each (seed,
@@ -525,7 +525,7 @@ def run(config: BenchmarkConfig = BenchmarkConfig(), progress: bool = True, back
         address: str | None = None, workers: int | None = None) -> dict:
     """Run the benchmark's tracks (module docstring); returns the results dict written to soh.json.
 
-    ``backend`` (``cnc_gym.backends.BACKENDS``), ``address`` and ``workers`` say where the
+    ``backend`` (``cnc_gym._util.backends.BACKENDS``), ``address`` and ``workers`` say where the
     pieces run (``get_backend``); the numbers do not depend on it, the results record it."""
     start = time.perf_counter()
     deadline = None if config.time_budget is None else time.time() + config.time_budget

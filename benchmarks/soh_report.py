@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cnc_gym._atomic import atomic_write
+from cnc_gym._util.atomic import atomic_write
 from cnc_gym.benchmarks._io import replace_between_markers
 from cnc_gym.benchmarks.soh_stats import fmt
 

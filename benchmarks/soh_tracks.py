@@ -13,7 +13,7 @@ from cnc_gym import metrics
 from cnc_gym.agents.baselines import EstimatorContext
 from cnc_gym.agents.ekf import ClairvoyantEKF, ToolTruth
 from cnc_gym.agents.episodes import ToolLife, ToolSet, record_tools
-from cnc_gym.realism import Realism, get_realism
+from cnc_gym.effects.realism import Realism, get_realism
 
 TRAIN_SEED, TEST_SEED, ROBUST_SEED = 10_000, 20_000, 30_000
 #: Seeds of one recording are s .. s + 7 (one per sub-env): SEED_STRIDE between benchmark seeds,
@@ -22,7 +22,7 @@ SEED_STRIDE, SCENARIO_STRIDE = 10, 1000
 MAX_SEEDS = SCENARIO_STRIDE // SEED_STRIDE
 #: Version of the recorded lives in a ``--cache`` folder (part of the file name): bump it when
 #: the simulator or the recording changes, so that stale lives are not reused.
-CACHE_VERSION = 6  # 4: float64 edge points (issue 12), G-code job-shop (issue 14); 5: cnc_gym.noise (issue 23); 6: the nasa scenarios' 178 mm blank (issue 25)
+CACHE_VERSION = 6  # 4: float64 edge points (issue 12), G-code job-shop (issue 14); 5: cnc_gym.machine.noise (issue 23); 6: the nasa scenarios' 178 mm blank (issue 25)
 Z_90 = 1.6449
 ALPHA = 0.2  # alpha of the alpha-lambda accuracy and the prognostic horizon
 LAMBDA_START = 0.5  # the last half of life
@@ -36,7 +36,7 @@ TOOL_METRICS = ("vb_rmse_um", "vb_mae_um", "soh_mae", "coverage_90", "rul_rmse",
 def tool_seed(base: int, scenario: str, seed: int = 0) -> int:
     """First sub-env seed of a recording: ``base`` (train or test) + the scenario's offset +
     the benchmark seed's offset."""
-    from cnc_gym.scenarios import SCENARIOS
+    from cnc_gym.shop.scenarios import SCENARIOS
 
     return base + SCENARIO_STRIDE * sorted(SCENARIOS).index(scenario) + SEED_STRIDE * seed
 

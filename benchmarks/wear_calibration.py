@@ -6,7 +6,7 @@ Steps (all from the training cases only, until the last):
 1. Model selection by leave-one-condition-out cross-validation on cases 1-8: the feed/depth
    exponents of the extended Taylor law fitted per material or shared by both materials.
    The variant with the lower median CV error of the time to VB = 0.3 mm is used.
-2. Fit that variant on cases 1-8 -> presets (``cnc_gym.wear._NASA_PRESETS``).
+2. Fit that variant on cases 1-8 -> presets (``cnc_gym.process.wear._NASA_PRESETS``).
 3. Validate: predicted vs measured time to 0.3 mm on cases 9-16 (matched to their training
    twin by (DOC, feed, material)); baselines: the training twin's measured time, and the
    repeat-to-repeat spread of the data itself.
@@ -26,7 +26,7 @@ import numpy as np
 
 from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks._io import FIGURES_DIR, machine_info, write_json
-from cnc_gym import wear
+from cnc_gym.process import wear
 from cnc_gym.datasets import (
     NASA_CUTTING_SPEED,
     NASA_TRAIN_CASES,
@@ -35,7 +35,7 @@ from cnc_gym.datasets import (
     load_nasa_labels,
     predicted_time_to,
 )
-from cnc_gym.wear import TaylorLaw, WearLaw, fit_wear_law
+from cnc_gym.process.wear import TaylorLaw, WearLaw, fit_wear_law
 
 MINUTE = 60.0
 MM = 1e-3
@@ -205,7 +205,7 @@ def _conditions(labels, case):
 
 
 def plot(labels, laws, path: Path) -> Path:
-    from cnc_gym.figures import pyplot, save_figure
+    from cnc_gym.viz.figures import pyplot, save_figure
 
     plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(13, 7.0))

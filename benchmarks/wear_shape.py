@@ -5,7 +5,7 @@
 For every scenario (default: all registered), ``--tools`` fresh tools (randomized, seeded:
 the native vector env's sub-env i is seeded ``seed + i``) cut until their VB reaches VB_lim;
 each tool's VB over its cutting time (the reset reading, the tool's initial wear, first) is
-split by :func:`cnc_gym.wear.stage_slopes`: the mean rate over the first 5 % of the life
+split by :func:`cnc_gym.process.wear.stage_slopes`: the mean rate over the first 5 % of the life
 (break-in), over 40-60 % (steady) and over the last 15 % (end). Recorded per scenario: the
 median break-in / steady and end / steady ratios with 95 % bootstrap intervals of the
 median, the share of tools whose end rate exceeds the steady rate, and the same ratios of the
@@ -26,9 +26,9 @@ import numpy as np
 from cnc_gym.agents.episodes import record_tools
 from cnc_gym.benchmarks._io import FIGURES_DIR, RESULTS_DIR, machine_info, shown, write_json
 from cnc_gym.benchmarks._io import parser as benchmark_parser
-from cnc_gym.features import DEFAULT_LAYOUT
-from cnc_gym.scenarios import SCENARIOS, get_scenario
-from cnc_gym.wear import first_crossing_time, stage_slopes
+from cnc_gym.machine.features import DEFAULT_LAYOUT
+from cnc_gym.shop.scenarios import SCENARIOS, get_scenario
+from cnc_gym.process.wear import first_crossing_time, stage_slopes
 
 RESULTS = "wear_shape.json"
 FIGURE = "wear_shape.png"
@@ -96,7 +96,7 @@ def scenario_report(scenario: str, tools: int, seed: int, realism: str) -> tuple
 def plot(curves: dict, reports: dict, path: Path) -> Path:
     """Per scenario: every tool's VB over its life fraction (thin), the nominal law (thick);
     last panel: the NASA cases over theirs (time to 0.3 mm = 1)."""
-    from cnc_gym.figures import pyplot, save_figure
+    from cnc_gym.viz.figures import pyplot, save_figure
 
     plt = pyplot()
 

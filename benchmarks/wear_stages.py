@@ -3,7 +3,7 @@
     python -m cnc_gym.benchmarks.wear_stages
 
 Issue 24's evidence, recorded in ``benchmarks/results/wear_stages.json`` (docs/model.md §5,
-"The stages of the curves"). Stage ratios are :func:`cnc_gym.wear.stage_slopes`' (break-in =
+"The stages of the curves"). Stage ratios are :func:`cnc_gym.process.wear.stage_slopes`' (break-in =
 first 5 % of the life to 0.3 mm, steady = 40-60 %, end = last 15 %).
 
 1. The NASA curves themselves (a fresh tool at t = 0, VB = 0 put in front where the first
@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cnc_gym import wear
+from cnc_gym.process import wear
 from cnc_gym.benchmarks._io import RESULTS_DIR, machine_info, write_json
 from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks.wear_shape import law_stages

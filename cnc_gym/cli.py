@@ -19,7 +19,7 @@ COMMANDS = {
     "benchmark": ("cnc_gym.benchmarks.soh", "main"),
     "dataset": ("cnc_gym.datasets.release", "main"),
     "demo": ("cnc_gym.demo", "main"),
-    "plot": ("cnc_gym.figures", "plot_main"),
+    "plot": ("cnc_gym.viz.figures", "plot_main"),
     "score": ("cnc_gym.datasets.score", "main"),
 }
 

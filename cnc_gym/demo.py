@@ -6,7 +6,7 @@
 
 One tool life (by default steel-slot under ``realism="shop"``: a Ø20 mm carbide end mill
 slotting C45, every sample at 5 kHz, randomized tool, material and sensor chain, and the
-shop-floor nuisances of ``cnc_gym.realism``) is run to its wear limit. After every pass the
+shop-floor nuisances of ``cnc_gym.effects.realism``) is run to its wear limit. After every pass the
 observation -- the 28 pass features of spindle torque, speed and current, the programmed
 conditions and the engaged cutting time -- is fed to two estimators that know only the nominal
 machine and the published spreads (``EstimatorContext.from_env``, an
@@ -46,7 +46,7 @@ import numpy as np
 import cnc_gym  # noqa: F401  (registers the envs)
 
 Z_90 = 1.6449  # a two-sided 90 % interval is +-Z_90 sigma
-from cnc_gym.scenarios import SCENARIOS
+from cnc_gym.shop.scenarios import SCENARIOS
 
 #: The PNG's name when ``--out`` is a folder or not given.
 FIGURE_NAME = "cnc_gym_demo.png"
@@ -143,7 +143,7 @@ def table(life: DemoLife) -> str:
 def plot(life: DemoLife, path) -> Path:
     """SOH over the life (truth, EKF and prior with their 90 % bands) and each estimate's VB
     error [µm] with its band, as a PNG written atomically (``figures.save_figure``)."""
-    from cnc_gym.figures import pyplot, save_figure
+    from cnc_gym.viz.figures import pyplot, save_figure
 
     plt = pyplot()
     s = life.summary()
@@ -213,7 +213,7 @@ def main(argv=None) -> int:
     path = figure_path(args.out)
     print(f"wrote {plot(life, path)}")
     if args.all_figures:
-        from cnc_gym import figures
+        from cnc_gym.viz import figures
 
         out = path.parent
         for p in figures.kinematics_figures(out) + figures.cutting_figures(out) + figures.simulation_figures(out):

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cnc_gym._validation import finite_scalar, real_array
+from cnc_gym._util.validation import finite_scalar, real_array
 
 #: PHM08 asymmetry: early predictions are penalised with a1 = 13, late ones with a2 = 10.
 PHM08_EARLY = 13.0

@@ -1,9 +1,9 @@
-"""The recording chain (cnc_gym.acquisition): textbook first-order low-pass, exact decimation."""
+"""The recording chain (cnc_gym.machine.acquisition): textbook first-order low-pass, exact decimation."""
 
 import numpy as np
 import pytest
 
-from cnc_gym.acquisition import ACQUISITIONS, Acquisition, get_acquisition
+from cnc_gym.machine.acquisition import ACQUISITIONS, Acquisition, get_acquisition
 
 
 def test_step_response_is_the_first_order_exponential():

@@ -4,7 +4,7 @@ import os
 
 import pytest
 
-from cnc_gym._atomic import atomic_write
+from cnc_gym._util.atomic import atomic_write
 
 
 def test_atomic_write_replaces_whole_files_with_umask_permissions(tmp_path):

@@ -4,7 +4,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from cnc_gym.features import DEFAULT_LAYOUT
+from cnc_gym.machine.features import DEFAULT_LAYOUT
 
 import cnc_gym  # noqa: F401
 from cnc_gym.agents.baselines import (
@@ -15,7 +15,7 @@ from cnc_gym.agents.baselines import (
     ThresholdPolicy,
     threshold_rule,
 )
-from cnc_gym.scenarios import get_scenario
+from cnc_gym.shop.scenarios import get_scenario
 
 
 def test_taylor_prior_follows_the_nominal_law_and_spreads_with_the_rate():

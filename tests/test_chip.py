@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from cnc_gym.agents.chip import ChipMonitor, ChipMonitorParams, jump_moments
-from cnc_gym.features import DEFAULT_LAYOUT, layout
+from cnc_gym.machine.features import DEFAULT_LAYOUT, layout
 
 REV, TOOTH, PATH = (DEFAULT_LAYOUT.index(n) for n in ("torque.rev_energy", "torque.tooth_energy", "path_id"))
 
@@ -93,7 +93,7 @@ def test_false_alarms_on_in_control_lives_are_rare():
 def chipped_life():
     """A shop steel-slot life with the chip hazard raised so that a ~40 um chip comes mid-life."""
     from cnc_gym.agents.episodes import record_tools
-    from cnc_gym.realism import Chipping, EdgeHazard, Realism
+    from cnc_gym.effects.realism import Chipping, EdgeHazard, Realism
 
     realism = replace(Realism(), chipping=Chipping(jump_range=(39e-6, 41e-6), hazard=EdgeHazard(0.03, 3.0)))
     return record_tools("steel-slot", 1, 12, num_envs=1, progress=False, realism=realism)[0]

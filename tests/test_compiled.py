@@ -7,7 +7,7 @@ shop, over whole tool lives (features and VB within 1e-9 relative).
 import numpy as np
 import pytest
 
-from cnc_gym.spindle import MOTORS, SpindleDrive
+from cnc_gym.machine.spindle import MOTORS, SpindleDrive
 from oracle.spindle import OracleDrive
 
 SAMPLES = 6000
@@ -55,7 +55,7 @@ def test_limited_loop_equals_the_numpy_stepwise_loop_bit_for_bit():
 
 
 def test_sensor_chain_equals_the_numpy_chain_bit_for_bit():
-    from cnc_gym.sensors import SensorModel
+    from cnc_gym.machine.sensors import SensorModel
     from oracle.sensors import measure
 
     chain = SensorModel.for_channels(("torque", "speed", "current"), gain=(1.01, 1.0, 0.99), bias=(0.1, 0.0, 0.2),
@@ -79,7 +79,7 @@ def test_sensor_chain_equals_the_numpy_chain_bit_for_bit():
 def test_sensor_chains_of_a_batch_are_each_machine_alone():
     """measure_machines: machines with different chains in one call give what each gives
     alone with its seed (and machine 1's seed changes only machine 1's numbers)."""
-    from cnc_gym.sensors import SensorModel, measure_machines
+    from cnc_gym.machine.sensors import SensorModel, measure_machines
 
     names = ("torque", "speed", "current")
     chains = [SensorModel.for_channels(names, walk_std=(0.01, 0.0, 0.02), outlier_rate=2e-3, outlier_size=(5.0, 1.0, 2.0),
@@ -104,7 +104,7 @@ def test_sensor_chains_of_a_batch_are_each_machine_alone():
 
 
 def test_features_equal_the_numpy_features():
-    from cnc_gym.features import PartConditions, pass_features
+    from cnc_gym.machine.features import PartConditions, pass_features
     from oracle.features import pass_features as reference
 
     class Pass:  # what pass_features reads of a PassResult
@@ -140,7 +140,7 @@ def _life(scenario, realism, seed, steps):
     after each step of one tool life under random actions."""
     import gymnasium as gym
 
-    import cnc_gym.env as env_module
+    import cnc_gym.envs.env as env_module
 
     features = []
     inner = env_module.pass_features
@@ -192,7 +192,7 @@ def test_whole_life_equals_the_numpy_oracle(scenario, realism):
 
 
 def test_a_kernel_that_cannot_build_raises_a_clear_error():
-    from cnc_gym._jit import KernelBuildError, kernel
+    from cnc_gym._util.jit import KernelBuildError, kernel
 
     @kernel
     def broken(x):  # pragma: no cover - never compiles: arrays have no such attribute
@@ -205,18 +205,18 @@ def test_a_kernel_that_cannot_build_raises_a_clear_error():
 def test_kernels_record_their_first_call_and_load_from_the_disk_cache():
     """Every kernel of the core is compiled with cache=True (machine code on disk, so a new
     process loads it instead of compiling) and its first call's time is recorded."""
-    import cnc_gym.contact as contact
-    import cnc_gym.cutting as cutting
-    import cnc_gym.features as features
-    import cnc_gym.noise as noise
-    import cnc_gym.sensors as sensors
-    import cnc_gym.spindle as spindle
-    from cnc_gym._jit import compile_times
+    import cnc_gym.process.contact as contact
+    import cnc_gym.process.cutting as cutting
+    import cnc_gym.machine.features as features
+    import cnc_gym.machine.noise as noise
+    import cnc_gym.machine.sensors as sensors
+    import cnc_gym.machine.spindle as spindle
+    from cnc_gym._util.jit import compile_times
 
     kernels = [contact._sample_moments, contact._build_tables, cutting._edge_forces, spindle._closed_loop,
                spindle._limited_loop, spindle._extremes, sensors._sensor_chain, noise._fill, contact._combine, features._channel_statistics]
     assert all(k.compiled._cache.__class__.__name__ == "FunctionCache" for k in kernels)
     test_features_equal_the_numpy_features()  # makes sure one kernel ran in this process
     times = compile_times()
-    assert "cnc_gym.features._channel_statistics" in times
+    assert "cnc_gym.machine.features._channel_statistics" in times
     assert all(t >= 0 for t in times.values())

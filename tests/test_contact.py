@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cnc_gym.contact import (
+from cnc_gym.process.contact import (
     EndMill,
     MomentTables,
     ZMap,
@@ -192,7 +192,7 @@ def test_property_engagement_is_bounded(y, depth, theta, f_z, angle):
 def test_zmap_posed_by_the_workpiece_chain():
     """The stock's frame is the workpiece chain's end frame (eq. 3.12): base-frame points map
     back into it, and a tool centre expressed in the base frame lands on the right cell."""
-    from cnc_gym.kinematics import workpiece_chain
+    from cnc_gym.machine.kinematics import workpiece_chain
 
     chain = workpiece_chain(0.10, 0.05, 0.05)
     pose = chain.fkine([0.02, 0.3, -0.4])
@@ -289,7 +289,7 @@ def test_flute_tables_are_cached_per_profile_and_batch_independent():
     assert cache.table_store[..., 0].max() > 0
     again = engagement_moments(prof, cloud, f_z, theta, position, cache=cache, flute_chip=chip, flute_wear=wear)
     np.testing.assert_array_equal(again.flute_terms, batch.flute_terms)
-    from cnc_gym.contact import EngagementProfile
+    from cnc_gym.process.contact import EngagementProfile
 
     for k in range(2):  # a machine alone gives what it gives in the batch
         one = EngagementProfile(prof.angles, prof.depth[k : k + 1], tuple(f[k : k + 1] for f in prof.feed_frame),
@@ -348,7 +348,7 @@ def test_combined_flute_tables_are_the_per_sample_sums_bit_for_bit(monkeypatch):
     """A table combined once with a machine's flute weights (contact._combined_tables, for
     profiles that serve many samples) gives the per-sample sums exactly, clipped samples
     (f_z below a flute's negative chip load) included: they still read per sample."""
-    import cnc_gym.contact as contact
+    import cnc_gym.process.contact as contact
 
     prof, cloud, f_z, theta, position, chip, wear = _flute_case()
     built = []

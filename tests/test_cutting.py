@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cnc_gym.contact import (
+from cnc_gym.process.contact import (
     EndMill,
     ZMap,
     edge_cloud,
@@ -15,7 +15,7 @@ from cnc_gym.contact import (
     engagement_profile,
     runout_chip_load,
 )
-from cnc_gym.cutting import (
+from cnc_gym.process.cutting import (
     EdgeCoefficients,
     friction_angle_from_shear_angle,
     kienzle_specific_force,
@@ -28,7 +28,7 @@ from cnc_gym.cutting import (
     resistive_torque,
     thesis_beta,
 )
-from cnc_gym.materials import MATERIALS, Material, get_material, get_tool, linearise_kienzle, steel
+from cnc_gym.process.materials import MATERIALS, Material, get_material, get_tool, linearise_kienzle, steel
 
 MM = 1e-3
 MPA = 1e6
@@ -262,7 +262,7 @@ def test_catalogue_lookups_and_validation():
 def test_physical_beta_model_magnitudes_and_trends():
     """Realistic counterpart of Tests 1-5: Ø20 mm carbide slotting C45, 200 rad/s, f_z 0.08 mm,
     a_p = 1..5 mm, VB from the NASA-calibrated steel wear law."""
-    from cnc_gym.figures import BEARING_FRICTION, physical_tests
+    from cnc_gym.viz.figures import BEARING_FRICTION, physical_tests
 
     t = np.linspace(0.0, 3600.0, 13)
     omega, runs = physical_tests(t, revolution_samples=180)

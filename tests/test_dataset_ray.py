@@ -5,8 +5,8 @@ import sys
 
 import pytest
 
-from cnc_gym import backends
-from cnc_gym._validation import positive_int
+from cnc_gym._util import backends
+from cnc_gym._util.validation import positive_int
 
 SPEC = dict(track="shop", scenarios="steel-slot,job-shop", tools=2, seed=11, wear_scale=20.0, sample_rate=2000.0,
             signals=True, signal_rate=500.0)

@@ -19,10 +19,10 @@ pl = pytest.importorskip("polars")
 
 from cnc_gym import datasets  # noqa: E402
 from cnc_gym.datasets import release  # noqa: E402
-from cnc_gym.env import CNCMillingEnv  # noqa: E402
-from cnc_gym.features import layout  # noqa: E402
-from cnc_gym.materials import get_tool  # noqa: E402
-from cnc_gym.scenarios import get_scenario  # noqa: E402
+from cnc_gym.envs.env import CNCMillingEnv  # noqa: E402
+from cnc_gym.machine.features import layout  # noqa: E402
+from cnc_gym.process.materials import get_tool  # noqa: E402
+from cnc_gym.shop.scenarios import get_scenario  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Short lives (x20 wear) at 2 kHz: a few seconds for the whole release.

@@ -13,7 +13,7 @@ import pytest
 import cnc_gym  # noqa: F401  (registers the envs)
 from cnc_gym import effects
 from cnc_gym.effects.base import Effect, EffectSpec
-from cnc_gym.realism import EFFECTS, Realism, ToolDraws, draw_tool, pass_draw_names, tool_draw_names
+from cnc_gym.effects.realism import EFFECTS, Realism, ToolDraws, draw_tool, pass_draw_names, tool_draw_names
 
 FAST = dict(scenario="steel-slot", sample_rate=1000.0, wear_scale=20.0)
 
@@ -86,7 +86,7 @@ def test_a_toy_effect_runs_through_the_env_its_info_and_its_bounds(toy):
     # the spindle torque carries the drag (within the sensor noise of the pass mean)
     assert _torque_mean(env, obs) - _torque_mean(plain, ref) == pytest.approx(drag, rel=0.05)
     # its corner of the bounds: the worst tool drags torque_range[1] more (times the bounds' margin)
-    from cnc_gym.env import BOUND_MARGIN
+    from cnc_gym.envs.env import BOUND_MARGIN
 
     k = env.unwrapped.feature_layout.index("torque.mean")
     grown = env.observation_space.high[k] - plain.observation_space.high[k]

@@ -9,7 +9,7 @@ from filterpy.kalman import ExtendedKalmanFilter, KalmanFilter
 import cnc_gym  # noqa: F401
 from cnc_gym.agents.baselines import EstimatorContext, TaylorPrior
 from cnc_gym.agents.ekf import FD_STEP, WearEKF, calibrate_pass_model, finite_difference_jacobian, predict_update
-from cnc_gym.scenarios import get_scenario
+from cnc_gym.shop.scenarios import get_scenario
 
 
 def test_predict_update_equals_linear_kalman_filter():
@@ -190,7 +190,7 @@ def test_edge_models_respond_as_the_coefficients_do():
 
 
 def test_job_of_recognises_each_job_of_the_mix_and_refuses_a_stranger():
-    from cnc_gym.features import conditions_vector
+    from cnc_gym.machine.features import conditions_vector
 
     sc = get_scenario("job-shop")
     ctx = EstimatorContext.from_scenario(sc, "shop")

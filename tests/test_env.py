@@ -11,10 +11,10 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import cnc_gym  # noqa: F401  (registers the envs)
-from cnc_gym.env import N_FEATURES, CNCMillingVectorEnv
-from cnc_gym.features import DEFAULT_LAYOUT
-from cnc_gym.scenarios import SCENARIOS, Scenario
-from cnc_gym.wear import TaylorLaw, WearLaw
+from cnc_gym.envs.env import N_FEATURES, CNCMillingVectorEnv
+from cnc_gym.machine.features import DEFAULT_LAYOUT
+from cnc_gym.shop.scenarios import SCENARIOS, Scenario
+from cnc_gym.process.wear import TaylorLaw, WearLaw
 
 FAST = dict(scenario="steel-slot", pass_budget=4)
 
@@ -309,7 +309,7 @@ def test_clean_realism_reproduces_the_0_1_episodes(monkeypatch):
     are the small residue of four flutes' cancelling harmonics (0.03 against a 20 N m mean
     torque), so that rounding shows there at 3e-4 relative.
 
-    Since 0.4 the sensor noise is another stream (cnc_gym.noise), so the episodes run on the
+    Since 0.4 the sensor noise is another stream (cnc_gym.machine.noise), so the episodes run on the
     numpy oracle of every stage with 0.1's noise draws (oracle.sensors.legacy_noise): the
     env, the simulator's bookkeeping and the effects around the stages are today's, and
     tests/test_compiled.py ties the compiled stages to the oracle at 1e-9."""
@@ -331,7 +331,7 @@ def _reproduce_0_1(monkeypatch, Path):
     # 0.1's nasa-cast-iron blank was 60 mm long (0.4: NASA's 178 mm side)
     from dataclasses import replace
 
-    from cnc_gym import scenarios
+    from cnc_gym.shop import scenarios
     monkeypatch.setitem(scenarios.SCENARIOS, "nasa-cast-iron",
                         replace(scenarios.SCENARIOS["nasa-cast-iron"], length=60e-3))
     for name in laws:

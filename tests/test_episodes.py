@@ -4,12 +4,12 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from cnc_gym.features import DEFAULT_LAYOUT
+from cnc_gym.machine.features import DEFAULT_LAYOUT
 from gymnasium.utils.env_checker import check_env
 
 import cnc_gym  # noqa: F401
 from cnc_gym.agents.episodes import ReplayEstimationEnv, ReplayMaintenanceEnv, ToolLife, ToolSet, record_tools
-from cnc_gym.env import DEFAULT_COSTS, estimation_reward, soh_from_action
+from cnc_gym.envs.env import DEFAULT_COSTS, estimation_reward, soh_from_action
 
 FAST = dict(wear_scale=4.0, sample_rate=1000.0)
 

@@ -5,7 +5,7 @@ import pytest
 
 pytest.importorskip("matplotlib")
 
-from cnc_gym import figures  # noqa: E402
+from cnc_gym.viz import figures  # noqa: E402
 
 
 def test_kinematics_figures_are_png(tmp_path):

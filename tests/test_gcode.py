@@ -1,17 +1,17 @@
-"""G-code programs (cnc_gym.gcode): words, modal state, arcs (R = IJK, full circles, helices,
+"""G-code programs (cnc_gym.shop.gcode): words, modal state, arcs (R = IJK, full circles, helices,
 planes), units, incremental = absolute, tool changes, refusals naming the line, and a program
 that removes the expected volume on the simulator."""
 
 import numpy as np
 import pytest
 
-from cnc_gym.gcode import ARC_TOLERANCE, NO_OP_CODES, RPM, parse
-from cnc_gym.materials import get_material, get_tool
-from cnc_gym.programs import block
-from cnc_gym.simulator import NOISELESS, MachiningSimulator
-from cnc_gym.spindle import get_motor
-from cnc_gym.trajectory import CircularPath, HelicalPath, LinearPath
-from cnc_gym.wear import nasa_steel_wear
+from cnc_gym.shop.gcode import ARC_TOLERANCE, NO_OP_CODES, RPM, parse
+from cnc_gym.process.materials import get_material, get_tool
+from cnc_gym.shop.programs import block
+from cnc_gym.sim.simulator import NOISELESS, MachiningSimulator
+from cnc_gym.machine.spindle import get_motor
+from cnc_gym.process.trajectory import CircularPath, HelicalPath, LinearPath
+from cnc_gym.process.wear import nasa_steel_wear
 
 MM = 1e-3
 HEAD = "G21 G90 G17\nS3000 M3\n"
@@ -242,7 +242,7 @@ LIBRARY_VOLUMES = {  # mm^3 each library part removes from the 50 x 50 mm block 
 
 @pytest.mark.parametrize("name", sorted(LIBRARY_VOLUMES))
 def test_the_part_library_machines_its_geometry(name):
-    from cnc_gym.figures import machine_gcode_part
+    from cnc_gym.viz.figures import machine_gcode_part
 
     sc, toolpath, heights, result = machine_gcode_part(name)
     assert result.removed_volume[0] * 1e9 == pytest.approx(LIBRARY_VOLUMES[name], rel=0.01)  # 0.25 mm Z-map cells
@@ -250,8 +250,8 @@ def test_the_part_library_machines_its_geometry(name):
 
 
 def test_job_shop_cuts_the_library_parts():
-    from cnc_gym.programs import parts
-    from cnc_gym.scenarios import get_scenario
+    from cnc_gym.shop.programs import parts
+    from cnc_gym.shop.scenarios import get_scenario
 
     jobs = {j.name: j.gcode for j in get_scenario("job-shop").jobs}
     assert set(parts()) == {"slot", "contour", "pocket", "face"} == {g for g in jobs.values() if g}
@@ -304,7 +304,7 @@ def test_cnc_gym_plot_draws_the_part(tmp_path, capsys):
 
 
 def test_a_and_b_pose_the_stock_through_the_workpiece_chain():
-    from cnc_gym.gcode import posed_stock, rotary_chain, stock_pose
+    from cnc_gym.shop.gcode import posed_stock, rotary_chain, stock_pose
 
     np.testing.assert_allclose(stock_pose((0.0, 0.0)), np.eye(4), atol=1e-15)
     # A turns about X (the chain's theta2), B about the tool axis at A = 0 (theta3): eq. 3.12's rotations

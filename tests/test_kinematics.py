@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cnc_gym.kinematics import (
+from cnc_gym.machine.kinematics import (
     TABLE_3_3_VERTICES,
     DHChain,
     DHLink,
@@ -15,7 +15,7 @@ from cnc_gym.kinematics import (
     workpiece_chain,
     workpiece_points_in_base,
 )
-from cnc_gym.trajectory import CircularPath, LinearPath, Trajectory
+from cnc_gym.process.trajectory import CircularPath, LinearPath, Trajectory
 
 RNG = np.random.default_rng(20261212)
 

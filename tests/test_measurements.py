@@ -9,9 +9,9 @@ import pytest
 from cnc_gym.agents.baselines import EstimatorContext
 from cnc_gym.agents.ekf import EDGE_STEP, STATES, WearEKF, calibrate_pass_model, edge_models
 from cnc_gym.agents.measurements import FEED_CHANNELS, Family, columns, feed_families, measure
-from cnc_gym.features import DEFAULT_LAYOUT, layout
-from cnc_gym.realism import get_realism
-from cnc_gym.scenarios import get_scenario
+from cnc_gym.machine.features import DEFAULT_LAYOUT, layout
+from cnc_gym.effects.realism import get_realism
+from cnc_gym.shop.scenarios import get_scenario
 
 from _lives import live_passes
 

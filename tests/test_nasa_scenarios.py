@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 import cnc_gym  # noqa: F401  (registers the envs)
-from cnc_gym.acquisition import ACQUISITIONS
+from cnc_gym.machine.acquisition import ACQUISITIONS
 from cnc_gym.datasets.nasa_signals import in_cut_statistics
-from cnc_gym.env import CNCMillingVectorEnv
+from cnc_gym.envs.env import CNCMillingVectorEnv
 
 TOOLS = 12
 
@@ -114,7 +114,7 @@ def test_nasa_acquisition_regression_on_the_pass_it_was_read_from():
 def test_line_search_and_the_implied_low_pass():
     """A sinusoid's line is found where it is (within +-15 % of the nominal frequency) with
     RMS amplitude / sqrt(2); the implied low-pass gives the ratio back; the targets' arithmetic."""
-    from cnc_gym.acquisition import Acquisition
+    from cnc_gym.machine.acquisition import Acquisition
     from cnc_gym.benchmarks.nasa_signals import implied_tau, line, targets
 
     fs = 250.0

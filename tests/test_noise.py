@@ -1,4 +1,4 @@
-"""The sensor noise's generator (cnc_gym.noise): the algorithms bit for bit, the distribution."""
+"""The sensor noise's generator (cnc_gym.machine.noise): the algorithms bit for bit, the distribution."""
 
 import math
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from cnc_gym import noise
+from cnc_gym.machine import noise
 
 MASK = (1 << 64) - 1
 

@@ -21,7 +21,7 @@ from pathlib import Path
 import pytest
 
 import cnc_gym
-from cnc_gym import programs
+from cnc_gym.shop import programs
 from cnc_gym.benchmarks import rl_models
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -100,7 +100,7 @@ def test_wheel_holds_what_the_code_reads_at_run_time(release):
     files = release["wheel_files"]
     parts = programs.parts()
     assert set(parts) == {"contour", "face", "pocket", "slot"}
-    assert {f"cnc_gym/parts/{p}.nc" for p in parts} <= files
+    assert {f"cnc_gym/shop/parts/{p}.nc" for p in parts} <= files
     assert {f"cnc_gym/hyperparams/{a}.yml" for a in ("ppo", "ppo_lstm", "dqn")} <= files
     runs = {spec.name for spec in (*rl_models.ESTIMATORS.values(), *rl_models.POLICIES.values())}
     assert len(runs) == 7
@@ -108,7 +108,7 @@ def test_wheel_holds_what_the_code_reads_at_run_time(release):
         for name in ("agent.json", "model.zip", "normalization.npz"):
             assert f"cnc_gym/benchmarks/models/{run}/{name}" in files, (run, name)
     # the readers' folders are the installed package's (not the checkout's root)
-    assert programs.PARTS_DIR == Path(cnc_gym.__file__).parent / "parts"
+    assert programs.PARTS_DIR == Path(cnc_gym.__file__).parent / "shop" / "parts"
     assert rl_models.MODELS == Path(rl_models.__file__).parent / "models"
 
 

@@ -14,8 +14,8 @@ from _lives import live_passes  # noqa: E402
 from cnc_gym.agents.baselines import EstimatorContext  # noqa: E402
 from cnc_gym.agents.ekf import CHIP, WearEKF  # noqa: E402
 from cnc_gym.agents.pf import DISCOUNT, NOISE_SCALE, PF_STATES, WearPF, _temper  # noqa: E402
-from cnc_gym.features import layout  # noqa: E402
-from cnc_gym.scenarios import get_scenario  # noqa: E402
+from cnc_gym.machine.features import layout  # noqa: E402
+from cnc_gym.shop.scenarios import get_scenario  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parents[1] / "benchmarks" / "results"
 

@@ -8,7 +8,7 @@ import cnc_gym  # noqa: F401
 from cnc_gym.agents.baselines import EstimatorContext, FixedIntervalPolicy, TaylorPrior, ThresholdPolicy
 from cnc_gym.agents.ekf import WearEKF
 from cnc_gym.agents.protocols import Estimator, MaintenancePolicy, check_estimator, check_policy
-from cnc_gym.features import DEFAULT_LAYOUT
+from cnc_gym.machine.features import DEFAULT_LAYOUT
 
 FOUR = ("torque", "speed", "current", "power")
 
@@ -115,7 +115,7 @@ def test_the_rl_estimators_read_their_features_by_name():
             sohs.append(est.estimate().soh)
         assert np.isfinite(sohs[0]) and sohs[0] == pytest.approx(sohs[1], abs=1e-6), name
     narrow = EstimatorContext.from_scenario(context.scenario, context.realism,
-                                            __import__("cnc_gym.features", fromlist=["layout"]).layout(("speed",)))
+                                            __import__("cnc_gym.machine.features", fromlist=["layout"]).layout(("speed",)))
     with pytest.raises(ValueError, match=r"torque\.mean"):
         est = rl_models.estimator("rl_stack")
         est.reset(narrow, first_observation=np.zeros(narrow.layout.size, np.float32))

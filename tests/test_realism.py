@@ -1,4 +1,4 @@
-"""Shop-floor nuisances (cnc_gym.realism): each effect's physical signature, its switch, its
+"""Shop-floor nuisances (cnc_gym.effects.realism): each effect's physical signature, its switch, its
 draws in info; the shop env passes the checkers, is seeded and equals SyncVectorEnv."""
 
 import gymnasium as gym
@@ -7,10 +7,10 @@ import pytest
 from dataclasses import replace
 
 import cnc_gym  # noqa: F401
-from cnc_gym.env import DEFAULT_COSTS
-from cnc_gym.realism import EFFECTS, REALISMS, Chipping, EdgeHazard, Realism, ToolDraws, draw_tool, get_realism
-from cnc_gym.scenarios import build_simulator, episode, get_scenario
-from cnc_gym.sensors import SensorModel
+from cnc_gym.envs.env import DEFAULT_COSTS
+from cnc_gym.effects.realism import EFFECTS, REALISMS, Chipping, EdgeHazard, Realism, ToolDraws, draw_tool, get_realism
+from cnc_gym.shop.scenarios import build_simulator, episode, get_scenario
+from cnc_gym.machine.sensors import SensorModel
 
 STEEL = get_scenario("steel-slot")
 

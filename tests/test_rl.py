@@ -7,7 +7,7 @@ import pickle
 import numpy as np
 import pytest
 
-from cnc_gym.features import DEFAULT_LAYOUT
+from cnc_gym.machine.features import DEFAULT_LAYOUT
 import torch
 
 pytest.importorskip("stable_baselines3")
@@ -18,8 +18,8 @@ from cnc_gym.agents import rl  # noqa: E402
 from cnc_gym.agents.baselines import CUT_TIME_FEATURE, EstimatorContext  # noqa: E402
 from cnc_gym.agents.episodes import ReplayEstimationEnv, ToolSet, record_tools  # noqa: E402
 from cnc_gym.agents.sb3_vec import SB3VecEnv  # noqa: E402
-from cnc_gym.env import soh_from_action  # noqa: E402
-from cnc_gym.scenarios import get_scenario  # noqa: E402
+from cnc_gym.envs.env import soh_from_action  # noqa: E402
+from cnc_gym.shop.scenarios import get_scenario  # noqa: E402
 
 SCENARIO = "nasa-steel"
 #: Short tool lives (7-8 passes) at a cheap sample rate.

@@ -15,7 +15,7 @@ from cnc_gym.agents import belief, rl  # noqa: E402
 from cnc_gym.agents.baselines import EstimatorContext  # noqa: E402
 from cnc_gym.agents.episodes import ReplayEstimationEnv, ReplayMaintenanceEnv, ToolSet, record_tools  # noqa: E402
 from dataclasses import replace  # noqa: E402
-from cnc_gym.scenarios import get_scenario  # noqa: E402
+from cnc_gym.shop.scenarios import get_scenario  # noqa: E402
 
 SCENARIO = "nasa-steel"
 SHORT = {"wear_scale": 1.8, "sample_rate": 1000.0}
@@ -336,8 +336,8 @@ def test_belief_policy_feeds_the_rows_the_agent_was_trained_on(tools):
     """Across replacements, breakages and a tool kept past its recorded end, BeliefPolicy on
     the raw replay sees exactly the precomputed belief rows of the training pool's replay."""
     from cnc_gym.benchmarks import soh
-    from cnc_gym.env import MaintenanceCosts
-    from cnc_gym.realism import EdgeHazard
+    from cnc_gym.envs.env import MaintenanceCosts
+    from cnc_gym.effects.realism import EdgeHazard
 
     costs = MaintenanceCosts(breakage=EdgeHazard(0.05, 10.0))  # frequent breakages
     aug = belief.with_belief(tools, "shop")

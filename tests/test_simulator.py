@@ -6,11 +6,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cnc_gym.materials import get_material, get_tool
-from cnc_gym.programs import block, feed_rate, slot_program, thesis_program, thesis_stock
-from cnc_gym.simulator import NOISELESS, MachiningSimulator, SensorModel, SimulationConfig
-from cnc_gym.spindle import get_motor
-from cnc_gym.wear import nasa_cast_iron_wear, nasa_steel_wear
+from cnc_gym.process.materials import get_material, get_tool
+from cnc_gym.shop.programs import block, feed_rate, slot_program, thesis_program, thesis_stock
+from cnc_gym.sim.simulator import NOISELESS, MachiningSimulator, SensorModel, SimulationConfig
+from cnc_gym.machine.spindle import get_motor
+from cnc_gym.process.wear import nasa_cast_iron_wear, nasa_steel_wear
 
 MM = 1e-3
 TOOL = get_tool("carbide-4f-d10")
@@ -200,8 +200,8 @@ def test_bad_input():
 
 
 def test_machine_preset_poses_the_stock():
-    from cnc_gym.kinematics import workpiece_chain
-    from cnc_gym.simulator import Machine, get_machine
+    from cnc_gym.machine.kinematics import workpiece_chain
+    from cnc_gym.sim.simulator import Machine, get_machine
 
     base = get_machine("machining-centre")
     tilted = Machine("tilted", base.motor, workpiece_joints=(0.02, 0.0, 0.3))
@@ -217,8 +217,8 @@ def test_machine_preset_poses_the_stock():
 
 
 def test_side_program_is_up_milling_at_the_given_radial_depth():
-    from cnc_gym.contact import engagement_profile
-    from cnc_gym.programs import side_program
+    from cnc_gym.process.contact import engagement_profile
+    from cnc_gym.shop.programs import side_program
 
     a_e, d = 2 * MM, TOOL.geometry.diameter
     prog = side_program(40 * MM, 20 * MM, TOP, 3 * MM, a_e, d, 0.01, OMEGA, passes=3)
@@ -229,7 +229,7 @@ def test_side_program_is_up_milling_at_the_given_radial_depth():
         prof = engagement_profile(zmap, TOOL.geometry, [mid[:2]], [mid[2]], [cut.direction[:2]])
         assert prof.entry[0, 0] == 0.0
         assert prof.exit[0, 0] == pytest.approx(np.arccos(1 - 2 * a_e / d), abs=0.06)
-        from cnc_gym.contact import cut_line
+        from cnc_gym.process.contact import cut_line
         cut_line(zmap, TOOL.geometry, cut.p_start[:2], cut.p_end[:2], cut.p_start[2])
 
 
@@ -238,7 +238,7 @@ def test_a_job_of_the_mix_cuts_as_its_own_program():
     sliced over the deepest job's 8 mm engaged slot-light's 2 mm as 1.6 mm, -20 %)."""
     from dataclasses import replace as _replace
 
-    from cnc_gym.scenarios import build_simulator, episode, get_scenario
+    from cnc_gym.shop.scenarios import build_simulator, episode, get_scenario
 
     mix = get_scenario("job-shop")
     for j, job in enumerate(mix.job_scenarios()):
@@ -252,8 +252,8 @@ def test_a_job_of_the_mix_cuts_as_its_own_program():
 def test_a_batch_uses_the_part_cache_and_equals_its_machines_alone():
     """Machines on one part share its engagement profile and cut (computed once, ``_parts``);
     each machine of a batch of 5 (two engagement chunks) gives what it gives alone."""
-    from cnc_gym.realism import get_realism
-    from cnc_gym.scenarios import build_simulator, draw_episode, get_scenario
+    from cnc_gym.effects.realism import get_realism
+    from cnc_gym.shop.scenarios import build_simulator, draw_episode, get_scenario
 
     sc = get_scenario("steel-slot")
     episodes = [draw_episode(sc, np.random.default_rng(s), True, 1.0, get_realism("shop")) for s in range(5)]
@@ -273,8 +273,8 @@ def test_segment_plans_tile_the_pass_or_refuse():
     segment by segment: a plan whose segments do not tile the pass is refused."""
     from types import SimpleNamespace
 
-    from cnc_gym.pass_plan import segment_plans
-    from cnc_gym.trajectory import CUT
+    from cnc_gym.sim.pass_plan import segment_plans
+    from cnc_gym.process.trajectory import CUT
 
     seg = SimpleNamespace(kind=CUT)
     toolpath = SimpleNamespace(segments=[seg, seg])

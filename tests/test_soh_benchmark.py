@@ -5,8 +5,8 @@ import pytest
 
 from cnc_gym.agents.episodes import ToolLife, ToolSet
 from cnc_gym.benchmarks import soh
-from cnc_gym.env import DEFAULT_COSTS
-from cnc_gym.features import DEFAULT_LAYOUT
+from cnc_gym.envs.env import DEFAULT_COSTS
+from cnc_gym.machine.features import DEFAULT_LAYOUT
 
 LIMIT = 0.3e-3
 
@@ -261,8 +261,8 @@ def test_an_estimator_sees_the_context_and_the_observations_only(shop_life):
 
     from cnc_gym.agents.baselines import EstimatorContext, TaylorPrior
     from cnc_gym.agents.ekf import WearEKF
-    from cnc_gym.realism import REALISMS, Realism, ToolDraws
-    from cnc_gym.scenarios import EpisodeParams, Scenario, get_scenario
+    from cnc_gym.effects.realism import REALISMS, Realism, ToolDraws
+    from cnc_gym.shop.scenarios import EpisodeParams, Scenario, get_scenario
 
     ctx = EstimatorContext.from_scenario(get_scenario("nasa-steel"), "shop")
     # the context is the catalogue and the published spreads: a function of two names, nothing drawn
@@ -308,7 +308,7 @@ def test_an_estimator_sees_the_context_and_the_observations_only(shop_life):
 def test_only_the_clairvoyant_is_told_the_draws(shop_life):
     from cnc_gym.agents.baselines import EstimatorContext
     from cnc_gym.agents.ekf import ClairvoyantEKF
-    from cnc_gym.scenarios import get_scenario
+    from cnc_gym.shop.scenarios import get_scenario
 
     ctx = EstimatorContext.from_scenario(get_scenario("nasa-steel"), "shop")
     with pytest.raises(ValueError, match="draws"):
@@ -325,7 +325,7 @@ def test_the_clairvoyant_is_at_or_below_every_filter_on_a_noiseless_tool():
     from cnc_gym.agents.baselines import EstimatorContext, TaylorPrior
     from cnc_gym.agents.ekf import ClairvoyantEKF, WearEKF
     from cnc_gym.agents.episodes import record_tools
-    from cnc_gym.scenarios import get_scenario
+    from cnc_gym.shop.scenarios import get_scenario
 
     ctx = EstimatorContext.from_scenario(get_scenario("nasa-steel"), "shop")
     for seed in (5,):
@@ -342,7 +342,7 @@ def test_the_clairvoyant_is_at_or_below_every_filter_on_a_noiseless_tool():
 
 def test_the_robustness_profile_has_one_row_per_nuisance(monkeypatch):
     from cnc_gym.agents.baselines import TaylorPrior
-    from cnc_gym.realism import EFFECTS, REALISMS
+    from cnc_gym.effects.realism import EFFECTS, REALISMS
 
     asked = []
 

@@ -4,7 +4,7 @@ energy balance, and the fast (modal) path against the step-by-step recursion."""
 import numpy as np
 import pytest
 
-from cnc_gym.spindle import (
+from cnc_gym.machine.spindle import (
     MOTORS,
     SPEC_OVERSHOOT,
     SPEC_RISE_TIME,

@@ -5,14 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from cnc_gym.features import DEFAULT_LAYOUT
+from cnc_gym.machine.features import DEFAULT_LAYOUT
 
 torch = pytest.importorskip("torch")
 
 from cnc_gym.agents.baselines import CUT_TIME_FEATURE, EstimatorContext  # noqa: E402
 from cnc_gym.agents.episodes import ToolLife, ToolSet, record_tools  # noqa: E402
 from cnc_gym.agents.supervised import SupervisedEstimator, fit  # noqa: E402
-from cnc_gym.scenarios import get_scenario  # noqa: E402
+from cnc_gym.shop.scenarios import get_scenario  # noqa: E402
 
 SCENARIO = "nasa-steel"
 #: 24 whole lives of 8-13 passes at 1 kHz and 3x the wear rate: ~10 s to record (with 12,

@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cnc_gym.trajectory import CircularPath, LinearPath, Toolpath, Trajectory, TrapezoidalProfile
+from cnc_gym.process.trajectory import CircularPath, LinearPath, Toolpath, Trajectory, TrapezoidalProfile
 
 CM = 0.01  # the thesis's tables are in cm and cm/s
 

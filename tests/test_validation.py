@@ -7,13 +7,16 @@ import re
 import numpy as np
 import pytest
 
-from cnc_gym import _validation as v
-from cnc_gym import kinematics, materials, metrics, programs, spindle, trajectory
-from cnc_gym.kinematics import DHChain, DHLink, clik, tool_chain, translation, workpiece_chain
-from cnc_gym.materials import Tool, cast_iron, linearise_kienzle, steel
-from cnc_gym.contact import EndMill
-from cnc_gym.spindle import CurrentController, SpeedController, SpindleDrive, SpindleMotor, get_motor
-from cnc_gym.trajectory import CircularPath, LinearPath, Toolpath, Trajectory, TrapezoidalProfile
+from cnc_gym._util import validation as v
+from cnc_gym.machine import kinematics, spindle
+from cnc_gym.process import materials, trajectory
+from cnc_gym import metrics
+from cnc_gym.shop import programs
+from cnc_gym.machine.kinematics import DHChain, DHLink, clik, tool_chain, translation, workpiece_chain
+from cnc_gym.process.materials import Tool, cast_iron, linearise_kienzle, steel
+from cnc_gym.process.contact import EndMill
+from cnc_gym.machine.spindle import CurrentController, SpeedController, SpindleDrive, SpindleMotor, get_motor
+from cnc_gym.process.trajectory import CircularPath, LinearPath, Toolpath, Trajectory, TrapezoidalProfile
 
 #: Values no numeric field may take.
 BAD_NUMBERS = ["1", b"1", True, np.True_, None, float("nan"), float("inf")]
@@ -298,7 +301,7 @@ def test_kinds_names_and_types():
 def test_scenario_fields_are_strict(field, value):
     from dataclasses import replace
 
-    from cnc_gym.scenarios import get_scenario
+    from cnc_gym.shop.scenarios import get_scenario
 
     with pytest.raises(ValueError, match=field):
         replace(get_scenario("steel-slot"), **{field: value})
@@ -309,7 +312,7 @@ def test_scenario_fields_are_strict(field, value):
                                            ({"channels": ("torque", "torque", "speed")}, "distinct"),
                                            ({"gain": (1.0, 0.0, 1.0)}, "gain")])
 def test_sensor_model_is_strict(kwargs, field):
-    from cnc_gym.sensors import SensorModel
+    from cnc_gym.machine.sensors import SensorModel
 
     with pytest.raises(ValueError, match=field):
         SensorModel(**kwargs)

@@ -1,4 +1,4 @@
-"""Flank wear law, Taylor life, fitting, NASA loader and calibrated presets (cnc_gym.wear, cnc_gym.datasets)."""
+"""Flank wear law, Taylor life, fitting, NASA loader and calibrated presets (cnc_gym.process.wear, cnc_gym.datasets)."""
 
 
 import numpy as np
@@ -6,8 +6,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cnc_gym import datasets, wear
-from cnc_gym.wear import (
+from cnc_gym import datasets
+from cnc_gym.process import wear
+from cnc_gym.process.wear import (
     DEFAULT_VB_LIMIT,
     TaylorLaw,
     WearLaw,

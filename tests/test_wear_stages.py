@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from cnc_gym.benchmarks.wear_shape import median_interval, nominal_stages
-from cnc_gym.wear import TaylorLaw, WearLaw, stage_slopes
+from cnc_gym.process.wear import TaylorLaw, WearLaw, stage_slopes
 
 
 def test_straight_line_has_every_ratio_one():

@@ -176,7 +176,7 @@ def export(dataset_id: str, episodes: int = DEFAULT_EPISODES, seed: int = 0, sce
     import gymnasium as gym
 
     import cnc_gym
-    from cnc_gym._validation import positive_int
+    from cnc_gym._util.validation import positive_int
 
     minari = _minari()
     from minari.data_collector.episode_buffer import EpisodeBuffer

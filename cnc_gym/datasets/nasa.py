@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cnc_gym.wear import (
+from cnc_gym.process.wear import (
     DEFAULT_SPEED_EXPONENT,
     DEFAULT_VB_LIMIT,
     SHAPE_PRIOR_WEIGHT,
@@ -177,8 +177,8 @@ def calibrate_nasa_wear(
 
     ``fit_break_in_amplitude=False`` fits the 4-parameter shape family (A_b = 0) of the
     first calibration; ``shape_prior_weight`` is the fit's weak shape prior (see
-    ``cnc_gym.wear.SHAPE_PRIOR_WEIGHT``; 0 = none); ``shared_shape`` names shape parameters
-    common to both materials (``cnc_gym.wear.fit_wear_conditions``).
+    ``cnc_gym.process.wear.SHAPE_PRIOR_WEIGHT``; 0 = none); ``shared_shape`` names shape parameters
+    common to both materials (``cnc_gym.process.wear.fit_wear_conditions``).
     """
     labels = load_nasa_labels() if labels is None else labels
     return fit_wear_conditions(

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cnc_gym._validation import finite_scalar, real_array
+from cnc_gym._util.validation import finite_scalar, real_array
 from cnc_gym.datasets.nasa import nasa_data_dir
 
 NASA_SIGNALS_FILE = "mill_case1_runs1-2.mat"

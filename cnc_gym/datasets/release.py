@@ -15,7 +15,7 @@ A row of ``passes.parquet`` is one part cut by one tool: ``tool_id`` (1-based, u
 release), ``scenario``, ``pass`` (1 = the tool's first part), the part's programmed
 conditions (``job``, ``tool``, ``material``, ``feed_per_tooth`` and the features'
 ``spindle_speed``, ``feed``, ``depth``, ``radial_depth``, ``material_id``, ``path_id``),
-every feature of ``cnc_gym.features`` under its name (``torque.mean``, ...; float32, as the
+every feature of ``cnc_gym.machine.features`` under its name (``torque.mean``, ...; float32, as the
 env observes it), and the truth: ``vb`` [m] (the most worn flute's flank wear after the pass),
 ``soh`` = 1 - vb / VB_lim, ``rul_passes`` (passes left until the pass that reaches VB_lim:
 0 on the last row) and ``rul_seconds`` (engaged cutting time left until then [s]). Each
@@ -51,8 +51,8 @@ from pathlib import Path
 
 import numpy as np
 
-from cnc_gym._atomic import TEMP_PREFIX, atomic_write, atomic_write_json
-from cnc_gym._validation import finite_scalar, flag, positive_int
+from cnc_gym._util.atomic import TEMP_PREFIX, atomic_write, atomic_write_json
+from cnc_gym._util.validation import finite_scalar, flag, positive_int
 
 FORMAT = "cnc-gym-dataset"
 FORMAT_VERSION = 1
@@ -82,8 +82,8 @@ DESCRIPTIONS = {
     "scenario": "cnc-gym scenario of the tool's life",
     "pass": "part number in the tool's life (1 = its first part)",
     "job": "the job of this part (the scenario's name, or scenario:job for a job mix)",
-    "tool": "catalogue id of the end mill (cnc_gym.materials)",
-    "material": "workpiece material (cnc_gym.materials)",
+    "tool": "catalogue id of the end mill (cnc_gym.process.materials)",
+    "material": "workpiece material (cnc_gym.process.materials)",
     "feed_per_tooth": "programmed feed per tooth",
     "vb": "flank wear of the most worn flute after the pass (truth)",
     "soh": "1 - vb / VB_lim (truth)",
@@ -111,8 +111,8 @@ def _pyarrow():
 class DatasetSpec:
     """What a release holds; equal specs give byte-identical releases.
 
-    track : realism of the lives (``cnc_gym.realism``: "shop" or "clean")
-    scenarios : scenario names (``cnc_gym.scenarios``)
+    track : realism of the lives (``cnc_gym.effects.realism``: "shop" or "clean")
+    scenarios : scenario names (``cnc_gym.shop.scenarios``)
     tools : tool lives per scenario
     seed : base seed (tool k of scenario s is seeded from (seed, s, k))
     test_fraction : share of each scenario's tools in the test split (0 <= it < 1)
@@ -134,8 +134,8 @@ class DatasetSpec:
     wear_scale: float = 1.0
 
     def __post_init__(self) -> None:
-        from cnc_gym.realism import get_realism
-        from cnc_gym.scenarios import get_scenario
+        from cnc_gym.effects.realism import get_realism
+        from cnc_gym.shop.scenarios import get_scenario
 
         if isinstance(self.scenarios, str):
             object.__setattr__(self, "scenarios", tuple(s.strip() for s in self.scenarios.split(",") if s.strip()))
@@ -166,7 +166,7 @@ class DatasetSpec:
             self.decimation(sc)  # checks signal_rate against every scenario's rate
 
     def simulation_rate(self, scenario: str) -> float:
-        from cnc_gym.scenarios import get_scenario
+        from cnc_gym.shop.scenarios import get_scenario
 
         return self.sample_rate if self.sample_rate is not None else get_scenario(scenario).sample_rate
 
@@ -214,7 +214,7 @@ def simulate_tool(spec: DatasetSpec, scenario: str, k: int) -> dict:
     """Tool ``k`` of ``scenario``'s whole life: {"columns": {name: array}, "signals": {name:
     array} or None, "last_pass": T}. Runs ``CNCMill-v0``'s env (one machine), seeded
     ``spec.tool_seed(scenario, k)``, until the pass whose wear reaches VB_lim."""
-    from cnc_gym.env import CNCMillingEnv
+    from cnc_gym.envs.env import CNCMillingEnv
 
     env = CNCMillingEnv(scenario=scenario, realism=spec.track, pass_budget=MAX_LIFE_PASSES, wear_scale=spec.wear_scale,
                         sample_rate=spec.sample_rate, record_signals=spec.signals)
@@ -278,7 +278,7 @@ def _units(layout) -> dict:
 
 
 def _signal_units(channels: tuple) -> dict:
-    from cnc_gym.sensors import CHANNELS
+    from cnc_gym.machine.sensors import CHANNELS
 
     return {**SIGNAL_COLUMNS, **{c: CHANNELS[c].unit for c in channels}}
 
@@ -394,9 +394,9 @@ def generate(out, track: str = "shop", scenarios=("steel-slot",), tools: int = 1
              address: str | None = None, workers: int | None = None, progress: bool = False) -> dict:
     """Write the release of these arguments into directory ``out`` (module docstring) and
     return its manifest. ``backend``/``address``/``workers``: where the lives are simulated
-    (``cnc_gym.backends``; the files do not depend on it). A rerun after an interruption
+    (``cnc_gym._util.backends``; the files do not depend on it). A rerun after an interruption
     simulates only the missing lives; a rerun of a complete release only checks it."""
-    from cnc_gym.backends import get_backend
+    from cnc_gym._util.backends import get_backend
 
     _pyarrow()
     spec = DatasetSpec(track=track, scenarios=scenarios, tools=tools, seed=seed, test_fraction=test_fraction,
@@ -428,8 +428,8 @@ def generate(out, track: str = "shop", scenarios=("steel-slot",), tools: int = 1
 def _keep_life(out: Path, spec: DatasetSpec, scenario: str, k: int, life: dict) -> None:
     """A finished life: its signals in their final place, then its rows in ``.partial`` (the
     mark that the life is done)."""
-    from cnc_gym.features import layout as feature_layout
-    from cnc_gym.sensors import DEFAULT_CHANNELS
+    from cnc_gym.machine.features import layout as feature_layout
+    from cnc_gym.machine.sensors import DEFAULT_CHANNELS
 
     tool_id = spec.tool_id(scenario, k)
     if life["signals"] is not None:
@@ -448,11 +448,11 @@ def _keep_life(out: Path, spec: DatasetSpec, scenario: str, k: int, life: dict) 
 def _assemble(out: Path, spec: DatasetSpec, simulated: int, reused: int) -> dict:
     """The split tables and the manifest from the lives in ``.partial``; then ``.partial`` goes."""
     import cnc_gym
-    from cnc_gym.features import layout as feature_layout
-    from cnc_gym.materials import get_tool
-    from cnc_gym.realism import get_realism
-    from cnc_gym.scenarios import get_scenario
-    from cnc_gym.sensors import DEFAULT_CHANNELS
+    from cnc_gym.machine.features import layout as feature_layout
+    from cnc_gym.process.materials import get_tool
+    from cnc_gym.effects.realism import get_realism
+    from cnc_gym.shop.scenarios import get_scenario
+    from cnc_gym.machine.sensors import DEFAULT_CHANNELS
 
     pa, pq = _pyarrow()
     layout = feature_layout(DEFAULT_CHANNELS)

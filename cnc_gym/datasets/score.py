@@ -24,7 +24,7 @@ Metrics (``cnc_gym.metrics``), over the test tools of each scenario and of all s
 
     vb_rmse_um, vb_mae_um   VB error [um]
     soh_mae                 SOH error, SOH = 1 - VB / VB_lim (the scenario tool's VB_lim,
-                            ``cnc_gym.wear.soh``) against the labels' SOH
+                            ``cnc_gym.process.wear.soh``) against the labels' SOH
     coverage90              (vb_std given) share of true VB inside vb +- 1.645 vb_std, the
                             central 90 % interval of a normal estimate
     rul_rmse_passes         (rul_passes given) RUL error [passes]
@@ -54,7 +54,7 @@ from pathlib import Path
 import numpy as np
 
 from cnc_gym import metrics
-from cnc_gym._atomic import atomic_write_json
+from cnc_gym._util.atomic import atomic_write_json
 from cnc_gym.datasets import release
 
 REQUIRED = ("tool_id", "vb")
@@ -223,8 +223,8 @@ def _group(pred: dict, labels: dict, keep: np.ndarray, n_resamples: int, seed: i
 def score(release_dir, predictions, *, n_resamples: int = N_RESAMPLES, seed: int = SEED) -> dict:
     """The metrics of ``predictions`` on the test split of the release in ``release_dir``
     (module docstring); ``ValueError`` names whatever is refused."""
-    from cnc_gym._validation import integer
-    from cnc_gym.wear import soh
+    from cnc_gym._util.validation import integer
+    from cnc_gym.process.wear import soh
 
     n_resamples = integer("n_resamples", n_resamples, minimum=1)
     seed = integer("seed", seed, minimum=0)

@@ -29,7 +29,7 @@ from dataclasses import fields, replace
 
 import numpy as np
 
-from cnc_gym._validation import finite_scalar, flag
+from cnc_gym._util.validation import finite_scalar, flag
 
 
 def _range(name: str, value, *, nonnegative: bool = True) -> tuple[float, float]:

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cnc_gym._validation import finite_scalar
+from cnc_gym._util.validation import finite_scalar
 
 #: exp(50) x any base above 2e-22 exceeds probability 1.
 MAX_HAZARD_EXPONENT = 50.0

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cnc_gym.contact import runout_chip_load
+from cnc_gym.process.contact import runout_chip_load
 from cnc_gym.effects.base import Effect, EffectSpec
 
 

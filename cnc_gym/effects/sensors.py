@@ -6,7 +6,7 @@ tool; a random-walk offset of ``walk_per_hour`` x (the channel's noise std / the
 per sqrt(hour) -- 0.25 N m per sqrt(h) on the torque; outliers (``outlier_rate`` per sample,
 +-``outlier_noise`` noise std) and dropped samples (``dropout_rate``, the last reading held).
 The encoder speed channel has no gain, offset or drift (it counts lines). The chain's
-arithmetic and its walk state are ``cnc_gym.sensors``'; this effect draws its parameters.
+arithmetic and its walk state are ``cnc_gym.machine.sensors``'; this effect draws its parameters.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cnc_gym.effects.base import Effect, EffectSpec
-from cnc_gym.sensors import CHANNELS
+from cnc_gym.machine.sensors import CHANNELS
 
 SECONDS_PER_HOUR = 3600.0
 

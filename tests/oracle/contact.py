@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cnc_gym import contact
-from cnc_gym.contact import TABLE_COUNTS_PER_REV, EdgeCloud, EngagementMoments, EngagementProfile, _batched, _flute_weights
+from cnc_gym.process import contact
+from cnc_gym.process.contact import TABLE_COUNTS_PER_REV, EdgeCloud, EngagementMoments, EngagementProfile, _batched, _flute_weights
 
 ORACLE_DTYPE = np.float64
 

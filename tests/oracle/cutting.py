@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from cnc_gym.contact import EngagementMoments
-from cnc_gym.cutting import CuttingForces, EdgeCoefficients
+from cnc_gym.process.contact import EngagementMoments
+from cnc_gym.process.cutting import CuttingForces, EdgeCoefficients
 
 
 def mechanistic_forces(engagement: EngagementMoments, coefficients: EdgeCoefficients, vb, radius: float) -> CuttingForces:

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from cnc_gym.features import DEFAULT_LAYOUT, PART_CONDITIONS, FeatureLayout, PartConditions, conditions_vector
+from cnc_gym.machine.features import DEFAULT_LAYOUT, PART_CONDITIONS, FeatureLayout, PartConditions, conditions_vector
 
 
 def _amplitude2(centred: np.ndarray, cycles_per_sample: float) -> np.ndarray:

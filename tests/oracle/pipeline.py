@@ -17,10 +17,10 @@ from oracle import features as oracle_features
 from oracle import sensors as oracle_sensors
 from oracle.spindle import OracleDrive
 
-import cnc_gym.env as env_module
-import cnc_gym.simulator as simulator_module
-from cnc_gym.sensors import SensorModel
-from cnc_gym.spindle import SpindleDrive
+import cnc_gym.envs.env as env_module
+import cnc_gym.sim.simulator as simulator_module
+from cnc_gym.machine.sensors import SensorModel
+from cnc_gym.machine.spindle import SpindleDrive
 
 
 class _OracleTables:
@@ -71,7 +71,7 @@ def _oracle_lookup_forces(tables, calls):
     lookup, then 0.1's edge forces, written into the simulator's fields."""
     import numpy as np
 
-    from cnc_gym.cutting import EdgeCoefficients
+    from cnc_gym.process.cutting import EdgeCoefficients
 
     def lookup_forces(lookup, coefficients, vb, radius, outputs, rows, cols):
         calls["engagement"] += 1

@@ -1,6 +1,6 @@
 """The numpy sensor chain of cnc-gym 0.1: the test oracle of ``SensorModel.measure``.
 
-Since cnc-gym 0.4 a machine's draws come from ``cnc_gym.noise`` (one seed drawn from its
+Since cnc-gym 0.4 a machine's draws come from ``cnc_gym.machine.noise`` (one seed drawn from its
 Generator, then xoshiro256**: a ziggurat for the normals, geometric gaps between outliers
 and between dropped samples) instead of ``Generator.standard_normal``/``poisson``/
 ``integers``; the oracle draws them the same way (the generator itself is checked against a
@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from cnc_gym import noise
+from cnc_gym.machine import noise
 
 _LEGACY = [False]
 

@@ -2,7 +2,7 @@
 
 ``parse(source, *, tools=None)`` reads a program -- a path, a string, or lines -- and
 returns a :class:`GcodeProgram`: one :class:`GcodeBlock` per tool in use, each with its
-catalogue ``tool``, its ``toolpath`` (a 3-D :class:`cnc_gym.trajectory.Toolpath` of the tool
+catalogue ``tool``, its ``toolpath`` (a 3-D :class:`cnc_gym.process.trajectory.Toolpath` of the tool
 tip, metres, m/s) and its ``spindle_speed`` [rad/s]; ``cut_length`` and ``rapid_length`` [m]
 sum the feed moves (G1/G2/G3) and the rapid moves (G0). ``GcodeProgram.program(k)`` is block
 k as the simulator's ``MachiningProgram``.
@@ -52,7 +52,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cnc_gym.trajectory import CUT, CircularPath, HelicalPath, LinearPath, Toolpath
+from cnc_gym.process.trajectory import CUT, CircularPath, HelicalPath, LinearPath, Toolpath
 
 MM = 1e-3
 INCH = 25.4e-3
@@ -97,7 +97,7 @@ PROGRAM_FROM_BASE = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]
 def rotary_chain():
     """The workpiece chain whose joints theta2, theta3 are A, B: the thesis's Table 3.2 with
     its illustrative offsets (a_bar 10 cm, a1_bar = a2_bar = 5 cm; ``figures.thesis_workpiece_chain``)."""
-    from cnc_gym.kinematics import workpiece_chain
+    from cnc_gym.machine.kinematics import workpiece_chain
 
     return workpiece_chain(a_bar=0.10, a1_bar=0.05, a2_bar=0.05)
 
@@ -119,9 +119,9 @@ def posed_stock(length: float, width: float, height: float, rotary, resolution: 
     = 0) posed by ``stock_pose(rotary)``: over the posed block's footprint, each cell's top is
     where a vertical line through its centre leaves the block (the slab method); cells it
     misses, and the floor, are at the posed block's lowest point. ``ZMap.pose`` holds the pose."""
-    from cnc_gym._validation import finite_scalar
-    from cnc_gym.contact import ZMap
-    from cnc_gym.programs import _grid_cells
+    from cnc_gym._util.validation import finite_scalar
+    from cnc_gym.process.contact import ZMap
+    from cnc_gym.shop.programs import _grid_cells
 
     size = np.array([finite_scalar(n, v, positive=True) for n, v in
                      (("length", length), ("width", width), ("height", height))])
@@ -190,7 +190,7 @@ class GcodeProgram:
 
     def program(self, block: int = 0):
         """Block ``block`` as the simulator's ``MachiningProgram`` (one pass, its spindle speed)."""
-        from cnc_gym.program import MachiningProgram
+        from cnc_gym.sim.program import MachiningProgram
 
         if not isinstance(block, (int, np.integer)) or not 0 <= block < len(self.blocks):
             raise ValueError(f"block must be an index in 0..{len(self.blocks) - 1}, got {block!r}")
@@ -287,7 +287,7 @@ def parse(source, *, tools: dict | None = None) -> GcodeProgram:
     docstring). ``tools``: {T number: catalogue tool name}; needed as soon as a T word
     appears (a program without T cuts with tool ``tools.get(0)`` or, without ``tools``,
     the catalogue's ``carbide-4f-d20``)."""
-    from cnc_gym.materials import get_tool
+    from cnc_gym.process.materials import get_tool
 
     tools = {} if tools is None else dict(tools)
     for t, name in tools.items():

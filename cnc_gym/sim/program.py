@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from cnc_gym._validation import finite_scalar
-from cnc_gym.trajectory import CUT, CircularPath, HelicalPath, Toolpath
+from cnc_gym._util.validation import finite_scalar
+from cnc_gym.process.trajectory import CUT, CircularPath, HelicalPath, Toolpath
 
 #: Most physics samples per machine and pass (a bound checked before anything is allocated:
 #: 2e7 samples = 66 min of pass at 5 kHz, 160 MB per (N, S) float64 field and machine).

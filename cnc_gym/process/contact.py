@@ -31,8 +31,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cnc_gym._jit import inner, kernel
-from cnc_gym._validation import finite_scalar, positive_int
+from cnc_gym._util.jit import inner, kernel
+from cnc_gym._util.validation import finite_scalar, positive_int
 
 TWO_PI = 2.0 * np.pi
 #: Inset of the periphery scan, in grid cells: half a cell diagonal (see engagement_profile).

@@ -29,8 +29,8 @@ from typing import Sequence
 
 import numpy as np
 
-from cnc_gym._validation import finite_scalar as _finite_scalar
-from cnc_gym._validation import integer, real_array
+from cnc_gym._util.validation import finite_scalar as _finite_scalar
+from cnc_gym._util.validation import integer, real_array
 
 PRISMATIC = "prismatic"
 REVOLUTE = "revolute"

@@ -6,11 +6,11 @@ from typing import Sequence
 
 import numpy as np
 
-from cnc_gym.contact import ZMap
-from cnc_gym.machine_state import MachineState
-from cnc_gym.program import MachiningProgram
-from cnc_gym.results import PartGroup, PassResult, merge
-from cnc_gym.simulator import MachiningSimulator
+from cnc_gym.process.contact import ZMap
+from cnc_gym.sim.machine_state import MachineState
+from cnc_gym.sim.program import MachiningProgram
+from cnc_gym.sim.results import PartGroup, PassResult, merge
+from cnc_gym.sim.simulator import MachiningSimulator
 
 
 class MachinePool:

@@ -7,7 +7,7 @@
     sees.
 
     **Observation** (``obs_mode="features"``, float32 Box of shape (28,) with the default
-    channels, finite bounds): the feature vector of ``cnc_gym.features`` (one layout for the
+    channels, finite bounds): the feature vector of ``cnc_gym.machine.features`` (one layout for the
     env, the agents, the demo and the docs; ``env.unwrapped.feature_layout`` names every
     entry):
 
@@ -78,17 +78,17 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from cnc_gym._validation import finite_scalar, flag, positive_int
-from cnc_gym.acquisition import get_acquisition
-from cnc_gym.features import PATH_IDS, FeatureLayout, conditions_vector, layout, pass_features
-from cnc_gym.materials import MATERIALS, get_tool
-from cnc_gym.realism import DEFAULT_REALISM, EdgeHazard, Realism, ToolDraws, get_realism
-from cnc_gym.scenarios import (DEFAULT_SCENARIO, EpisodeParams, build_simulator, draw_episode, episode, gcode_scenario,
+from cnc_gym._util.validation import finite_scalar, flag, positive_int
+from cnc_gym.machine.acquisition import get_acquisition
+from cnc_gym.machine.features import PATH_IDS, FeatureLayout, conditions_vector, layout, pass_features
+from cnc_gym.process.materials import MATERIALS, get_tool
+from cnc_gym.effects.realism import DEFAULT_REALISM, EdgeHazard, Realism, ToolDraws, get_realism
+from cnc_gym.shop.scenarios import (DEFAULT_SCENARIO, EpisodeParams, build_simulator, draw_episode, episode, gcode_scenario,
                                get_scenario, reset_tools)
-from cnc_gym.sensors import DEFAULT_CHANNELS, check_channels
-from cnc_gym.pool import MachinePool
-from cnc_gym.program import check_pass_size
-from cnc_gym.results import PassResult
+from cnc_gym.machine.sensors import DEFAULT_CHANNELS, check_channels
+from cnc_gym.sim.pool import MachinePool
+from cnc_gym.sim.program import check_pass_size
+from cnc_gym.sim.results import PassResult
 
 OBS_MODES = ("features", "signals")
 #: Features of cnc-gym 0.1 (the first entries of the default observation, in that order).
@@ -396,9 +396,9 @@ class _Episodes:
         return out
 
     def frame(self, row: int, cut) -> np.ndarray:
-        """RGB frame (H, W, 3) uint8 of machine ``row`` (``cnc_gym.figures.render_machine``):
+        """RGB frame (H, W, 3) uint8 of machine ``row`` (``cnc_gym.viz.figures.render_machine``):
         its part and the torque of ``cut`` (see :meth:`observation`; None: no pass yet)."""
-        from cnc_gym.figures import render_machine
+        from cnc_gym.viz.figures import render_machine
 
         block = int(np.searchsorted(self.sim.offsets, row, side="right")) - 1
         sim, local = self.sim.sims[block], int(row - self.sim.offsets[block])
@@ -494,7 +494,7 @@ class CNCMillingEnv(gym.Env):
 
     Parameters
     ----------
-    scenario : name in ``cnc_gym.scenarios.SCENARIOS`` (default ``"steel-slot"``)
+    scenario : name in ``cnc_gym.shop.scenarios.SCENARIOS`` (default ``"steel-slot"``)
     obs_mode : "features" (default) or "signals"
     noise : scale of the default sensor noise (1 = nominal)
     randomize : draw the episode's tool, material and sensor spread from ``np_random``
@@ -507,18 +507,18 @@ class CNCMillingEnv(gym.Env):
         that rate is still computed; below 5 kHz the drive's loops are slower (docs/model.md §6)
     realism : "shop" (default: every built-in shop-floor effect of ``cnc_gym.effects`` at its
         default spread), "clean" (none: cnc-gym 0.1's physics) or a ``realism.Realism``
-    channels : the sensed channels (``cnc_gym.sensors.CHANNELS``), default torque, speed,
+    channels : the sensed channels (``cnc_gym.machine.sensors.CHANNELS``), default torque, speed,
         current; e.g. ``("torque", "speed", "current", "power", "feed_current_x",
         "feed_current_y")``
     scenarios : further scenarios ``reset(options={"scenario": ...})`` may switch to (the
         observation space covers them all)
     render_mode : None, "rgb_array" or "human"
-    program : a G-code part (a file, or a name of the part library ``cnc_gym/parts``), or a
+    program : a G-code part (a file, or a name of the part library ``cnc_gym/shop/parts``), or a
         list of them (a job mix of equal weights): the scenario's machine, tool and material
-        cut it instead of the scenario's program (``cnc_gym.gcode``, ``scenarios.gcode_scenario``)
+        cut it instead of the scenario's program (``cnc_gym.shop.gcode``, ``scenarios.gcode_scenario``)
     stock : (length, width, height) [m] of the block the program cuts (its corner at the
         program's origin, its top at z = height); default the scenario's block
-    acquisition : None (default), a name in ``cnc_gym.acquisition.ACQUISITIONS`` (``"nasa"``:
+    acquisition : None (default), a name in ``cnc_gym.machine.acquisition.ACQUISITIONS`` (``"nasa"``:
         the NASA milling data set's 250 Hz, its low-pass and mains line) or an ``Acquisition``:
         every pass's sensed channels as that chain records them in ``info["acquired"]``
         (channel -> samples, and ``"t"`` [s]), to set beside a measured signal
@@ -527,7 +527,7 @@ class CNCMillingEnv(gym.Env):
     ---------------
     The id stays ``CNCMill-v0``; the history is by package version (CHANGELOG.md).
 
-    * cnc-gym 0.4.0 (unreleased, CNCMill-v0): the sensor noise is drawn by ``cnc_gym.noise``
+    * cnc-gym 0.4.0 (unreleased, CNCMill-v0): the sensor noise is drawn by ``cnc_gym.machine.noise``
       (same distribution, another stream): a seed gives other episodes than under 0.3.0.
       The nasa-cast-iron and nasa-steel blanks are 178 mm long (0.3.0: 60 mm; NASA's
       workpiece side), so their passes hold a steady full engagement, last 34 s (0.3.0:
@@ -583,7 +583,7 @@ class CNCMillingEnv(gym.Env):
 
     @property
     def feature_layout(self) -> FeatureLayout:
-        """Names, units and slices of the features observation (``cnc_gym.features``)."""
+        """Names, units and slices of the features observation (``cnc_gym.machine.features``)."""
         return self._core.layout
 
     @property
@@ -885,7 +885,7 @@ class _NativeVectorEnv(VectorEnv):
 
     @property
     def feature_layout(self) -> FeatureLayout:
-        """Names, units and slices of the features observation (``cnc_gym.features``)."""
+        """Names, units and slices of the features observation (``cnc_gym.machine.features``)."""
         return self._core.layout
 
     @property
@@ -1046,7 +1046,7 @@ class CNCMillingVectorEnv(_NativeVectorEnv):
       info in ``infos["final_info"]`` (batched, with its ``_`` masks). ``metadata
       ["autoreset_mode"]`` is the mode chosen.
     - ``render_mode``: None or ``"rgb_array"``: ``render()`` returns a tuple of the
-      sub-envs' frames, (H, W, 3) uint8 each (``cnc_gym.figures.render_machine``).
+      sub-envs' frames, (H, W, 3) uint8 each (``cnc_gym.viz.figures.render_machine``).
 
     ``last_infos``: the per-env info dicts of the last ``reset`` or ``step`` (unbatched).
 

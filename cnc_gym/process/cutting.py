@@ -21,12 +21,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cnc_gym._jit import inner, kernel
+from cnc_gym._util.jit import inner, kernel
 
-from cnc_gym._validation import finite_scalar
-from cnc_gym.contact import LOOKUP_BLOCK, EngagementLookup, EngagementMoments, _moments_block, _unclipped
-from cnc_gym.materials import MM, MPA, Material
-from cnc_gym.wear import THESIS_TAYLOR_EXPONENT, thesis_tool_wear
+from cnc_gym._util.validation import finite_scalar
+from cnc_gym.process.contact import LOOKUP_BLOCK, EngagementLookup, EngagementMoments, _moments_block, _unclipped
+from cnc_gym.process.materials import MM, MPA, Material
+from cnc_gym.process.wear import THESIS_TAYLOR_EXPONENT, thesis_tool_wear
 
 # --------------------------------------------------------------------------- Merchant
 
@@ -459,7 +459,7 @@ def friction_angle_from_shear_angle(shear_angle, rake_angle) -> np.ndarray:
 
 
 #: Thesis constants: beta_0 = 0.30 (sec. 5.3), force gain 1.1 (eq. 5.45); the wear
-#: indicator of eq. 5.44 is cnc_gym.wear.thesis_tool_wear.
+#: indicator of eq. 5.44 is cnc_gym.process.wear.thesis_tool_wear.
 THESIS_BETA0 = 0.30
 THESIS_FORCE_GAIN = 1.1
 

@@ -35,23 +35,23 @@ from typing import Sequence
 
 import numpy as np
 
-from cnc_gym._validation import finite_scalar, positive_int
-from cnc_gym.contact import (EngagementProfile, MomentTables, ZMap, cut_arc, cut_line, edge_cloud, engagement_lookup,
+from cnc_gym._util.validation import finite_scalar, positive_int
+from cnc_gym.process.contact import (EngagementProfile, MomentTables, ZMap, cut_arc, cut_line, edge_cloud, engagement_lookup,
                              engagement_profile)
-from cnc_gym.cutting import EdgeCoefficients, lookup_forces, physical_beta, thesis_beta
-from cnc_gym.machine_state import MachineState, as_list, objects
-from cnc_gym.machines import MACHINES, FeedDrive, Machine, get_machine  # noqa: F401 (re-exported)
-from cnc_gym.materials import MM, Material, Tool
-from cnc_gym.pass_plan import PartState, SegmentPlan, segment_plans, spread
-from cnc_gym.program import MAX_BATCH_SAMPLES, MAX_PASS_SAMPLES, MachiningProgram, check_pass_size  # noqa: F401
-from cnc_gym.realism import Realism, ToolDraws
-from cnc_gym.results import PartGroup, PassResult, RunResult
-from cnc_gym.noise import seed_from
-from cnc_gym.sensors import CHANNELS, DEFAULT_CHANNELS, NOISELESS, SensorModel, check_channels  # noqa: F401 (re-exported)
-from cnc_gym.sensors import measure_machines
-from cnc_gym.spindle import SpindleDrive, SpindleMotor
-from cnc_gym.trajectory import CUT, CircularPath, LinearPath
-from cnc_gym.wear import WearLaw
+from cnc_gym.process.cutting import EdgeCoefficients, lookup_forces, physical_beta, thesis_beta
+from cnc_gym.sim.machine_state import MachineState, as_list, objects
+from cnc_gym.machine.presets import MACHINES, FeedDrive, Machine, get_machine  # noqa: F401 (re-exported)
+from cnc_gym.process.materials import MM, Material, Tool
+from cnc_gym.sim.pass_plan import PartState, SegmentPlan, segment_plans, spread
+from cnc_gym.sim.program import MAX_BATCH_SAMPLES, MAX_PASS_SAMPLES, MachiningProgram, check_pass_size  # noqa: F401
+from cnc_gym.effects.realism import Realism, ToolDraws
+from cnc_gym.sim.results import PartGroup, PassResult, RunResult
+from cnc_gym.machine.noise import seed_from
+from cnc_gym.machine.sensors import CHANNELS, DEFAULT_CHANNELS, NOISELESS, SensorModel, check_channels  # noqa: F401 (re-exported)
+from cnc_gym.machine.sensors import measure_machines
+from cnc_gym.machine.spindle import SpindleDrive, SpindleMotor
+from cnc_gym.process.trajectory import CUT, CircularPath, LinearPath
+from cnc_gym.process.wear import WearLaw
 
 LOAD_MODELS = ("physical", "thesis")
 #: Machines whose engagement and forces are computed in one call (see _segment).

@@ -8,9 +8,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cnc_gym._jit import kernel
-from cnc_gym.contact import EngagementProfile
-from cnc_gym.trajectory import CUT
+from cnc_gym._util.jit import kernel
+from cnc_gym.process.contact import EngagementProfile
+from cnc_gym.process.trajectory import CUT
 
 
 @dataclass(frozen=True, eq=False)

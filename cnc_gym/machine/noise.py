@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cnc_gym._jit import inner, kernel
+from cnc_gym._util.jit import inner, kernel
 
 #: The ziggurat's base-strip boundary r and the area v of each of its 256 layers.
 ZIGGURAT_R = 3.6541528853610088

@@ -18,8 +18,8 @@ from typing import Protocol
 
 import numpy as np
 
-from cnc_gym._validation import MAX_SIZE, bounded_size, real_array
-from cnc_gym._validation import finite_scalar as _scalar
+from cnc_gym._util.validation import MAX_SIZE, bounded_size, real_array
+from cnc_gym._util.validation import finite_scalar as _scalar
 
 #: Relative tolerance for "this path's length equals that profile's length" and
 #: for the unit-norm test of a circle's axis (the thesis prints axes to 4 digits).

@@ -49,7 +49,7 @@ import numpy as np
 from scipy.integrate import cumulative_trapezoid
 from scipy.optimize import least_squares
 
-from cnc_gym._validation import finite_scalar
+from cnc_gym._util.validation import finite_scalar
 
 #: ISO 3685:1993 sec. 7.2: tool-life criterion VB_B = 0.3 mm (uniform flank wear, carbide).
 DEFAULT_VB_LIMIT = 0.3e-3

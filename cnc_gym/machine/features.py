@@ -31,8 +31,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from cnc_gym._jit import kernel
-from cnc_gym.sensors import CHANNELS, DEFAULT_CHANNELS, check_channels
+from cnc_gym._util.jit import kernel
+from cnc_gym.machine.sensors import CHANNELS, DEFAULT_CHANNELS, check_channels
 
 #: The five statistics of each channel over the engaged samples.
 STATS = ("mean", "std", "rms", "peak", "tooth_energy")

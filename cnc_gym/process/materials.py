@@ -32,8 +32,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from cnc_gym._validation import bounded_size, finite_scalar, lookup, real_array, text
-from cnc_gym.contact import EndMill
+from cnc_gym._util.validation import bounded_size, finite_scalar, lookup, real_array, text
+from cnc_gym.process.contact import EndMill
 
 MPA = 1e6  # Pa per N/mm^2
 MM = 1e-3

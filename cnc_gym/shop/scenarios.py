@@ -27,16 +27,16 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from cnc_gym._validation import finite_scalar, lookup, positive_int
-from cnc_gym.contact import ZMap
-from cnc_gym.materials import MATERIALS, Material, get_material, get_tool
-from cnc_gym.programs import (block, feed_rate, gcode_program, gcode_rotary, part_path, pocket_program, side_program, slot_program,
+from cnc_gym._util.validation import finite_scalar, lookup, positive_int
+from cnc_gym.process.contact import ZMap
+from cnc_gym.process.materials import MATERIALS, Material, get_material, get_tool
+from cnc_gym.shop.programs import (block, feed_rate, gcode_program, gcode_rotary, part_path, pocket_program, side_program, slot_program,
                               thesis_program, thesis_stock)
-from cnc_gym.features import PartConditions
-from cnc_gym.realism import Realism, ToolDraws, draw_tool, get_realism, sensor_chain_kwargs
-from cnc_gym.sensors import DEFAULT_CHANNELS, SensorModel
-from cnc_gym.simulator import MachiningProgram, MachiningSimulator, SimulationConfig, get_machine
-from cnc_gym.wear import WEAR_PRESETS, WearLaw
+from cnc_gym.machine.features import PartConditions
+from cnc_gym.effects.realism import Realism, ToolDraws, draw_tool, get_realism, sensor_chain_kwargs
+from cnc_gym.machine.sensors import DEFAULT_CHANNELS, SensorModel
+from cnc_gym.sim.simulator import MachiningProgram, MachiningSimulator, SimulationConfig, get_machine
+from cnc_gym.process.wear import WEAR_PRESETS, WearLaw
 
 MM = 1e-3
 #: Material ids observed by agents: the catalogue's names in sorted order.
@@ -164,7 +164,7 @@ class Scenario:
             return thesis_stock(self.resolution)
         rotary = self.rotary()
         if rotary != (0.0, 0.0):
-            from cnc_gym.gcode import posed_stock
+            from cnc_gym.shop.gcode import posed_stock
 
             return posed_stock(self.length, self.width, self.top, rotary, self.resolution)
         return block(self.length, self.width, self.top, self.resolution)
@@ -238,7 +238,7 @@ NASA_BLANK_LENGTH = 178 * MM
 #: m/min and feeds 0.05-0.10 mm/tooth, within a tool maker's range for coated carbide in
 #: medium-carbon steel (e.g. Sandvik / Walter catalogue start values, 100-250 m/min,
 #: 0.05-0.15 mm/tooth); slotting at a_p <= 0.15 D, side milling a_e 2-5 mm at a_p 5-8 mm.
-#: Four jobs are the G-code part library's (``cnc_gym/parts``): the slot, the contour with
+#: Four jobs are the G-code part library's (``cnc_gym/shop/parts``): the slot, the contour with
 #: arcs (side finishing round an R8-cornered boss), the pocket and the face milling.
 JOB_SHOP_MIX = (
     Job("slot-rough", "slot", 200.0, 0.08 * MM, 3 * MM, weight=0.25, gcode="slot"),
@@ -282,7 +282,7 @@ def gcode_scenario(base: Scenario, program, stock=None) -> Scenario:
     diameter as radial depth (an upper bound: the file does not say)."""
     from pathlib import Path
 
-    from cnc_gym.trajectory import CUT
+    from cnc_gym.process.trajectory import CUT
 
     files = [program] if isinstance(program, (str, Path)) else program
     if not isinstance(files, (list, tuple)) or not files:
@@ -305,7 +305,7 @@ def gcode_scenario(base: Scenario, program, stock=None) -> Scenario:
                      for seg in cuts)
         rotary = gcode_rotary(path, base.tool)
         if rotary != (0.0, 0.0):  # a 3+2 part: the top of the posed blank
-            from cnc_gym.gcode import posed_stock
+            from cnc_gym.shop.gcode import posed_stock
 
             top_here = float(posed_stock(length, width, top, rotary, base.resolution).heights.max())
         else:

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cnc_gym._validation import finite_scalar, real_array
+from cnc_gym._util.validation import finite_scalar, real_array
 
 
 @dataclass(frozen=True)
@@ -60,7 +60,7 @@ class Acquisition:
         if self.hum_frequency >= self.rate / 2.0:
             raise ValueError(f"hum_frequency={self.hum_frequency} Hz must be below the Nyquist frequency "
                              f"{self.rate / 2.0} Hz of rate={self.rate} Hz")
-        from cnc_gym.sensors import check_channels
+        from cnc_gym.machine.sensors import check_channels
 
         try:
             object.__setattr__(self, "hum_channels", check_channels(self.hum_channels) if self.hum_channels else ())

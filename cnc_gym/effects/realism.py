@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from cnc_gym._validation import lookup
+from cnc_gym._util.validation import lookup
 from cnc_gym.effects import (BUILT_IN, Chipping, EdgeHazard, EdgeSpread, MaterialBatches, Runout,  # noqa: F401
                              SensorDrift, SpindleThermal, WearShape, get_effect, registered)
 from cnc_gym.effects.base import EPISODE_DRAWS, EffectSpec

@@ -11,10 +11,10 @@ from pathlib import Path
 
 import numpy as np
 
-from cnc_gym._validation import MAX_SIZE, bounded_size, finite_scalar, positive_int
-from cnc_gym.contact import ZMap
-from cnc_gym.program import MachiningProgram
-from cnc_gym.trajectory import Toolpath, TrapezoidalProfile
+from cnc_gym._util.validation import MAX_SIZE, bounded_size, finite_scalar, positive_int
+from cnc_gym.process.contact import ZMap
+from cnc_gym.sim.program import MachiningProgram
+from cnc_gym.process.trajectory import Toolpath, TrapezoidalProfile
 
 CM = 0.01
 #: The part library: G-code programs shipped with the package (``part_path("pocket")``).
@@ -186,7 +186,7 @@ def thesis_program(spindle_speed: float) -> MachiningProgram:
 # --------------------------------------------------------------------------- G-code parts
 
 def parts() -> tuple[str, ...]:
-    """Names of the part library's programs (``cnc_gym/parts/*.nc``)."""
+    """Names of the part library's programs (``cnc_gym/shop/parts/*.nc``)."""
     return tuple(sorted(p.stem for p in PARTS_DIR.glob("*.nc")))
 
 
@@ -202,7 +202,7 @@ def part_path(name) -> Path:
 
 def gcode_rotary(source, tool: str) -> tuple:
     """(A, B) [rad] of a one-setup G-code part cut with catalogue ``tool`` (``gcode_program``'s file)."""
-    from cnc_gym.gcode import parse
+    from cnc_gym.shop.gcode import parse
 
     program = parse(part_path(source), tools={0: tool, 1: tool})
     return tuple(float(v) for v in program.blocks[0].rotary)
@@ -210,9 +210,9 @@ def gcode_rotary(source, tool: str) -> tuple:
 
 def gcode_program(source, tool: str, spindle_speed: float | None = None) -> MachiningProgram:
     """The part program of G-code ``source`` (a library name, a path) cut with catalogue
-    ``tool`` as T1 (or T0): its single tool's moves (``cnc_gym.gcode``). With
+    ``tool`` as T1 (or T0): its single tool's moves (``cnc_gym.shop.gcode``). With
     ``spindle_speed`` [rad/s], the file's S must match it (``SPINDLE_MATCH``)."""
-    from cnc_gym.gcode import parse
+    from cnc_gym.shop.gcode import parse
 
     path = part_path(source)
     program = parse(path, tools={0: tool, 1: tool})

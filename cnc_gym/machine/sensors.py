@@ -24,10 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cnc_gym._jit import inner, kernel
-from cnc_gym.noise import fill_standard_normal, new_state, seed_from, uniform
+from cnc_gym._util.jit import inner, kernel
+from cnc_gym.machine.noise import fill_standard_normal, new_state, seed_from, uniform
 
-from cnc_gym._validation import finite_scalar, lookup
+from cnc_gym._util.validation import finite_scalar, lookup
 
 
 @dataclass(frozen=True)
@@ -112,7 +112,7 @@ class SensorModel:
     channels : the channel names, in order (``sensors.CHANNELS``)
 
     The draws of one pass come from the noise stream of one seed drawn from the machine's
-    Generator (``cnc_gym.noise``), in a fixed order (:func:`measure_machines`); an effect
+    Generator (``cnc_gym.machine.noise``), in a fixed order (:func:`measure_machines`); an effect
     whose parameter is zero draws nothing, so a chain without them reproduces a plain one
     exactly.
     """
@@ -165,7 +165,7 @@ class SensorModel:
         (std ``walk_std`` sqrt(duration)) and interpolated linearly over the pass.
 
         Machine k's draws come from one 64-bit seed drawn from ``rng`` (machine after
-        machine, ``cnc_gym.noise.seed_from``); the chain is :func:`measure_machines`.
+        machine, ``cnc_gym.machine.noise.seed_from``); the chain is :func:`measure_machines`.
         """
         true = np.asarray(true, dtype=float)
         if true.ndim != 3 or true.shape[0] != self.n_channels:
@@ -177,7 +177,7 @@ class SensorModel:
 def measure_machines(models, true, time, seeds, walk=None):
     """The sensor chains of N machines in one compiled pass: machine k's chain ``models[k]``
     (one channel list for all), its draws from the noise stream of ``seeds[k]``
-    (``cnc_gym.noise``), so a machine's numbers are those of a run of it alone.
+    (``cnc_gym.machine.noise``), so a machine's numbers are those of a run of it alone.
 
     true (C, N, S) and time (N, S) as in :meth:`SensorModel.measure`; returns ``sensed`` or,
     with ``walk`` (N, C), ``(sensed, walk_end)``. Per machine the stream gives, in order: the

@@ -31,8 +31,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import expm
 
-from cnc_gym._jit import inner, kernel
-from cnc_gym._validation import finite_scalar, integer, lookup, real_array, text
+from cnc_gym._util.jit import inner, kernel
+from cnc_gym._util.validation import finite_scalar, integer, lookup, real_array, text
 
 #: Speed below -tolerance x max(omega_ref, 1 rad/s) counts as a reversal (round-off is not one).
 REVERSAL_TOLERANCE = 1e-9

@@ -1,7 +1,7 @@
 """Machine presets: a spindle drive, the feed drives and the kinematics of a 5-axis machine.
 
-``Machine`` couples the DC spindle drive of ``cnc_gym.spindle`` (thesis ch. 2) with the tool
-and workpiece chains of ``cnc_gym.kinematics`` (ch. 3) and a ball-screw ``FeedDrive``;
+``Machine`` couples the DC spindle drive of ``cnc_gym.machine.spindle`` (thesis ch. 2) with the tool
+and workpiece chains of ``cnc_gym.machine.kinematics`` (ch. 3) and a ball-screw ``FeedDrive``;
 ``MACHINES`` holds one preset per spindle motor.
 """
 
@@ -11,9 +11,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cnc_gym._validation import finite_scalar, lookup
-from cnc_gym.kinematics import DHChain, tool_chain, workpiece_chain
-from cnc_gym.spindle import MOTORS, SpindleMotor
+from cnc_gym._util.validation import finite_scalar, lookup
+from cnc_gym.machine.kinematics import DHChain, tool_chain, workpiece_chain
+from cnc_gym.machine.spindle import MOTORS, SpindleMotor
 
 
 @dataclass(frozen=True)
@@ -76,7 +76,7 @@ class Machine:
         return self.workpiece.fkine(np.asarray(self.workpiece_joints, dtype=float))
 
 
-#: Machine presets: the spindle drives of cnc_gym.spindle with the thesis's kinematics.
+#: Machine presets: the spindle drives of cnc_gym.machine.spindle with the thesis's kinematics.
 MACHINES: dict[str, Machine] = {name: Machine(name, motor) for name, motor in MOTORS.items()}
 
 

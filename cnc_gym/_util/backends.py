@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from typing import Callable, Iterator, Sequence
 
-from cnc_gym._validation import positive_int
+from cnc_gym._util.validation import positive_int
 
 BACKENDS = ("local", "ray")
 RAY_INSTALL_HINT = 'pip install "cnc-gym[ray]"  (or: pip install "ray[default]>=2.60")'

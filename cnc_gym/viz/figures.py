@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from cnc_gym._atomic import atomic_write
-from cnc_gym.kinematics import (
+from cnc_gym._util.atomic import atomic_write
+from cnc_gym.machine.kinematics import (
     TABLE_3_3_VERTICES,
     CLIKResult,
     DHChain,
@@ -20,7 +20,7 @@ from cnc_gym.kinematics import (
     workpiece_chain,
     workpiece_points_in_base,
 )
-from cnc_gym.trajectory import CircularPath, LinearPath, Trajectory
+from cnc_gym.process.trajectory import CircularPath, LinearPath, Trajectory
 
 CM = 0.01
 
@@ -190,8 +190,8 @@ def thesis_tests(times, dh_cm=(1, 2, 3, 4, 5)):
     (sec. 5.2, f = 0.57); the shear angle from Merchant with mu = f and a 6 deg rake; the
     cutting speed of eq. 5.44 is omega r = 2 m/s.
     """
-    from cnc_gym.cutting import thesis_beta
-    from cnc_gym.materials import get_material, get_tool
+    from cnc_gym.process.cutting import thesis_beta
+    from cnc_gym.process.materials import get_material, get_tool
 
     c45 = get_material("C45")
     tool = get_tool("thesis-d20")
@@ -234,7 +234,7 @@ def plot_thesis_tests(path, duration: float = 10.0) -> Path:
 
 #: Viscous friction of the spindle bearings [N m s/rad] for the physical beta figure: a drag
 #: of 0.2 N m at 200 rad/s, the order of a machining-centre spindle's no-load loss (the
-#: spindle preset of cnc_gym.spindle will own this number).
+#: spindle preset of cnc_gym.machine.spindle will own this number).
 BEARING_FRICTION = 1e-3
 
 
@@ -246,10 +246,10 @@ def physical_tests(times, depths_mm=(1, 2, 3, 4, 5), revolution_samples: int = 3
     from the steel wear law calibrated on the NASA data; torque and forces averaged over a
     revolution with the edge-point model at each time.
     """
-    from cnc_gym.contact import ZMap, edge_cloud, engage_points, engagement_profile
-    from cnc_gym.cutting import EdgeCoefficients, mechanistic_forces, physical_beta
-    from cnc_gym.materials import get_material, get_tool
-    from cnc_gym.wear import nasa_steel_wear
+    from cnc_gym.process.contact import ZMap, edge_cloud, engage_points, engagement_profile
+    from cnc_gym.process.cutting import EdgeCoefficients, mechanistic_forces, physical_beta
+    from cnc_gym.process.materials import get_material, get_tool
+    from cnc_gym.process.wear import nasa_steel_wear
 
     tool = get_tool("carbide-4f-d20").geometry
     coeffs = EdgeCoefficients.for_material(get_material("C45"))
@@ -321,11 +321,11 @@ def cutting_figures(out_dir) -> list[Path]:
 def thesis_machine_run(spindle_speed: float):
     """Figs. 5.15-5.17: the Ø20 mm tool along the Table 4.1 trajectory into an inclined steel
     stock at ``spindle_speed``, with the thesis's beta model, through the spindle drive."""
-    from cnc_gym.materials import get_material, get_tool
-    from cnc_gym.programs import thesis_program, thesis_stock
-    from cnc_gym.simulator import NOISELESS, MachiningSimulator, SimulationConfig
-    from cnc_gym.spindle import get_motor
-    from cnc_gym.wear import nasa_steel_wear
+    from cnc_gym.process.materials import get_material, get_tool
+    from cnc_gym.shop.programs import thesis_program, thesis_stock
+    from cnc_gym.sim.simulator import NOISELESS, MachiningSimulator, SimulationConfig
+    from cnc_gym.machine.spindle import get_motor
+    from cnc_gym.process.wear import nasa_steel_wear
 
     sim = MachiningSimulator(thesis_program(spindle_speed), thesis_stock(), get_tool("thesis-d20"), get_material("C45"),
                              nasa_steel_wear(), get_motor("thesis"), config=SimulationConfig(load_model="thesis"),
@@ -370,13 +370,13 @@ def plot_thesis_machine_run(path, spindle_speed: float) -> Path:
 def physical_machine_run(max_passes: int = 2000, n_machines: int = 1):
     """The same 2-D program under the physical model at realistic conditions, run to failure:
     Ø20 mm carbide 4-flute, C45, a_p = 3 mm, f_z = 0.08 mm, 200 rad/s, a new part each pass."""
-    from cnc_gym.contact import ZMap
-    from cnc_gym.materials import get_material, get_tool
-    from cnc_gym.programs import THESIS_P_END, THESIS_P_START, feed_rate
-    from cnc_gym.simulator import MachiningProgram, MachiningSimulator, SensorModel
-    from cnc_gym.spindle import get_motor
-    from cnc_gym.trajectory import Toolpath
-    from cnc_gym.wear import nasa_steel_wear
+    from cnc_gym.process.contact import ZMap
+    from cnc_gym.process.materials import get_material, get_tool
+    from cnc_gym.shop.programs import THESIS_P_END, THESIS_P_START, feed_rate
+    from cnc_gym.sim.simulator import MachiningProgram, MachiningSimulator, SensorModel
+    from cnc_gym.machine.spindle import get_motor
+    from cnc_gym.process.trajectory import Toolpath
+    from cnc_gym.process.wear import nasa_steel_wear
 
     tool = get_tool("carbide-4f-d20")
     omega, depth, top = 200.0, 3e-3, 20e-3
@@ -461,8 +461,8 @@ def shop_and_clean_pass(scenario: str = "steel-slot", vb: float = 0.1e-3, seed: 
     """One pass of the same tool (VB ``vb``) under ``realism="clean"`` and ``"shop"``: the
     shop tool draws its nuisances from ``seed`` (runout, edge coefficients, sensor chain), its
     spindle is an hour warm and one flute is chipped. Returns (clean, shop) PassResults."""
-    from cnc_gym.realism import REALISMS, draw_tool
-    from cnc_gym.scenarios import build_simulator, episode, get_scenario
+    from cnc_gym.effects.realism import REALISMS, draw_tool
+    from cnc_gym.shop.scenarios import build_simulator, episode, get_scenario
 
     sc = get_scenario(scenario)
     shop = REALISMS["shop"]
@@ -517,7 +517,7 @@ def machine_gcode_part(program, stock=None, base: str = "job-shop", seed: int = 
     """One part of G-code ``program`` (a file or a part-library name) cut on ``base``'s
     machine and tool (``scenarios.gcode_scenario``, realism "clean"): (scenario, toolpath,
     the machined height map (nx, ny) [m], the PassResult)."""
-    from cnc_gym.scenarios import build_simulator, episode, gcode_scenario, get_scenario
+    from cnc_gym.shop.scenarios import build_simulator, episode, gcode_scenario, get_scenario
 
     sc = gcode_scenario(get_scenario(base), program, stock)
     sim = build_simulator(sc, [episode(sc)])
@@ -544,7 +544,7 @@ def plot_gcode_parts(path, programs=None, stock=None, base: str = "job-shop") ->
     """Each G-code program (default: the part library) in two panels: its toolpath over
     the stock outline (rapids dashed, feed moves solid) and the stock's height map after one
     part (depth below the stock top)."""
-    from cnc_gym.programs import parts
+    from cnc_gym.shop.programs import parts
 
     plt = pyplot()
     programs = list(parts()) if programs is None else list(programs)
@@ -574,7 +574,7 @@ def plot_main(argv=None) -> Path:
     import argparse
 
     parser = argparse.ArgumentParser(prog="cnc-gym plot", description=plot_main.__doc__.split(":")[1].strip())
-    parser.add_argument("programs", nargs="+", help="G-code files or part-library names (cnc_gym/parts)")
+    parser.add_argument("programs", nargs="+", help="G-code files or part-library names (cnc_gym/shop/parts)")
     parser.add_argument("--stock", default=None, help="length,width,height of the block in mm (default: the base's)")
     parser.add_argument("--base", default="job-shop", help="scenario whose machine, tool and material cut it")
     parser.add_argument("--out", default="gcode_part.png", help="PNG to write")
