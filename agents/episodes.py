@@ -7,7 +7,7 @@ exactly as the live env would have produced it. ``record_tools`` simulates whole
 with the native vector env; ``ToolSet`` keeps them (atomic ``.npz`` files, loaded without
 pickle); ``ReplayEstimationEnv`` and ``ReplayMaintenanceEnv`` are Gymnasium envs over a set,
 with the live envs' spaces and reward functions (``env.estimation_reward``,
-``cnc_gym.envs.env.MaintenanceCosts.settle``).
+``cnc_gym.envs.MaintenanceCosts.settle``).
 
 A replayed maintenance shift differs from the live one for a tool kept beyond its recorded end
 (the live env terminates a life at VB_limit): its wear ratio goes on growing linearly by the
@@ -26,7 +26,7 @@ from gymnasium import spaces
 
 from cnc_gym._util.atomic import atomic_write
 from cnc_gym._util.validation import positive_int
-from cnc_gym.envs.env import DEFAULT_COSTS, CNCMillingVectorEnv, MaintenanceCosts, estimation_reward
+from cnc_gym.envs import DEFAULT_COSTS, CNCMillingVectorEnv, MaintenanceCosts, estimation_reward
 from cnc_gym.process.materials import get_tool
 from cnc_gym.effects.realism import none_draw_names, pass_draw_names, tool_draw_names
 from cnc_gym.shop.scenarios import get_scenario
@@ -242,7 +242,7 @@ class ReplayEstimationEnv(gym.Env):
         return {"vb": float(t.vb[self._t]), "soh": float(t.soh[self._t]), "pass_index": self._t}
 
     def step(self, action):
-        from cnc_gym.envs.env import soh_from_action
+        from cnc_gym.envs import soh_from_action
 
         if self._tool is None:
             raise RuntimeError("call reset() before step()")
@@ -259,7 +259,7 @@ class ReplayEstimationEnv(gym.Env):
 class ReplayMaintenanceEnv(gym.Env):
     """``CNCMillMaintenance-v0`` over recorded tool lives: Discrete(2), a shift of
     ``shift_passes`` passes, each new tool drawn with ``np_random``; rewards and breakage from
-    ``cnc_gym.envs.env.MaintenanceCosts.settle``, the live env's rule (see the module docstring for tools kept beyond
+    ``cnc_gym.envs.MaintenanceCosts.settle``, the live env's rule (see the module docstring for tools kept beyond
     their recorded end).
 
     **Common random numbers.** The breakage draws come from a stream of their own, seeded at

@@ -1,7 +1,7 @@
 """The maintenance oracle: the replacement plan of least expected long-run cost per good part.
 
 It knows each tool's true wear trajectory (its wear ratio r_t = VB / VB_lim after every
-pass t) and the rules of ``CNCMillMaintenance-v0`` (``cnc_gym.envs.env.MaintenanceCosts``): a pass
+pass t) and the rules of ``CNCMillMaintenance-v0`` (``cnc_gym.envs.MaintenanceCosts``): a pass
 finishing at r_t breaks the tool with probability p_t = hazard(r_t) (breakage penalty B plus a
 new tool); else it is a good part if r_t < 1 and a worn (scrapped) part -- penalty W -- if
 not; a replacement costs the tool C. It does not know the breakage draws.
@@ -56,7 +56,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cnc_gym._util.validation import positive_int
-from cnc_gym.envs.env import DEFAULT_COSTS, MaintenanceCosts
+from cnc_gym.envs import DEFAULT_COSTS, MaintenanceCosts
 
 #: Dinkelbach stops when lambda changes by less than this share (or after MAX_ITERATIONS).
 TOLERANCE, MAX_ITERATIONS = 1e-12, 100

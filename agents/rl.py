@@ -6,7 +6,7 @@ for SOH estimation, PPO, RecurrentPPO or DQN for tool maintenance.
 history, so ``n_stack`` 1 is the usual choice) on
 
 * ``task="estimation"`` -- ``CNCMill-v0``'s problem: observation the pass features (28 by default, see
-  ``cnc_gym.envs.env``), action Box(-1, 1, (1,)) read as SOH = (a + 1) / 2, reward -|SOH_est -
+  ``cnc_gym.envs``), action Box(-1, 1, (1,)) read as SOH = (a + 1) / 2, reward -|SOH_est -
   SOH_true|. PPO only (DQN needs a discrete action: ``ValueError``). The action does not change
   the machine, so future rewards do not depend on it: the problem is a contextual bandit and
   PPO runs with ``ESTIMATION_GAMMA`` = 0 (the advantage is the immediate reward minus the
@@ -116,7 +116,7 @@ from cnc_gym.machine.features import DEFAULT_LAYOUT, PROGRAMMED
 from cnc_gym.agents.episodes import ReplayEstimationEnv, ReplayMaintenanceEnv, ToolSet
 from cnc_gym._util.atomic import atomic_write
 from cnc_gym._util.validation import positive_int
-from cnc_gym.envs.env import soh_from_action
+from cnc_gym.envs import soh_from_action
 
 TASKS = ("estimation", "maintenance")
 ALGOS: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "dqn": DQN, "recurrent_ppo": RecurrentPPO}

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from cnc_gym.envs.env import CNCMillingVectorEnv
+from cnc_gym.envs import CNCMillingVectorEnv
 
 
 class SB3VecEnv(VecEnv):

@@ -4,7 +4,7 @@ The way most tool-wear papers work on real data (e.g. NASA milling, PHM 2010): r
 lives with measured VB train a regressor; here the lives are simulated (``cnc_gym.agents.episodes``).
 
 **Inputs.** The features of a pass (``cnc_gym.machine.features.DEFAULT_LAYOUT``, 28) (``CNCMill-v0``, ``obs_mode="features"``; see
-``cnc_gym.envs.env``), post-pass rows only (``observations[t]``, t >= 1: row 0, the reset
+``cnc_gym.envs``), post-pass rows only (``observations[t]``, t >= 1: row 0, the reset
 observation, carries no signal). With ``history=h`` a row is the pass's features followed by
 those of the h previous passes of the same tool, newest first (at the start of a life the first
 post-pass row stands in for the passes before it); with ``first_pass=True`` the tool's first

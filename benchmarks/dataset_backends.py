@@ -35,7 +35,7 @@ def main(argv=None) -> dict:
     ray = require("ray", "ray")
 
     from cnc_gym import datasets
-    from cnc_gym.envs.env import CNCMillingEnv
+    from cnc_gym.envs import CNCMillingEnv
     from cnc_gym._util.backends import get_backend
 
     spec = dict(track=args.track, scenarios=args.scenarios, tools=args.tools, seed=args.seed)

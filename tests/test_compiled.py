@@ -140,7 +140,7 @@ def _life(scenario, realism, seed, steps):
     after each step of one tool life under random actions."""
     import gymnasium as gym
 
-    import cnc_gym.envs.env as env_module
+    import cnc_gym.envs.core as env_module
 
     features = []
     inner = env_module.pass_features

@@ -19,7 +19,7 @@ pl = pytest.importorskip("polars")
 
 from cnc_gym import datasets  # noqa: E402
 from cnc_gym.datasets import release  # noqa: E402
-from cnc_gym.envs.env import CNCMillingEnv  # noqa: E402
+from cnc_gym.envs import CNCMillingEnv  # noqa: E402
 from cnc_gym.machine.features import layout  # noqa: E402
 from cnc_gym.process.materials import get_tool  # noqa: E402
 from cnc_gym.shop.scenarios import get_scenario  # noqa: E402

@@ -86,7 +86,7 @@ def test_a_toy_effect_runs_through_the_env_its_info_and_its_bounds(toy):
     # the spindle torque carries the drag (within the sensor noise of the pass mean)
     assert _torque_mean(env, obs) - _torque_mean(plain, ref) == pytest.approx(drag, rel=0.05)
     # its corner of the bounds: the worst tool drags torque_range[1] more (times the bounds' margin)
-    from cnc_gym.envs.env import BOUND_MARGIN
+    from cnc_gym.envs import BOUND_MARGIN
 
     k = env.unwrapped.feature_layout.index("torque.mean")
     grown = env.observation_space.high[k] - plain.observation_space.high[k]

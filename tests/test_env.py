@@ -11,7 +11,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import cnc_gym  # noqa: F401  (registers the envs)
-from cnc_gym.envs.env import N_FEATURES, CNCMillingVectorEnv
+from cnc_gym.envs import N_FEATURES, CNCMillingVectorEnv
 from cnc_gym.machine.features import DEFAULT_LAYOUT
 from cnc_gym.shop.scenarios import SCENARIOS, Scenario
 from cnc_gym.process.wear import TaylorLaw, WearLaw

@@ -9,7 +9,7 @@ from gymnasium.utils.env_checker import check_env
 
 import cnc_gym  # noqa: F401
 from cnc_gym.agents.episodes import ReplayEstimationEnv, ReplayMaintenanceEnv, ToolLife, ToolSet, record_tools
-from cnc_gym.envs.env import DEFAULT_COSTS, estimation_reward, soh_from_action
+from cnc_gym.envs import DEFAULT_COSTS, estimation_reward, soh_from_action
 
 FAST = dict(wear_scale=4.0, sample_rate=1000.0)
 

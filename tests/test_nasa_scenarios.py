@@ -15,7 +15,7 @@ import pytest
 import cnc_gym  # noqa: F401  (registers the envs)
 from cnc_gym.machine.acquisition import ACQUISITIONS
 from cnc_gym.datasets.nasa_signals import in_cut_statistics
-from cnc_gym.envs.env import CNCMillingVectorEnv
+from cnc_gym.envs import CNCMillingVectorEnv
 
 TOOLS = 12
 

@@ -14,7 +14,7 @@ from cnc_gym.agents.oracle import (RenewalOracle, ShiftOracle, cycle_expectation
                                    shift_plan, wear_ratios)
 from cnc_gym.benchmarks.soh import run_shift
 from cnc_gym.benchmarks.soh_shifts import TrackThreshold
-from cnc_gym.envs.env import DEFAULT_COSTS
+from cnc_gym.envs import DEFAULT_COSTS
 
 LIMIT = 0.3e-3
 

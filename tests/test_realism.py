@@ -7,7 +7,7 @@ import pytest
 from dataclasses import replace
 
 import cnc_gym  # noqa: F401
-from cnc_gym.envs.env import DEFAULT_COSTS
+from cnc_gym.envs import DEFAULT_COSTS
 from cnc_gym.effects.realism import EFFECTS, REALISMS, Chipping, EdgeHazard, Realism, ToolDraws, draw_tool, get_realism
 from cnc_gym.shop.scenarios import build_simulator, episode, get_scenario
 from cnc_gym.machine.sensors import SensorModel

@@ -18,7 +18,7 @@ from cnc_gym.agents import rl  # noqa: E402
 from cnc_gym.agents.baselines import CUT_TIME_FEATURE, EstimatorContext  # noqa: E402
 from cnc_gym.agents.episodes import ReplayEstimationEnv, ToolSet, record_tools  # noqa: E402
 from cnc_gym.agents.sb3_vec import SB3VecEnv  # noqa: E402
-from cnc_gym.envs.env import soh_from_action  # noqa: E402
+from cnc_gym.envs import soh_from_action  # noqa: E402
 from cnc_gym.shop.scenarios import get_scenario  # noqa: E402
 
 SCENARIO = "nasa-steel"

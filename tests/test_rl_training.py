@@ -336,7 +336,7 @@ def test_belief_policy_feeds_the_rows_the_agent_was_trained_on(tools):
     """Across replacements, breakages and a tool kept past its recorded end, BeliefPolicy on
     the raw replay sees exactly the precomputed belief rows of the training pool's replay."""
     from cnc_gym.benchmarks import soh
-    from cnc_gym.envs.env import MaintenanceCosts
+    from cnc_gym.envs import MaintenanceCosts
     from cnc_gym.effects.realism import EdgeHazard
 
     costs = MaintenanceCosts(breakage=EdgeHazard(0.05, 10.0))  # frequent breakages

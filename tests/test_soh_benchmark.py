@@ -5,7 +5,7 @@ import pytest
 
 from cnc_gym.agents.episodes import ToolLife, ToolSet
 from cnc_gym.benchmarks import soh
-from cnc_gym.envs.env import DEFAULT_COSTS
+from cnc_gym.envs import DEFAULT_COSTS
 from cnc_gym.machine.features import DEFAULT_LAYOUT
 
 LIMIT = 0.3e-3

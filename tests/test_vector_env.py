@@ -10,7 +10,7 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import cnc_gym  # noqa: F401  (registers the envs)
-from cnc_gym.envs.env import CNCMillingVectorEnv, CNCMillMaintenanceVectorEnv
+from cnc_gym.envs import CNCMillingVectorEnv, CNCMillMaintenanceVectorEnv
 
 # 1 kHz physics (a step ~15 ms) and wear fast enough that tools reach their limit in a few passes
 FAST = dict(scenario="steel-slot", sample_rate=1000.0)
@@ -214,7 +214,7 @@ def test_default_workers_are_the_cores_and_do_not_change_the_numbers(monkeypatch
     one per sub-env); a machine's numbers do not depend on the blocks."""
     import os
 
-    from cnc_gym.envs import env as env_module
+    from cnc_gym.envs import core as env_module
 
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2}, raising=False)
     assert env_module.default_workers() == 3

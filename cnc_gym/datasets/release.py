@@ -214,7 +214,7 @@ def simulate_tool(spec: DatasetSpec, scenario: str, k: int) -> dict:
     """Tool ``k`` of ``scenario``'s whole life: {"columns": {name: array}, "signals": {name:
     array} or None, "last_pass": T}. Runs ``CNCMill-v0``'s env (one machine), seeded
     ``spec.tool_seed(scenario, k)``, until the pass whose wear reaches VB_lim."""
-    from cnc_gym.envs.env import CNCMillingEnv
+    from cnc_gym.envs import CNCMillingEnv
 
     env = CNCMillingEnv(scenario=scenario, realism=spec.track, pass_budget=MAX_LIFE_PASSES, wear_scale=spec.wear_scale,
                         sample_rate=spec.sample_rate, record_signals=spec.signals)

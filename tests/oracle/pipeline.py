@@ -17,7 +17,8 @@ from oracle import features as oracle_features
 from oracle import sensors as oracle_sensors
 from oracle.spindle import OracleDrive
 
-import cnc_gym.envs.env as env_module
+import cnc_gym.envs.bounds as bounds_module
+import cnc_gym.envs.core as env_module
 import cnc_gym.sim.simulator as simulator_module
 from cnc_gym.machine.sensors import SensorModel
 from cnc_gym.machine.spindle import SpindleDrive
@@ -126,7 +127,8 @@ def numpy_oracle():
 
     saved = [(simulator_module, "engagement_lookup"), (simulator_module, "lookup_forces"),
              (SpindleDrive, "_loop"), (SpindleDrive, "_stepwise"), (SensorModel, "measure"),
-             (simulator_module.MachiningSimulator, "_sense"), (env_module, "pass_features")]
+             (simulator_module.MachiningSimulator, "_sense"), (env_module, "pass_features"),
+             (bounds_module, "pass_features")]
     originals = [getattr(owner, name) for owner, name in saved]
     simulator_module.engagement_lookup = _DeferredLookup
     simulator_module.lookup_forces = _oracle_lookup_forces(tables, calls)
@@ -135,6 +137,7 @@ def numpy_oracle():
     SensorModel.measure = _counted(calls, "sensors", oracle_sensors.measure)
     simulator_module.MachiningSimulator._sense = _counted(calls, "sensors", sense)
     env_module.pass_features = _counted(calls, "features", oracle_features.pass_features)
+    bounds_module.pass_features = _counted(calls, "features", oracle_features.pass_features)
     try:
         yield calls
     finally:
