@@ -345,10 +345,10 @@ def test_flute_terms_with_a_cached_profile_this_call_does_not_sample():
 
 
 def test_combined_flute_tables_are_the_per_sample_sums_bit_for_bit(monkeypatch):
-    """A table combined once with a machine's flute weights (contact._combined_tables, for
+    """A table combined once with a machine's flute weights (contact.lookup._combined_tables, for
     profiles that serve many samples) gives the per-sample sums exactly, clipped samples
     (f_z below a flute's negative chip load) included: they still read per sample."""
-    import cnc_gym.process.contact as contact
+    import cnc_gym.process.contact.lookup as contact
 
     prof, cloud, f_z, theta, position, chip, wear = _flute_case()
     built = []
