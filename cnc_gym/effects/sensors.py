@@ -5,8 +5,9 @@ Gain x N(1, ``gain_std``) and offset N(0, ``offset_noise`` x the channel's noise
 tool; a random-walk offset of ``walk_per_hour`` x (the channel's noise std / the torque's)
 per sqrt(hour) -- 0.25 N m per sqrt(h) on the torque; outliers (``outlier_rate`` per sample,
 +-``outlier_noise`` noise std) and dropped samples (``dropout_rate``, the last reading held).
-The encoder speed channel has no gain, offset or drift (it counts lines). The chain's
-arithmetic and its walk state are ``cnc_gym.machine.sensors``'; this effect draws its parameters.
+A channel on which a real chain does not drift (``Channel.drifts``: the encoder speed counts
+lines) has no gain, offset or walk. The chain's arithmetic and its walk state are
+``cnc_gym.machine.sensors``'; this effect draws its parameters.
 """
 
 from __future__ import annotations
@@ -35,10 +36,6 @@ class SensorDrift(EffectSpec):
     _spreads = ("gain_std", "offset_noise", "walk_per_hour", "outlier_rate", "dropout_rate")
 
 
-def _drifts(name: str) -> bool:
-    return name != "speed"  # the encoder counts lines
-
-
 class SensorDriftEffect(Effect):
     name = "sensors"
     spec_type = SensorDrift
@@ -47,7 +44,7 @@ class SensorDriftEffect(Effect):
 
     def draw(self, spec, rng, channels) -> dict:
         names = list(channels)
-        drifting = np.array([_drifts(n) for n in names])
+        drifting = np.array([CHANNELS[n].drifts for n in names])
         gain = 1.0 + spec.gain_std * rng.standard_normal(len(names))
         offset = spec.offset_noise * np.array([CHANNELS[n].noise_std for n in names]) * rng.standard_normal(len(names))
         return {"sensor_gain": tuple(float(v) for v in np.where(drifting, gain, 1.0)),
@@ -62,7 +59,7 @@ class SensorDriftEffect(Effect):
     def sensor_chain(self, spec, draws, channels) -> dict:
         """Walks and outliers scale with each channel's nominal noise."""
         per_sqrt_s = spec.walk_per_hour / np.sqrt(SECONDS_PER_HOUR) / CHANNELS["torque"].noise_std
-        walk = tuple(per_sqrt_s * CHANNELS[c].noise_std if _drifts(c) else 0.0 for c in channels)
+        walk = tuple(per_sqrt_s * CHANNELS[c].noise_std if CHANNELS[c].drifts else 0.0 for c in channels)
         return dict(gain=draws["sensor_gain"], bias=draws["sensor_offset"], walk_std=walk, outlier_rate=spec.outlier_rate,
                     outlier_size=tuple(spec.outlier_noise * CHANNELS[c].noise_std for c in channels),
                     dropout_rate=spec.dropout_rate)

@@ -2,8 +2,11 @@
 
 A :class:`Channel` names a signal, its unit, how a real controller obtains it and the
 default noise and resolution of that measurement. ``CHANNELS`` is the registry; the
-simulator computes the true value of every selected channel and :class:`SensorModel` turns
-it into the sensed one (gain, offset, linear drift, random-walk drift, noise, outliers,
+channel also carries its true signal (``truth``: a function of the pass's :class:`PassSignals`,
+which the simulator calls for every selected channel) and whether a real sensor chain drifts
+on it (``drifts``: the encoder counts lines, so speed has no gain, offset or walk). A channel
+added to ``CHANNELS`` is complete: nothing else decides by its name. :class:`SensorModel` turns
+the true signal into the sensed one (gain, offset, linear drift, random-walk drift, noise, outliers,
 dropped samples, quantisation -- in that order, see :meth:`SensorModel.measure`).
 
 | channel | unit | measured as |
@@ -21,6 +24,7 @@ The default channels are ``DEFAULT_CHANNELS`` = torque, speed, current.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
@@ -30,20 +34,73 @@ from cnc_gym.machine.noise import fill_standard_normal, new_state, seed_from, un
 from cnc_gym._util.validation import finite_scalar, lookup
 
 
+class PassSignals(NamedTuple):
+    """What a channel's true signal is computed from, over one pass of N machines and S samples:
+    the spindle drive's response (``motor_torque``, ``speed``, ``current``, ``voltage``; (N, S)
+    each), the cutting forces (``fx``, ``fy``, ... (N, S) [N]), the commanded samples
+    (``velocity``, ``acceleration``: (S, 3)) and the machine (its ``feed_drive``)."""
+
+    response: Any
+    forces: dict
+    samples: Any
+    machine: Any
+
+
+# The channels' true signals: module-level functions, so that a Channel pickles (process and Ray
+# backends) and compares by identity of its function.
+def _drive_torque(p: PassSignals) -> np.ndarray:
+    return p.response.motor_torque
+
+
+def _spindle_speed(p: PassSignals) -> np.ndarray:
+    return p.response.speed
+
+
+def _armature_current(p: PassSignals) -> np.ndarray:
+    return p.response.current
+
+
+def _electrical_power(p: PassSignals) -> np.ndarray:
+    return p.response.voltage * p.response.current  # armature electrical power V i [W]
+
+
+def _feed_current(p: PassSignals, axis: int) -> np.ndarray:
+    """A feed drive's motor current on ``axis`` (0: X, 1: Y) from its cutting-force component and
+    the axis's commanded motion (``FeedDrive.current``: force + friction + inertia)."""
+    return p.machine.feed_drive.current(p.forces[("fx", "fy")[axis]], p.samples.velocity[None, :, axis],
+                                        p.samples.acceleration[None, :, axis])
+
+
+def _feed_current_x(p: PassSignals) -> np.ndarray:
+    return _feed_current(p, 0)
+
+
+def _feed_current_y(p: PassSignals) -> np.ndarray:
+    return _feed_current(p, 1)
+
+
 @dataclass(frozen=True)
 class Channel:
     """One measured signal: name, unit, how it is measured, default noise std and
-    quantisation step (both in the channel's unit)."""
+    quantisation step (both in the channel's unit), its true signal over a pass (``truth``,
+    (N, S) from a :class:`PassSignals`) and whether a sensor chain drifts on it (``drifts``:
+    per-tool gain and offset, random walk; ``cnc_gym.effects.sensors``)."""
 
     name: str
     unit: str
     measured: str
     noise_std: float
     quantization: float
+    truth: Callable[[PassSignals], np.ndarray]
+    drifts: bool = True
 
     def __post_init__(self) -> None:
         for name in ("noise_std", "quantization"):
             object.__setattr__(self, name, finite_scalar(name, getattr(self, name), nonnegative=True))
+        if not callable(self.truth):
+            raise ValueError(f"truth must be a function of PassSignals, got {self.truth!r}")
+        if not isinstance(self.drifts, bool):
+            raise ValueError(f"drifts must be a bool, got {self.drifts!r}")
 
 
 #: Noise and resolution: a 12-bit current ADC over +-40 A (0.02 A steps), the torque from the
@@ -54,12 +111,19 @@ class Channel:
 CHANNELS: dict[str, Channel] = {
     c.name: c
     for c in (
-        Channel("torque", "N m", "drive's torque estimate k_t i from its current sensor", 0.05, 0.024),
-        Channel("speed", "rad/s", "2048-line spindle encoder differentiated at the sample rate", 0.05, 0.02),
-        Channel("current", "A", "spindle armature current, 12-bit ADC over +-40 A", 0.04, 0.02),
-        Channel("power", "W", "spindle electrical power V i from the drive's power monitor", 10.0, 0.4),
-        Channel("feed_current_x", "A", "X feed-drive motor current (cutting force + axis friction)", 0.02, 0.01),
-        Channel("feed_current_y", "A", "Y feed-drive motor current (cutting force + axis friction)", 0.02, 0.01),
+        Channel("torque", "N m", "drive's torque estimate k_t i from its current sensor", 0.05, 0.024,
+                _drive_torque),
+        # the encoder counts lines: no gain, offset or drift
+        Channel("speed", "rad/s", "2048-line spindle encoder differentiated at the sample rate", 0.05, 0.02,
+                _spindle_speed, drifts=False),
+        Channel("current", "A", "spindle armature current, 12-bit ADC over +-40 A", 0.04, 0.02,
+                _armature_current),
+        Channel("power", "W", "spindle electrical power V i from the drive's power monitor", 10.0, 0.4,
+                _electrical_power),
+        Channel("feed_current_x", "A", "X feed-drive motor current (cutting force + axis friction)", 0.02, 0.01,
+                _feed_current_x),
+        Channel("feed_current_y", "A", "Y feed-drive motor current (cutting force + axis friction)", 0.02, 0.01,
+                _feed_current_y),
     )
 }
 DEFAULT_CHANNELS = ("torque", "speed", "current")

@@ -48,7 +48,7 @@ from cnc_gym.effects.realism import Realism, ToolDraws
 from cnc_gym.sim.results import PartGroup, PassResult, RunResult
 from cnc_gym.machine.noise import seed_from
 from cnc_gym.machine.sensors import CHANNELS, DEFAULT_CHANNELS, NOISELESS, SensorModel, check_channels  # noqa: F401 (re-exported)
-from cnc_gym.machine.sensors import measure_machines
+from cnc_gym.machine.sensors import PassSignals, measure_machines
 from cnc_gym.machine.spindle import SpindleDrive, SpindleMotor
 from cnc_gym.process.trajectory import CUT, CircularPath, LinearPath
 from cnc_gym.process.wear import WearLaw
@@ -444,7 +444,8 @@ class MachiningSimulator:
         st.spindle_state[:] = response.final_state
         time = st.time[:, None] + samples.t[None, :]
         channels = cfg.channels
-        true = np.stack([self._true_signal(name, response, fields, samples) for name in channels])
+        signals = PassSignals(response, fields, samples, self.machine)
+        true = np.stack([CHANNELS[name].truth(signals) for name in channels])
         sensed = self._sense(st, true, time, rngs)
         cutting_time = contact.sum(axis=1) * dt
         st.time[:] = st.time + samples.t[-1] + dt
@@ -651,20 +652,6 @@ class MachiningSimulator:
         seeds = np.array([seed_from(g) for g in rngs], dtype=np.uint64)
         sensed, st.sensor_walk[:] = measure_machines(list(st.sensors), true, time, seeds, walk=st.sensor_walk)
         return sensed
-
-    def _true_signal(self, name: str, response, fields, samples) -> np.ndarray:
-        """(N, S) true value of channel ``name`` (``sensors.CHANNELS``) over the pass."""
-        if name == "torque":
-            return response.motor_torque
-        if name == "speed":
-            return response.speed
-        if name == "current":
-            return response.current
-        if name == "power":
-            return response.voltage * response.current  # armature electrical power V i [W]
-        axis = {"feed_current_x": 0, "feed_current_y": 1}[name]
-        force = fields["fx" if axis == 0 else "fy"]
-        return self.machine.feed_drive.current(force, samples.velocity[None, :, axis], samples.acceleration[None, :, axis])
 
     def _edge_coefficients(self, material: Material) -> EdgeCoefficients:
         """Linear-edge coefficients of a work material (kept per material object)."""
