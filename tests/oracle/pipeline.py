@@ -19,7 +19,7 @@ from oracle.spindle import OracleDrive
 
 import cnc_gym.envs.bounds as bounds_module
 import cnc_gym.envs.core as env_module
-import cnc_gym.sim.simulator as simulator_module
+import cnc_gym.sim.segment as segment_module
 from cnc_gym.machine.sensors import SensorModel
 from cnc_gym.machine.spindle import SpindleDrive
 
@@ -125,17 +125,17 @@ def numpy_oracle():
                 chain, true[:, k : k + 1], time[k : k + 1], rngs[k], walk=st.sensor_walk[k : k + 1])
         return sensed
 
-    saved = [(simulator_module, "engagement_lookup"), (simulator_module, "lookup_forces"),
+    saved = [(segment_module, "engagement_lookup"), (segment_module, "lookup_forces"),
              (SpindleDrive, "_loop"), (SpindleDrive, "_stepwise"), (SensorModel, "measure"),
-             (simulator_module.MachiningSimulator, "_sense"), (env_module, "pass_features"),
+             (segment_module.SegmentPhysics, "_sense"), (env_module, "pass_features"),
              (bounds_module, "pass_features")]
     originals = [getattr(owner, name) for owner, name in saved]
-    simulator_module.engagement_lookup = _DeferredLookup
-    simulator_module.lookup_forces = _oracle_lookup_forces(tables, calls)
+    segment_module.engagement_lookup = _DeferredLookup
+    segment_module.lookup_forces = _oracle_lookup_forces(tables, calls)
     SpindleDrive._loop = _counted(calls, "spindle", loop)
     SpindleDrive._stepwise = _counted(calls, "spindle", stepwise)
     SensorModel.measure = _counted(calls, "sensors", oracle_sensors.measure)
-    simulator_module.MachiningSimulator._sense = _counted(calls, "sensors", sense)
+    segment_module.SegmentPhysics._sense = _counted(calls, "sensors", sense)
     env_module.pass_features = _counted(calls, "features", oracle_features.pass_features)
     bounds_module.pass_features = _counted(calls, "features", oracle_features.pass_features)
     try:
