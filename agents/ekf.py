@@ -167,10 +167,13 @@ class PassModel:
         powers = np.asarray(vb, dtype=float)[..., None] ** np.arange(MODEL_DEGREE + 1)
         return np.concatenate([powers, np.asarray(strength, dtype=float)[..., None] * powers], axis=-1)
 
-    def features(self, vb: float, strength: float) -> np.ndarray:
+    def features(self, vb, strength) -> np.ndarray:
         """Predicted z ([mean torque, tooth amplitude] [N m], then each feed family's pair [A])
-        at VB [m] and strength factor s."""
-        return self.coefficients @ self.basis(vb / self.vb_limit, strength)
+        at VB [m] and strength factor s: (2F,) for scalars, (2F, n) for (n,) arrays."""
+        basis = self.basis(vb / self.vb_limit, strength)
+        if basis.ndim == 1:
+            return self.coefficients @ basis
+        return (basis @ self.coefficients.T).T
 
     def rate(self, strength):
         """Clock rate [m/s] per engaged second at strength s (k = 1); s may be an array."""
@@ -434,6 +437,10 @@ class ShapeModes:
     def __call__(self, phi: float) -> np.ndarray:
         return np.array([np.interp(phi, self.grid, m) for m in self.modes])
 
+    def share(self, phi, gains) -> np.ndarray:
+        """VB's shape share u_b(phi) g_b + u_a(phi) g_a; phi and each gain scalars or (n,)."""
+        return np.interp(phi, self.grid, self.modes[0]) * gains[0] + np.interp(phi, self.grid, self.modes[1]) * gains[1]
+
 
 @lru_cache(maxsize=32)
 def shape_modes(law, break_in_std: float, accel_std: float) -> ShapeModes:
@@ -592,7 +599,7 @@ class WearEKF:
         if st.chip_monitor:  # a new tool: no chip, c = 0 (told)
             self.chips = ChipMonitor(ChipMonitorParams(jump_range=st.chip_range))
             self.chips.reset(context.layout)  # ValueError naming the torque energies a layout lacks
-            self._flutes = int(get_tool(context.scenario.tool).geometry.flutes)
+            self.flutes = int(get_tool(context.scenario.tool).geometry.flutes)
             x0, var0 = x0 + [0.0], var0 + [told]
         x0, var0 = self._feed_states(x0, var0, [0.0] * len(self._feed), st.gain_std**2,
                                      st.gain_std**2 + 1e-8 if st.torque_drift[0] > 0 or st.gain_std > 0 else 0.0)
@@ -642,60 +649,70 @@ class WearEKF:
         """The law of the filter's clock (the nominal one; the clairvoyant's is the tool's)."""
         return self._shape_law
 
-    def _rate(self, x) -> float:
-        return self.models[self._job].rate(float(x[2]))
-
-    def _fx(self, x, dt):
+    # The state-space model, batch-first: x is one state (S,) or a cloud of states (S, n) -- the
+    # particle filter (``cnc_gym.agents.pf``) runs the same functions on its particles.
+    def step(self, x, dt: float) -> np.ndarray:
+        """x after ``dt`` engaged seconds of the current job: VB_n along the nominal clock by
+        k rho_j(s) dt (the wear clock, ``WearLaw.clock``), every other state unchanged."""
         law = self._law()
-        vb = max(float(x[0]), 0.0)
-        k = max(float(x[1]), K_FLOOR)
-        out = np.array(x, dtype=float)
-        out[0] = float(law.vb_at_clock(law.clock(vb) + k * self._rate(x) * dt))
+        x = np.asarray(x, dtype=float)
+        out = np.array(x)
+        k = np.maximum(x[1], K_FLOOR)
+        out[0] = law.vb_at_clock(law.clock(np.maximum(x[0], 0.0)) + k * self.models[self._job].rate(x[2]) * dt)
         return out
 
-    def vb_of(self, x) -> float:
+    @staticmethod
+    def _value(v):
+        v = np.asarray(v, dtype=float)
+        return float(v) if v.ndim == 0 else v
+
+    def vb_of(self, x):
         """The tool's VB [m] in state x: VB_n plus the shape modes' share."""
-        vb = max(float(x[0]), 0.0)
+        x = np.asarray(x, dtype=float)
+        vb = np.maximum(x[0], 0.0)
         if self.shapes is not None:
             law = self._law()
-            vb += float(self.shapes(float(law.clock(vb)) / law.clock_to_limit) @ np.asarray(x[5:7], dtype=float))
-        return max(vb, 0.0)
+            vb = vb + self.shapes.share(law.clock(vb) / law.clock_to_limit, x[5:7])
+        return self._value(np.maximum(vb, 0.0))
 
-    def _chip(self, x) -> float:
+    def chip_of(self, x):
         """The largest flute's chip excess c [m] (0 without the chip state)."""
-        return max(float(x[CHIP]), 0.0) if self.chips is not None else 0.0
+        return self._value(np.maximum(np.asarray(x, dtype=float)[CHIP], 0.0)) if self.chips is not None else 0.0
 
-    def vb_max_of(self, x) -> float:
+    def vb_max_of(self, x):
         """The tool's VB [m], its largest flute's, in state x: ``vb_of`` plus the chip excess."""
-        return self.vb_of(x) + self._chip(x)
+        return self.vb_of(x) + self.chip_of(x)
 
-    def _rubbing_vb(self, x) -> float:
+    def _rubbing_vb(self, x):
         """The flank land the mean torque rubs on: ``vb_of`` plus the chip shared by the flutes."""
-        return self.vb_of(x) + (self._chip(x) / self._flutes if self.chips is not None else 0.0)
+        return self.vb_of(x) + (self.chip_of(x) / self.flutes if self.chips is not None else 0.0)
 
     def _gain(self) -> float:
         """Known gain of the torque channel (1: the nominal filters know none)."""
         return 1.0
 
-    def _hx(self, x):
-        vb, strength = self._rubbing_vb(x), float(x[2])
+    def outputs(self, x) -> np.ndarray:
+        """The predicted measurement h(x) ([mean torque, tooth amplitude], then each feed family's
+        pair): (M,) for a state, (M, n) for a cloud of states."""
+        x = np.asarray(x, dtype=float)
+        vb, strength = self._rubbing_vb(x), x[2]
         z = self.models[self._job].features(vb, strength)
         if self.edges is not None:
             base = z.copy()
             for i, model in zip(self._edge_index, self.edges[self._job]):
-                z = z + float(x[i]) / EDGE_STEP * (model.features(vb, strength) - base)
+                z = z + x[i] / EDGE_STEP * (model.features(vb, strength) - base)
         if not self._feed:
             return self._gain() * z
         z = z.copy()
-        z[:2] *= self._gain() * (1.0 + (float(x[self._torque_gain]) if self._torque_gain is not None else 0.0))
+        z[:2] *= self._gain() * (1.0 + (x[self._torque_gain] if self._torque_gain is not None else 0.0))
         for j, i in enumerate(self._gain_index):
-            z[2 + 2 * j:4 + 2 * j] *= 1.0 + float(x[i])
+            z[2 + 2 * j:4 + 2 * j] *= 1.0 + x[i]
         return z
 
     def _H(self, x):
-        return finite_difference_jacobian(self._hx, _inside(x), self._steps)
+        return finite_difference_jacobian(self.outputs, _inside(x), self._steps)
 
-    def _noise(self, x, dt):
+    def noise(self, x, dt):
         """Q and R of this pass: the base terms plus the published spreads (``settings``)."""
         st = self.settings
         q = self._q.copy()
@@ -713,7 +730,7 @@ class WearEKF:
             y, h = _inside(x), FD_STEP[2]
             step = np.zeros_like(y)
             step[2] = h
-            ds = (self._hx(y + step) - self._hx(y - step)) / (2 * h)  # dh/ds alone, as the Jacobian's column
+            ds = (self.outputs(y + step) - self.outputs(y - step)) / (2 * h)  # dh/ds alone, as the Jacobian's column
             R = R + np.outer(ds, ds) * st.part_strength_std**2
         return np.diag(q), R
 
@@ -723,7 +740,7 @@ class WearEKF:
         st, model = self.settings, self.models[self._job]
         std = np.maximum(self._floor, model.residual_std)
         if st.relative_noise > 0:
-            std = np.maximum(std, st.relative_noise * np.abs(self._hx(x)))
+            std = np.maximum(std, st.relative_noise * np.abs(self.outputs(x)))
         return np.diag(std**2)
 
     # ------------------------------------------------------------------ interface
@@ -731,7 +748,10 @@ class WearEKF:
         """Per-pass knowledge before the update (the job; the clairvoyant's draws)."""
         self._job = self.context.job_of(obs) if self.settings.per_job else 0
 
-    def update(self, observation) -> None:
+    def begin_pass(self, observation) -> tuple[np.ndarray, float]:
+        """The pass's bookkeeping before an update (this filter's and the particle filter's): the
+        observation checked against the layout, its engaged seconds ``dt`` since the last pass
+        (from the cumulative cutting time), the longest pass so far, the job."""
         if self.context is None:
             raise RuntimeError("call reset(context) before update()")
         obs = np.asarray(observation, dtype=float)
@@ -742,14 +762,27 @@ class WearEKF:
         self._pass_time = max(dt, self._pass_time)
         self._time = cut_time
         self._before(obs)
-        self.kf.Q, self.kf.R = self._noise(self.kf.x, dt)
-        fx = lambda x: self._fx(x, dt)  # noqa: E731
-        f_jacobian = lambda x: finite_difference_jacobian(lambda y: self._fx(y, dt), _inside(x), self._steps)  # noqa: E731
-        z = measured(obs, self.settings.referenced, self._columns)
+        return obs, dt
+
+    def measurement(self, obs) -> np.ndarray:
+        """The filter's z from an observation (``measured`` with this context's columns)."""
+        return measured(obs, self.settings.referenced, self._columns)
+
+    @property
+    def pass_time(self) -> float:
+        """The longest pass's engaged seconds so far (RUL in passes divides by it)."""
+        return self._pass_time
+
+    def update(self, observation) -> None:
+        obs, dt = self.begin_pass(observation)
+        self.kf.Q, self.kf.R = self.noise(self.kf.x, dt)
+        fx = lambda x: self.step(x, dt)  # noqa: E731
+        f_jacobian = lambda x: finite_difference_jacobian(lambda y: self.step(y, dt), _inside(x), self._steps)  # noqa: E731
+        z = self.measurement(obs)
         predict(self.kf, fx, f_jacobian)
         self.alarm = self.chips.update(obs) if self.chips is not None else None
         if self.alarm is not None:  # a declared chip: its jump's moments in c
-            mean, var = jump_moments(self._chip(self.kf.x), self._flutes, self.settings.chip_range)
+            mean, var = jump_moments(self.chip_of(self.kf.x), self.flutes, self.settings.chip_range)
             self.kf.x[CHIP] += mean
             self.kf.P[CHIP, CHIP] += var
         self.chipped = self.alarm is None and self._chip_gate(z)  # a declared chip is in c already
@@ -757,7 +790,7 @@ class WearEKF:
             self.kf.Q = self.kf.Q.copy()
             self.kf.Q[0, 0] += self.settings.chip_mean_square
             self.kf.P[0, 0] += self.settings.chip_mean_square
-        correct(self.kf, z, self._hx, self._H)
+        correct(self.kf, z, self.outputs, self._H)
         self.kf.x[0] = max(self.kf.x[0], 0.0)  # VB never negative
         self.kf.x[1] = max(self.kf.x[1], K_FLOOR)  # a wear rate stays positive (the clock needs k > 0)
         if self.chips is not None:
@@ -776,7 +809,7 @@ class WearEKF:
         x, P = self.kf.x, self.kf.P  # predicted
         H = self._H(x)
         S = H @ P @ H.T + self.kf.R
-        y = z - self._hx(x)
+        y = z - self.outputs(x)
         return bool(y @ np.linalg.solve(S, y) > chip_gate(y.size))
 
     def vb_variance(self) -> float:
@@ -813,9 +846,9 @@ class WearEKF:
         """Engaged seconds from the state's clock to the limit's at multiplier k (the last
         job's rate; the shape modes vanish at VB_lim: every shape has the same life); with a
         chip excess c the unchipped wear need only reach VB_lim - c."""
-        return float(self._time_to_limit(vb_n, k, float(self.kf.x[2]), self._chip(self.kf.x)))
+        return float(self.time_to_limit(vb_n, k, float(self.kf.x[2]), self.chip_of(self.kf.x)))
 
-    def _time_to_limit(self, vb_n, k, strength, chip):
+    def time_to_limit(self, vb_n, k, strength, chip):
         """Engaged seconds for VB_n to reach VB_lim - c at multiplier k and strength s (the last
         job's rate); arrays or scalars: the clock RUL's and the predictive RUL's one formula."""
         law = self._law()
@@ -831,7 +864,7 @@ class WearEKF:
         w, V = np.linalg.eigh(0.5 * (P + P.T))
         draws = x + (_standard_normals(x.size) * np.sqrt(np.maximum(w, 0.0))) @ V.T
         chip = np.maximum(draws[:, CHIP], 0.0) if self.chips is not None else 0.0
-        return self._time_to_limit(np.maximum(draws[:, 0], 0.0), np.maximum(draws[:, 1], K_FLOOR), draws[:, 2], chip)
+        return self.time_to_limit(np.maximum(draws[:, 0], 0.0), np.maximum(draws[:, 1], K_FLOOR), draws[:, 2], chip)
 
     def rul_interval(self, level_z: float = Z_90) -> tuple[float, float]:
         """RUL [s of engaged cutting] at k -+ z sigma_k (a faster-wearing tool has the shorter

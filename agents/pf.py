@@ -71,7 +71,7 @@ from scipy.stats import norm
 
 from cnc_gym._util.validation import finite_scalar, flag, integer
 from cnc_gym.agents.baselines import Estimate, EstimatorContext
-from cnc_gym.agents.ekf import CHIP, CHIP_STATE, EDGE_STEP, K_FLOOR, STATES, Z_90, WearEKF, measured
+from cnc_gym.agents.ekf import CHIP, CHIP_STATE, K_FLOOR, STATES, Z_90, WearEKF
 
 #: Particles per tool, Liu & West's discount delta and every tool's seed.
 PARTICLES, DISCOUNT, SEED = 1000, 0.995, 2027
@@ -98,7 +98,7 @@ def _progpy():
 @lru_cache(maxsize=1)
 def _model_class():
     """The pass model as a vectorised ProgPy ``PrognosticsModel`` (module docstring); its
-    functions are the filter's (``WearPF._step``, ``_noise``, ``_h``) on particle matrices."""
+    functions are the EKF's model (``WearEKF.step``, ``outputs``) and the filter's noise on particle matrices."""
     PrognosticsModel, _ = _progpy()
 
     class PassParticles(PrognosticsModel):
@@ -116,7 +116,7 @@ def _model_class():
             super().__init__(**kwargs)
 
         def next_state(self, x, u, dt):
-            return self.StateContainer(self.pf._step(x.matrix, float(np.ravel(u["dt"])[0])))
+            return self.StateContainer(self.pf.ekf.step(x.matrix, float(np.ravel(u["dt"])[0])))
 
         def output(self, x):
             z = self.pf._h(x.matrix)
@@ -176,8 +176,8 @@ class WearPF:
         x[1] = np.maximum(x[1], K_FLOOR)
         self._dim = dim
         self._chips = ekf.chips is not None
-        self._flutes = ekf._flutes if self._chips else 1
-        self._q = np.sqrt(ekf._q[:3])
+        self._flutes = ekf.flutes if self._chips else 1
+        self._q = np.sqrt(np.diag(ekf.kf.Q)[:3])  # the EKF's process noise (its prior's Q)
         self._W = np.eye(2)
         self._roughen, self._walk = False, True
         self.temper_steps = 0
@@ -214,28 +214,6 @@ class WearPF:
         return index
 
     # ------------------------------------------------------------------ the model on particles (states x n)
-    def _vb(self, x) -> np.ndarray:
-        """Each particle's unchipped VB [m]: VB_n plus the shape modes' share (``WearEKF.vb_of``)."""
-        ekf = self.ekf
-        vb = np.maximum(x[0], 0.0)
-        if ekf.shapes is not None:
-            law = ekf._law()
-            phi = law.clock(vb) / law.clock_to_limit
-            grid, modes = ekf.shapes.grid, ekf.shapes.modes
-            vb = vb + np.interp(phi, grid, modes[0]) * x[5] + np.interp(phi, grid, modes[1]) * x[6]
-        return np.maximum(vb, 0.0)
-
-    def _vb_max(self, x) -> np.ndarray:
-        return self._vb(x) + (np.maximum(x[CHIP], 0.0) if self._chips else 0.0)
-
-    def _step(self, x, dt: float) -> np.ndarray:
-        """VB_n along the nominal clock by k rho_j(s) dt (``WearEKF._fx`` on every particle)."""
-        law, model = self.ekf._law(), self.ekf.models[self.ekf._job]
-        out = np.array(x, dtype=float)
-        k = np.maximum(x[1], K_FLOOR)
-        out[0] = law.vb_at_clock(law.clock(np.maximum(x[0], 0.0)) + k * model.rate(x[2]) * dt)
-        return out
-
     def _kernel(self, x) -> np.ndarray:
         """Liu & West's kernel on every state (module docstring): x <- a x + (1 - a) mean + h L n,
         L L^T the particles' covariance, so the cloud keeps its mean and covariance, the states'
@@ -265,7 +243,7 @@ class WearPF:
         if self._walk:
             out[:3] += self._q[:, None] * rng.standard_normal((3, n))
             if st.chip_hazard is not None:
-                p = st.chip_hazard.probability(self._vb_max(out) / self.context.vb_limit)
+                p = st.chip_hazard.probability(self.ekf.vb_max_of(out) / self.context.vb_limit)
                 if self._chips and self.hazard_chips:  # each particle chips at the hazard
                     hit = rng.uniform(size=n) < p
                     out[CHIP] += np.where(hit, self._jump(out[CHIP]), 0.0)
@@ -283,46 +261,31 @@ class WearPF:
         return np.where(same, j, np.maximum(j - np.maximum(c, 0.0), 0.0))
 
     def _h(self, x) -> np.ndarray:
-        """(n, 2) predicted [mean torque, tooth amplitude] of each particle (``WearEKF._hx``)."""
-        ekf = self.ekf
-        job = ekf._job
-        model = ekf.models[job]
-        vb = self._vb(x) + (np.maximum(x[CHIP], 0.0) / self._flutes if self._chips else 0.0)
-        s = x[2]
-        z = model.basis(vb / model.vb_limit, s) @ model.coefficients.T
-        if ekf.edges is not None:
-            base = z
-            for e, edge in zip(x[3:5], ekf.edges[job]):
-                z = z + (e / EDGE_STEP)[:, None] * (edge.basis(vb / edge.vb_limit, s) @ edge.coefficients.T - base)
-        return z @ self._W.T
+        """(n, 2) whitened predicted [mean torque, tooth amplitude] of each particle: the EKF's
+        own measurement model on the cloud (``WearEKF.outputs``)."""
+        return self.ekf.outputs(x).T @ self._W.T
 
     # ------------------------------------------------------------------ interface
     def update(self, observation) -> None:
         if self.context is None:
             raise RuntimeError("call reset(context) before update()")
         ekf = self.ekf
-        obs = np.asarray(observation, dtype=float)
-        if obs.shape != (ekf._width,):
-            raise ValueError(f"observation must have the context layout's {ekf._width} features, got shape {obs.shape}")
-        cut_time = float(obs[ekf._cut])
-        dt = max(cut_time - ekf._time, 0.0)
-        ekf._pass_time, ekf._time = max(dt, ekf._pass_time), cut_time
-        ekf._before(obs)  # the job
+        obs, dt = ekf.begin_pass(observation)  # the layout's check, the pass's engaged seconds, the job
         x = self.filter.particles.matrix
         ekf.kf.x = x[:self._dim].mean(axis=1)
         # R as the EKF's (with the blank-to-blank strength's dh/ds term), whitened: ProgPy's
         # likelihood is one independent Gaussian per output, so the outputs are W h, W = L^-1
-        self._W = np.linalg.inv(np.linalg.cholesky(ekf._noise(ekf.kf.x, dt)[1])) / self.noise_scale
+        self._W = np.linalg.inv(np.linalg.cholesky(ekf.noise(ekf.kf.x, dt)[1])) / self.noise_scale
         self.alarm = ekf.chips.update(obs) if self._chips else None
         if self._roughen:  # the kernel after the last resampling
             x, self._roughen = self._kernel(np.array(x, dtype=float)), False
         self._walk = True  # the pass's process noise
-        x = self._noise(self._step(x, dt))
+        x = self._noise(ekf.step(x, dt))
         if self.alarm is not None:  # a declared chip: a jump in every particle
             x[CHIP] += self._jump(x[CHIP])
         self.filter.particles = self.model.apply_limits(self.model.StateContainer(x))
         self._walk = False
-        z = self._W @ measured(obs, ekf.settings.referenced, ekf._columns)[:2]
+        z = self._W @ ekf.measurement(obs)[:2]
         measurement = dict(zip(OUTPUTS, map(float, z)))
         self._t += 1
         done, step = 0.0, 0
@@ -347,12 +310,12 @@ class WearPF:
         if c is None:
             raise RuntimeError("call reset(context) before estimate()")
         x = self.particles()
-        vb = self._vb_max(x)
+        vb = self.ekf.vb_max_of(x)
         self.ekf.kf.x = x[:self._dim].mean(axis=1)
         var = float(vb.var()) + self.ekf.model_vb_variance()
         mean_vb = float(vb.mean())
         rul = float(np.median(self.rul_samples()))
-        pass_time = self.ekf._pass_time
+        pass_time = self.ekf.pass_time
         rul_passes = rul / pass_time if pass_time > 0 else float("inf")
         return Estimate(1.0 - mean_vb / c.vb_limit, float(np.sqrt(var)) / c.vb_limit, mean_vb, rul_passes, rul)
 
@@ -361,7 +324,7 @@ class WearPF:
         job's rate: ``WearEKF._time_to_limit``)."""
         x = self.particles()
         chip = np.maximum(x[CHIP], 0.0) if self._chips else 0.0
-        return self.ekf._time_to_limit(np.maximum(x[0], 0.0), np.maximum(x[1], K_FLOOR), x[2], chip)
+        return self.ekf.time_to_limit(np.maximum(x[0], 0.0), np.maximum(x[1], K_FLOOR), x[2], chip)
 
     def rul_interval(self, level_z: float = Z_90) -> tuple[float, float]:
         """The particles' RUL quantiles at -+z (engaged seconds; the 90 % interval by default)."""

@@ -41,8 +41,9 @@ def shop():
 
 
 def test_the_particles_run_the_ekfs_model(shop):
-    """Per particle, the next state, the tool's VB and the predicted features are the EKF's
-    (``_fx``, ``vb_of``, ``_hx``) at the same state: one model, two filters."""
+    """One model, two filters: the particle filter runs the EKF's own batch-first model
+    (``WearEKF.step``, ``vb_max_of``, ``outputs``) on its cloud and restates none of it, and the
+    cloud's values are each particle's as the EKF computes it for one state."""
     ctx, obs, _ = shop
     ekf, pf = WearEKF(), WearPF(particles=16)
     ekf.reset(ctx)
@@ -50,13 +51,20 @@ def test_the_particles_run_the_ekfs_model(shop):
     for row in obs[1:30]:
         ekf.update(row)
         pf.update(row)
+    assert not any(hasattr(WearPF, name) for name in ("_vb", "_vb_max", "_step"))
     states = pf.particles()
+    cloud = states[:ekf.kf.x.size]
+    pf.ekf._job = ekf._job
+    vb, stepped, z = ekf.vb_max_of(cloud), ekf.step(cloud, 2.5), ekf.outputs(cloud)
+    assert vb.shape == (16,) and stepped.shape == cloud.shape and z.shape == (2, 16)
+    np.testing.assert_array_equal(pf._h(states), (pf._W @ z).T)
     for i in (0, 7, 15):
-        x = states[:ekf.kf.x.size, i]
-        assert pf._vb(states[:, [i]])[0] == pytest.approx(ekf.vb_of(x), rel=1e-12)
-        pf.ekf._job = ekf._job
-        assert pf._step(states[:, [i]], 2.5)[0, 0] == pytest.approx(ekf._fx(x, 2.5)[0], rel=1e-12)
-        np.testing.assert_allclose(np.linalg.solve(pf._W, pf._h(states[:, [i]])[0]), ekf._hx(x), rtol=1e-10)
+        x = cloud[:, i]
+        assert isinstance(ekf.vb_max_of(x), float)
+        assert vb[i] == pytest.approx(ekf.vb_max_of(x), rel=1e-14)
+        np.testing.assert_allclose(stepped[:, i], ekf.step(x, 2.5), rtol=1e-14)
+        np.testing.assert_allclose(z[:, i], ekf.outputs(x), rtol=1e-13)
+    assert np.all(stepped[0] > cloud[0])  # 2.5 engaged seconds wear every particle
     assert states.shape == (len(PF_STATES), 16)
     assert np.all(states[0] >= 0) and np.all(states[CHIP] >= 0)  # ProgPy's state limits
 

@@ -20,9 +20,6 @@ OBS_MODES = ("features", "signals")
 
 #: Features of cnc-gym 0.1 (the first entries of the default observation, in that order).
 N_FEATURES = 20
-
-
-N_FEATURES = 20
 DEFAULT_WINDOW = 1024
 
 
