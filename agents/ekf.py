@@ -168,7 +168,7 @@ class PassModel:
         return np.concatenate([powers, np.asarray(strength, dtype=float)[..., None] * powers], axis=-1)
 
     def features(self, vb: float, strength: float) -> np.ndarray:
-        """Predicted z ([mean torque, tooth amplitude] [N m], then each feed family's pair [A])
+        """Predicted z (``[mean torque, tooth amplitude]`` [N m], then each feed family's pair [A])
         at VB [m] and strength factor s."""
         return self.coefficients @ self.basis(vb / self.vb_limit, strength)
 
@@ -286,7 +286,7 @@ class FilterSettings:
         N(0, 1) each, through ``ShapeModes``; 0: not modelled)
     strength_walk : per-pass std of s's random walk (material batches change)
     part_strength_std : white blank-to-blank std of s (enters R through dh/ds)
-    chip_hazard, chip_mean_square : the published chipping hazard and E[jump^2] [m^2] (VB's
+    chip_hazard, chip_mean_square : the published chipping hazard and ``E[jump^2]`` [m^2] (VB's
         process noise p(VB / VB_lim) E[j^2]; ``None``: no chipping)
     chip_range : the published chip sizes (low, high) [m] (0, 0 without chipping)
     chip_monitor : follow declared chips in a state of their own (``CHIP_STATE``: the largest

@@ -17,7 +17,7 @@ tool is the next cycle's).
 
 **The long run.** A shift draws its tools uniformly from the set, independently, so by the
 renewal-reward theorem the long-run cost per good part of plans (n_i) is
-rho = sum_i E[cost_i](n_i) / sum_i E[good_i](n_i). Its minimum over all plans is found by
+``rho = sum_i E[cost_i](n_i) / sum_i E[good_i](n_i)``. Its minimum over all plans is found by
 Dinkelbach's method (Dinkelbach 1967, *On nonlinear fractional programming*, Management
 Science 13(7)): for a lambda, each tool's n_i minimises E[cost_i] - lambda E[good_i] on its
 own; lambda <- rho(n); repeated to the fixed point, where no plan has a lower ratio (the
@@ -76,7 +76,7 @@ def wear_ratios(vb: np.ndarray, vb_limit: float, horizon: int) -> np.ndarray:
 
 
 def cycle_expectations(ratios: np.ndarray, costs: MaintenanceCosts = DEFAULT_COSTS) -> tuple[np.ndarray, np.ndarray]:
-    """(E[cost](n), E[good](n)) for n = 1..len(ratios) passes planned (module docstring)."""
+    """``(E[cost](n), E[good](n))`` for n = 1..len(ratios) passes planned (module docstring)."""
     r = np.asarray(ratios, dtype=float)
     p = np.asarray(costs.breakage.probability(r), dtype=float)
     survival = np.cumprod(1.0 - p)

@@ -257,7 +257,7 @@ class EngagementProfile:
     ----------
     angles : (B,) immersion angles phi in [0, pi] of the scan [rad]
     depth : (N, M, B) height of uncut material above the tool tip at the periphery point of
-        each angle, clipped to [0, flute_length] [m]
+        each angle, clipped to ``[0, flute_length]`` [m]
     feed_frame : (e_f, e_n), each (N, M, 2)
     entry, exit : (N, M) first and last engaged immersion angle [rad] (0 without contact)
     axial_depth : (N, M) largest depth on the leading periphery -- the thesis's dh [m]

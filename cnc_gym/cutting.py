@@ -62,6 +62,8 @@ def merchant_orthogonal(shear_strength, rake_angle, friction_coefficient, uncut_
     uncut_chip_thickness : t_0 (the thesis's s_1) [m], > 0
     width : b, width of cut [m], > 0
 
+    Notes
+    -----
     The shear angle minimises the cutting force: 2 phi + rho - gamma = pi/2 (eq. 5.23).
     R = tau_s b t_0 / (sin(phi) cos(phi + rho - gamma)) from F_s = tau_s b t_0 / sin(phi) and
     F_s = R cos(phi + rho - gamma) (eq. 5.16, 5.21); then eq. 5.14-5.19.

@@ -294,7 +294,7 @@ def base_to_workpiece_base(a1_bar: float, a2_bar: float) -> np.ndarray:
 def workpiece_chain(a_bar: float, a1_bar: float, a2_bar: float) -> DHChain:
     """Workpiece side of the machine, Table 3.2, posed in the base frame by eq. 3.11.
 
-    Joint variables q = [d1, theta2, theta3] [m, rad, rad]; fkine equals eq. 3.12
+    Joint variables ``q = [d1, theta2, theta3]`` [m, rad, rad]; fkine equals eq. 3.12
     (with eq. 3.10's (3,2) entry read as -s2*s3, see docs/model.md).
     """
     a_bar = _finite_scalar("a_bar", a_bar)
