@@ -51,6 +51,19 @@ validation:
 
 nav:
   - Home: index.md
+  - Environments: envs.md
+  - Model:
+      - model.md
+      - Figures: figures.md
+  - Benchmark:
+      - benchmark/index.md
+      - Results: benchmark/results.md
+      - Benchmark your method: benchmark_your_method.md
+  - Datasets: datasets.md
+  - G-code: gcode.md
+  - RL ecosystem:
+      - rl.md
+      - RLlib: rllib.md
   - API reference:
       - Environments: api/envs.md
       - The machine: api/machine.md

@@ -71,7 +71,8 @@ can be set beside the published ones.
 as Ray tasks (``--backend ray``); the numbers do not depend on it.
 
 Results: ``benchmarks/results/soh.json`` and ``soh.md``, figures ``docs/figures/soh_<track>.png``
-and the README's table -- for the published run only; any other run (``--quick``, a subset of
+and the generated tables (``benchmarks/readme.py``: README's summary, ``docs/benchmark/results.md``,
+``docs/model.md`` §9) -- for the published run only; any other run (``--quick``, a subset of
 methods, a plug-in, other sizes) writes to ``--out`` (default ``./cnc-gym-benchmark``), never
 over the published results.
 
@@ -588,8 +589,10 @@ def write(results: dict, directory: Path = RESULTS_DIR, figure_dir: Path | None 
             T = results["tracks"][name]
             soh_report.figure(ex, Path(figure_dir) / f"soh_{name}.png", T["splits"]["held_out_scenarios"],
                               f"track {name} (realism {T['realism']}): SOH estimates with 90 % bands, seed 0")
-    if published:
-        update_readme(results)  # the published results: README's table is generated from them
+    if published:  # the published results: the generated tables of README and the docs follow them
+        from cnc_gym.benchmarks import readme
+
+        readme.update_all()
 
 
 def update_readme(results: dict, path: Path | None = README) -> bool:
