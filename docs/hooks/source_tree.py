@@ -25,12 +25,15 @@ def on_config(config):
     shutil.rmtree(tree, ignore_errors=True)
     package = tree / "cnc_gym"
     package.mkdir(parents=True)
-    for entry in (root / "cnc_gym").iterdir():
-        (package / entry.name).symlink_to(entry)
     pyproject = tomllib.loads((root / "pyproject.toml").read_text())
     mapping = pyproject.get("tool", {}).get("setuptools", {}).get("package-dir", {})
+    # the package's own folder: package-dir's "cnc_gym" or "" (a src layout), else the root's
+    source = root / mapping.get("cnc_gym", Path(mapping.get("", ".")) / "cnc_gym")
+    for entry in source.iterdir():
+        (package / entry.name).symlink_to(entry)
     for name, folder in mapping.items():
         top, _, sub = name.partition(".")
-        if top == "cnc_gym" and sub and "." not in sub and not (package / sub).exists():
+        if top == "cnc_gym" and sub and "." not in sub:  # the mapping wins, as in setuptools
+            (package / sub).unlink(missing_ok=True)
             (package / sub).symlink_to(root / folder)
     return config
