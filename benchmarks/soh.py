@@ -97,7 +97,7 @@ from cnc_gym.agents.oracle import ShiftOracle
 from cnc_gym.agents.protocols import FitContext, is_trainable
 from cnc_gym.backends import BACKENDS, LocalBackend, get_backend
 from cnc_gym.benchmarks import soh_methods, soh_report, soh_stats
-from cnc_gym.benchmarks._io import FIGURES_DIR, README, RESULTS_DIR, is_published, machine_info, write_json
+from cnc_gym.benchmarks._io import CHECKOUT, FIGURES_DIR, RESULTS_DIR, is_published, machine_info, write_json
 from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks.soh_report import README_MARKERS, markdown, readme_table, robustness_table  # noqa: F401
 from cnc_gym.benchmarks.soh_shifts import (INTERVAL_SHARES, THRESHOLDS, TrackThreshold, fixed_interval, run_shift,  # noqa: F401
@@ -595,8 +595,14 @@ def write(results: dict, directory: Path = RESULTS_DIR, figure_dir: Path | None 
         readme.update_all()
 
 
-def update_readme(results: dict, path: Path | None = README) -> bool:
-    """README's tables regenerated from ``results`` (``soh_report.update_readme``)."""
+def update_readme(results: dict, path: Path | None = None) -> bool:
+    """The SOH tables between ``README_MARKERS`` regenerated from ``results``
+    (``soh_report.update_readme``); by default on the docs' results page
+    (``readme.RESULTS_PAGE``), where they moved from README.md."""
+    if path is None:
+        from cnc_gym.benchmarks import readme
+
+        path = CHECKOUT / readme.RESULTS_PAGE if CHECKOUT else None
     return soh_report.update_readme(results, path)
 
 
