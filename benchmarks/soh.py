@@ -71,7 +71,8 @@ can be set beside the published ones.
 as Ray tasks (``--backend ray``); the numbers do not depend on it.
 
 Results: ``benchmarks/results/soh.json`` and ``soh.md``, figures ``docs/figures/soh_<track>.png``
-and the README's table -- for the published run only; any other run (``--quick``, a subset of
+and the generated tables (``benchmarks/readme.py``: README's summary, ``docs/benchmark/results.md``,
+``docs/model.md`` §9) -- for the published run only; any other run (``--quick``, a subset of
 methods, a plug-in, other sizes) writes to ``--out`` (default ``./cnc-gym-benchmark``), never
 over the published results.
 
@@ -96,7 +97,7 @@ from cnc_gym.agents.oracle import ShiftOracle
 from cnc_gym.agents.protocols import FitContext, is_trainable
 from cnc_gym._util.backends import BACKENDS, LocalBackend, get_backend
 from cnc_gym.benchmarks import soh_methods, soh_report, soh_stats
-from cnc_gym.benchmarks._io import FIGURES_DIR, README, RESULTS_DIR, is_published, machine_info, write_json
+from cnc_gym.benchmarks._io import CHECKOUT, FIGURES_DIR, RESULTS_DIR, is_published, machine_info, write_json
 from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks.soh_report import README_MARKERS, markdown, readme_table, robustness_table  # noqa: F401
 from cnc_gym.benchmarks.soh_shifts import (INTERVAL_SHARES, THRESHOLDS, TrackThreshold, fixed_interval, run_shift,  # noqa: F401
@@ -588,12 +589,20 @@ def write(results: dict, directory: Path = RESULTS_DIR, figure_dir: Path | None 
             T = results["tracks"][name]
             soh_report.figure(ex, Path(figure_dir) / f"soh_{name}.png", T["splits"]["held_out_scenarios"],
                               f"track {name} (realism {T['realism']}): SOH estimates with 90 % bands, seed 0")
-    if published:
-        update_readme(results)  # the published results: README's table is generated from them
+    if published:  # the published results: the generated tables of README and the docs follow them
+        from cnc_gym.benchmarks import readme
+
+        readme.update_all()
 
 
-def update_readme(results: dict, path: Path | None = README) -> bool:
-    """README's tables regenerated from ``results`` (``soh_report.update_readme``)."""
+def update_readme(results: dict, path: Path | None = None) -> bool:
+    """The SOH tables between ``README_MARKERS`` regenerated from ``results``
+    (``soh_report.update_readme``); by default on the docs' results page
+    (``readme.RESULTS_PAGE``), where they moved from README.md."""
+    if path is None:
+        from cnc_gym.benchmarks import readme
+
+        path = CHECKOUT / readme.RESULTS_PAGE if CHECKOUT else None
     return soh_report.update_readme(results, path)
 
 
