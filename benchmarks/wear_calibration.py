@@ -27,6 +27,7 @@ import numpy as np
 from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks._io import FIGURES_DIR, machine_info, write_json
 from cnc_gym.process import wear
+from cnc_gym.process.wear import fit as wear_fit
 from cnc_gym.datasets import (
     NASA_CUTTING_SPEED,
     NASA_TRAIN_CASES,
@@ -67,12 +68,12 @@ def first_release_presets() -> dict[str, WearLaw]:
 
 def _first_release_fit(t, vb):
     """One series fitted as in the first release: A_b = 0, g_b <= 20, its 3 starts, no prior."""
-    saved = wear.BREAK_IN_GAIN_MAX, wear.FIT_STARTS
-    wear.BREAK_IN_GAIN_MAX, wear.FIT_STARTS = wear.GAIN_MAX, wear.FIT_STARTS[:3]
+    saved = wear_fit.BREAK_IN_GAIN_MAX, wear_fit.FIT_STARTS  # the globals the fit looks up
+    wear_fit.BREAK_IN_GAIN_MAX, wear_fit.FIT_STARTS = wear_fit.GAIN_MAX, wear_fit.FIT_STARTS[:3]
     try:
         return fit_wear_law(t, vb, fit_break_in_amplitude=False)
     finally:
-        wear.BREAK_IN_GAIN_MAX, wear.FIT_STARTS = saved
+        wear_fit.BREAK_IN_GAIN_MAX, wear_fit.FIT_STARTS = saved
 
 
 def _rmse_um(model, vb) -> float:
