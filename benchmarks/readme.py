@@ -301,8 +301,8 @@ def _rank(order, name: str):
 def soh_results(directory: Path = RESULTS_DIR) -> dict | None:
     """soh.json with its methods in the run's order (the file's keys are sorted): estimators
     as ``config.run_methods``, policies oracle, fixed interval, thresholds, then the policy
-    methods, nuisances as ``cnc_gym.realism.EFFECTS``; None if there is no soh.json."""
-    from cnc_gym.realism import EFFECTS
+    methods, nuisances as ``cnc_gym.effects.realism.EFFECTS``; None if there is no soh.json."""
+    from cnc_gym.effects.realism import EFFECTS
 
     d = _load("soh.json", directory)
     if d is None:
