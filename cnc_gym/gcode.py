@@ -1,47 +1,25 @@
-"""G-code (ISO 6983 / RS-274) programs read into the project's toolpaths.
+"""G-code (ISO 6983 / RS-274) programs read into the project's toolpaths: a pure reader.
 
-``parse(source, *, tools=None)`` reads a program -- a path, a string, or lines -- and
-returns a :class:`GcodeProgram`: one :class:`GcodeBlock` per tool in use, each with its
-catalogue ``tool``, its ``toolpath`` (a 3-D :class:`cnc_gym.trajectory.Toolpath` of the tool
-tip, metres, m/s) and its ``spindle_speed`` [rad/s]; ``cut_length`` and ``rapid_length`` [m]
-sum the feed moves (G1/G2/G3) and the rapid moves (G0). ``GcodeProgram.program(k)`` is block
-k as the simulator's ``MachiningProgram``.
+``parse(source, *, tools=None, machine_zero=MACHINE_ZERO)`` reads a program -- a path, a
+string, or lines -- and returns a :class:`GcodeProgram`: one :class:`GcodeBlock` per tool and
+setup that feeds, each with its catalogue ``tool``, its ``toolpath`` (a 3-D
+:class:`cnc_gym.trajectory.Toolpath` of the tool tip, metres, m/s, every segment carrying its
+source ``line``), its ``spindle_speed`` [rad/s] and ``rotary`` (A, B) [rad]; ``cut_length``
+and ``rapid_length`` [m] sum its feed and rapid moves. ``GcodeProgram.program(k)`` is block k
+as the simulator's ``MachiningProgram``. docs/gcode.md lists what is read and refused, why,
+and the sources: NIST RS274NGC v3 (NISTIR 6556), the LinuxCNC G-code reference, the Fanuc
+0i-MD operator's manual (B-64304EN).
 
 Words (letter + number, with or without spaces: ``G0Z10`` = ``G0 Z 10``), comments ``( )``
-and ``;``, line numbers ``N``, ``%`` tape marks. Modal state carries across lines:
-
-| code | meaning | modal group |
-|---|---|---|
-| G0, G1 | rapid, linear feed move | motion |
-| G2, G3 | arc clockwise / counter-clockwise (I J K centre, or R: R < 0 the arc over 180 deg); end = start with I J K: a full circle; a move along the plane's normal axis: a helix | motion |
-| G17, G18, G19 | arc plane XY, ZX, YZ | plane |
-| G20, G21 | inches, millimetres | units |
-| G90, G91 | absolute, incremental X Y Z | distance |
-| G90.1, G91.1 | absolute, incremental (default) I J K | arc distance |
-| F | feed per minute (mm/min or in/min) | |
-| S, M3, M4, M5 | spindle speed [rpm], on clockwise / counter-clockwise, off | |
-| T, M6 | select, change tool (``tools`` maps T numbers to catalogue tool names) | |
-| A, B | rotary axes [deg]: positioning only (3+2), on a line with no feed move | |
-| M2, M30 | end of program (later lines ignored) | |
-
-Accepted and changing nothing the twin models (``NO_OP_CODES``): G54-G59 (work offsets, at
-zero), G40 (cutter compensation off), G49 / G43 with H (tool length: the catalogue's), G80
-(no canned cycle), G94 (feed per minute, the only feed mode), G17 repeated; M7, M8, M9
-(coolant: not modelled). Every other code -- canned cycles G81-G89, NURBS G5.2, cutter
-radius compensation G41/G42, subroutines M98/M99, O-words, parameters ``#`` and expressions
-``[ ]``, feed per revolution G95, ... -- is refused with a ``ValueError`` naming the line,
-the word and why; so is an arc whose end is not on its circle (``ARC_TOLERANCE``), a feed
-move with the spindle off or without a feed, a feed move that changes A or B (simultaneous
-5-axis), or a tool not in ``tools``.
-
-A and B pose the workpiece through the workpiece chain (thesis ch. 3, Table 3.2, eq. 3.12):
-A is its joint theta2 (the tilt about X), B its joint theta3 (the table's turn, about the tool
-axis when A = 0: a C-type axis in ISO 841's names, called B here as the issue's machine
-does). A change of A or B starts a new block (a new setup); ``GcodeBlock.rotary`` holds its
-(A, B) [rad], ``stock_pose(rotary)`` the rigid motion of the stock in the program frame and
-``posed_stock`` the height map of a block posed so -- the Z-map the block's moves cut. The
-program frame is the machine's G-code frame: Z along the tool axis away from the table (the
-chain's base +y, since the tool axis z_e of eq. 3.6 points along -y), X the base x, Y = Z x X.
+and ``;``, line numbers ``N``; ``%`` tape marks (the second ends the program, Fanuc/LinuxCNC)
+and a program number ``O1234`` or ``O1001 (NAME)`` on its own line (Fanuc/Haas:
+``GcodeProgram.number`` and ``.title``). Modal state carries across lines, in RS274NGC's
+order of execution within a line (sec. 3.8: units, F S T, M6, spindle, plane, modes,
+G28/G30, motion, stops). The geometry of arcs, drilling cycles and home moves is
+``cnc_gym.gcode_moves``. Refused, with a ``ValueError`` naming the line, the word and why:
+everything not read -- LinuxCNC O-word control flow (``o100 sub``, ``o<name> call``, if,
+while), parameters ``#`` and expressions ``[ ]`` (no maintained Python RS274NGC interpreter
+exists to hand them to, docs/gcode.md), cutter compensation, tapping and boring cycles, ...
 """
 
 from __future__ import annotations
@@ -52,110 +30,81 @@ from pathlib import Path
 
 import numpy as np
 
-from cnc_gym.trajectory import CUT, CircularPath, HelicalPath, LinearPath, Toolpath
+from cnc_gym.gcode_moves import ARC_RELATIVE_TOLERANCE, ARC_TOLERANCE, CYCLES, MIN_MOVE, PECK_CLEARANCE, arc, drill, home
+from cnc_gym.stock import PROGRAM_FROM_BASE, posed_stock, rotary_chain, stock_pose
+from cnc_gym.trajectory import CUT, RAPID, LinearPath, Segment, Toolpath, Trajectory, TrapezoidalProfile
+
+__all__ = ["ACCEL", "ARC_RELATIVE_TOLERANCE", "ARC_TOLERANCE", "MACHINE_ZERO", "MIN_MOVE", "NO_OP_CODES",
+           "PECK_CLEARANCE", "PROGRAM_FROM_BASE", "RAPID_SPEED", "RPM", "GcodeBlock", "GcodeProgram", "parse",
+           "posed_stock", "rotary_chain", "stock_pose"]
 
 MM = 1e-3
 INCH = 25.4e-3
 MINUTE = 60.0
 RPM = 2.0 * np.pi / 60.0
-#: An arc's end may miss its circle by this much [m] (or 1e-4 of the radius, the larger) --
-#: the rounding of a CAM post-processor's 3-4 decimals (LinuxCNC allows 0.002 mm / 0.1 %).
-ARC_TOLERANCE = 2e-6
-ARC_RELATIVE_TOLERANCE = 1e-4
 #: Axis acceleration of every move [m/s^2] (the programs module's, a machining centre's).
 ACCEL = 2.0
 #: Rapid traverse [m/s] (30 m/min).
 RAPID_SPEED = 0.5
-#: Moves shorter than this [m] are dropped (a repeated position).
-MIN_MOVE = 1e-9
-NO_OP_CODES = ("G40", "G43", "G49", "G54", "G55", "G56", "G57", "G58", "G59", "G80", "G94", "M7", "M8", "M9")
+#: The machine's origin (machine zero, the reference point) in the program frame [m]: where
+#: G53 X0 Y0 Z0 is and where G28 / G30 go by default (LinuxCNC's G28/G30 positions,
+#: parameters 5161-5163 and 5181-5183, default to the machine origin; Fanuc's G28 returns to
+#: the reference point). The twin's convention, not a measured machine: the work offsets
+#: G54-G59 are at zero, and machine zero is 100 mm above the program origin along the tool
+#: axis (the top of Z travel, as on Haas / Fanuc mills where machine zero ends every axis's
+#: travel), X and Y over the program origin. ``parse(machine_zero=...)`` sets another.
+MACHINE_ZERO = (0.0, 0.0, 0.1)
+#: Words whose |value| exceeds this are refused (no program coordinate, feed or speed is near it).
+MAX_WORD = 1e7
+NO_OP_CODES = ("G40", "G43", "G49", "G54", "G55", "G56", "G57", "G58", "G59", "G59.1", "G59.2", "G59.3", "G61",
+               "G61.1", "G64", "G80", "G94", "G97", "M0", "M1", "M7", "M8", "M9", "M48", "M49", "M60")
+_SUB = "subroutines are not supported"
 _REFUSED = {
-    **{f"G{n}": "canned cycles are not supported; post-process the program with the cycle expanded into G0/G1 moves"
-       for n in range(81, 90)},
+    "G74": "tapping cycles are not supported (the spindle reverses at the bottom)",
+    "G84": "tapping cycles are not supported (the spindle reverses at the bottom)",
+    **{f"G{n}": "boring cycles that stop or orient the spindle are not supported" for n in (76, 86, 87, 88)},
+    **{f"G{n}": "lathe cycles are not supported (a mill's twin)" for n in (70, 71, 72, 7, 8)},
     "G5.2": "NURBS interpolation is not supported", "G5": "spline interpolation is not supported",
+    "G5.1": "spline interpolation is not supported",
     "G41": "cutter radius compensation is not supported: give the tool-centre path (G40)",
     "G42": "cutter radius compensation is not supported: give the tool-centre path (G40)",
+    "G41.1": "cutter radius compensation is not supported: give the tool-centre path (G40)",
+    "G42.1": "cutter radius compensation is not supported: give the tool-centre path (G40)",
+    "G43.1": "dynamic tool length offsets are not supported (the toolpath is the catalogue tool's tip)",
+    "G43.2": "added tool length offsets are not supported (the toolpath is the catalogue tool's tip)",
     "G95": "feed per revolution is not supported: use G94 (feed per minute)",
     "G93": "inverse-time feed is not supported: use G94 (feed per minute)",
-    "M98": "subroutines are not supported", "M99": "subroutines are not supported",
+    "G96": "constant surface speed is not supported: use G97 (rpm)",
+    "G10": "setting offsets or the tool table (G10) is not supported: the twin's work offsets are at zero",
+    "G92": "coordinate offsets (G92) are not supported: the twin's work offsets are at zero",
+    "G52": "local coordinate offsets (G52) are not supported: the twin's work offsets are at zero",
+    "G33": "spindle-synchronised motion is not supported", "G33.1": "rigid tapping is not supported",
+    **{f"G38.{n}": "probing is not supported (a probe move ends where the probe trips)" for n in (2, 3, 4, 5)},
+    "M98": _SUB, "M99": _SUB, "G65": "macro calls are not supported",
     "G68": "coordinate rotation is not supported", "G68.2": "tilted work planes are not supported: use A/B positioning",
+    "G15": "polar coordinates are not supported", "G16": "polar coordinates are not supported",
+    "G51": "scaling is not supported",
 }
 #: Codes that set one modal value of the controller: code -> (state field, value).
 _MODAL = {"G17": ("plane", 17), "G18": ("plane", 18), "G19": ("plane", 19), "G20": ("unit", INCH), "G21": ("unit", MM),
           "G90": ("absolute", True), "G91": ("absolute", False), "G90.1": ("arc_absolute", True),
-          "G91.1": ("arc_absolute", False), "M3": ("spindle", 1), "M4": ("spindle", -1), "M5": ("spindle", 0)}
+          "G91.1": ("arc_absolute", False), "M3": ("spindle", 1), "M4": ("spindle", -1), "M5": ("spindle", 0),
+          "G98": ("retract", 98), "G99": ("retract", 99)}
+_MOTION = ("G0", "G1", "G2", "G3", "G80", *CYCLES)
+_HOME = {"G28": 0, "G30": 1}
 _WORD = re.compile(r"([A-Za-z])\s*([+-]?(?:\d+\.?\d*|\.\d+))")
-_PLANES = {17: (0, 1, 2), 18: (2, 0, 1), 19: (1, 2, 0)}  # (u, v, normal) axes: right-handed about the normal
-_OFFSETS = {17: ("I", "J"), 18: ("K", "I"), 19: ("J", "K")}
-_AXIS_OFFSET = {0: "I", 1: "J", 2: "K"}
-
-
-#: The program frame in the chain's base frame: rows X_g = x_b, Y_g = -z_b, Z_g = y_b.
-PROGRAM_FROM_BASE = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
-
-
-def rotary_chain():
-    """The workpiece chain whose joints theta2, theta3 are A, B: the thesis's Table 3.2 with
-    its illustrative offsets (a_bar 10 cm, a1_bar = a2_bar = 5 cm; ``figures.thesis_workpiece_chain``)."""
-    from cnc_gym.kinematics import workpiece_chain
-
-    return workpiece_chain(a_bar=0.10, a1_bar=0.05, a2_bar=0.05)
-
-
-def stock_pose(rotary, chain=None) -> np.ndarray:
-    """(4, 4): the rigid motion that takes the stock from A = B = 0 to ``rotary`` = (A, B)
-    [rad], in the program frame: M T(q) T(q_0)^-1 M^T with T the chain's fkine (eq. 3.12),
-    q = (0, A, B) and M = ``PROGRAM_FROM_BASE``."""
-    a, b = (float(v) for v in rotary)
-    chain = rotary_chain() if chain is None else chain
-    relative = chain.fkine(np.array([0.0, a, b])) @ np.linalg.inv(chain.fkine(np.zeros(3)))
-    m = np.eye(4)
-    m[:3, :3] = PROGRAM_FROM_BASE
-    return m @ relative @ m.T
-
-
-def posed_stock(length: float, width: float, height: float, rotary, resolution: float, chain=None):
-    """The Z-map of the block [0, length] x [0, width] x [0, height] (program frame at A = B
-    = 0) posed by ``stock_pose(rotary)``: over the posed block's footprint, each cell's top is
-    where a vertical line through its centre leaves the block (the slab method); cells it
-    misses, and the floor, are at the posed block's lowest point. ``ZMap.pose`` holds the pose."""
-    from cnc_gym._validation import finite_scalar
-    from cnc_gym.contact import ZMap
-    from cnc_gym.programs import _grid_cells
-
-    size = np.array([finite_scalar(n, v, positive=True) for n, v in
-                     (("length", length), ("width", width), ("height", height))])
-    resolution = finite_scalar("resolution", resolution, positive=True)
-    pose = stock_pose(rotary, chain)
-    corners = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)]) * size
-    posed = corners @ pose[:3, :3].T + pose[:3, 3]
-    lo, hi = posed.min(axis=0), posed.max(axis=0)
-    nx, ny = _grid_cells(hi[0] - lo[0], hi[1] - lo[1], resolution)
-    x = lo[0] + (np.arange(nx) + 0.5) * resolution
-    y = lo[1] + (np.arange(ny) + 0.5) * resolution
-    gx, gy = np.meshgrid(x, y, indexing="ij")
-    # the line (x, y, z) in the block's frame: a + z d, with d = R^T e_z
-    rot, t = pose[:3, :3], pose[:3, 3]
-    origin = np.stack([gx - t[0], gy - t[1], np.full_like(gx, -t[2])], axis=-1) @ rot  # R^T (p - t)
-    d = rot[2]  # R^T e_z
-    z_in, z_out = np.full(gx.shape, -np.inf), np.full(gx.shape, np.inf)
-    for i in range(3):
-        if abs(d[i]) < 1e-12:
-            inside = (origin[..., i] >= 0.0) & (origin[..., i] <= size[i])
-            z_out = np.where(inside, z_out, -np.inf)
-            continue
-        z1, z2 = (0.0 - origin[..., i]) / d[i], (size[i] - origin[..., i]) / d[i]
-        z_in, z_out = np.maximum(z_in, np.minimum(z1, z2)), np.minimum(z_out, np.maximum(z1, z2))
-    floor = float(lo[2])
-    heights = np.where(z_out >= z_in, np.clip(z_out, floor, None), floor)
-    return ZMap(heights, float(lo[0]), float(lo[1]), resolution, floor=floor, pose=pose)
+_O_WORD = re.compile(r"[oO]\s*(<[^>]*>?|\d+)\s*(.*)$")
+_FLOW = ("sub", "endsub", "call", "if", "elseif", "else", "endif", "while", "endwhile", "do", "repeat", "endrepeat",
+         "break", "continue", "return")
 
 
 @dataclass(frozen=True)
 class GcodeBlock:
-    """The moves of one tool: ``tool`` (catalogue name), ``t_number``, ``toolpath`` (tip, m),
-    ``spindle_speed`` [rad/s] (the S of its feed moves), ``direction`` (+1 M3, -1 M4) and
-    ``rotary`` (A, B) [rad] of its feed moves; ``cut_length``, ``rapid_length`` [m]."""
+    """The moves of one tool in one setup: ``tool`` (catalogue name), ``t_number``,
+    ``toolpath`` (tip, m; each segment's ``line`` and ``spindle``), ``spindle_speed`` [rad/s]
+    (the S of its feed moves with the spindle on; 0 if none has it on), ``direction`` (+1 M3,
+    -1 M4), ``rotary`` (A, B) [rad]; ``cut_length``, ``rapid_length`` [m]; ``dwell`` [s] the
+    sum of its dwells (G4, G82/G89 P, in seconds as LinuxCNC reads P: not part of the path)."""
 
     tool: str
     t_number: int
@@ -165,14 +114,19 @@ class GcodeBlock:
     rotary: tuple
     cut_length: float
     rapid_length: float
+    dwell: float = 0.0
 
 
 @dataclass(frozen=True)
 class GcodeProgram:
-    """A parsed program: ``blocks`` (one per tool change), ``cut_length``, ``rapid_length`` [m]."""
+    """A parsed program: ``blocks`` (one per tool change or A/B setup with feed moves),
+    ``name`` (the file's stem; for a text, its title or O number), ``number`` and ``title``
+    (the ``O1001 (NAME)`` line, or None); ``cut_length``, ``rapid_length`` [m]."""
 
     blocks: tuple
     name: str = "gcode"
+    number: int | None = None
+    title: str | None = None
 
     @property
     def cut_length(self) -> float:
@@ -184,29 +138,40 @@ class GcodeProgram:
 
     def stock(self, block: int, length: float, width: float, height: float, resolution: float):
         """The Z-map block ``block`` cuts: the block [0, length] x [0, width] x [0, height]
-        posed at its (A, B) (``posed_stock``)."""
-        self.program(block)  # checks the index
+        posed at its (A, B) (``stock.posed_stock``)."""
+        self._check(block)
         return posed_stock(length, width, height, self.blocks[block].rotary, resolution)
 
-    def program(self, block: int = 0):
-        """Block ``block`` as the simulator's ``MachiningProgram`` (one pass, its spindle speed)."""
-        from cnc_gym.program import MachiningProgram
-
+    def _check(self, block) -> None:
         if not isinstance(block, (int, np.integer)) or not 0 <= block < len(self.blocks):
             raise ValueError(f"block must be an index in 0..{len(self.blocks) - 1}, got {block!r}")
+
+    def program(self, block: int = 0):
+        """Block ``block`` as the simulator's ``MachiningProgram`` (one pass, its spindle
+        speed); ``ValueError`` naming the first feed line if no feed move of it has the
+        spindle on (the simulator refuses, segment by segment, to cut with it off)."""
+        from cnc_gym.program import MachiningProgram
+
+        self._check(block)
         b = self.blocks[block]
+        if b.spindle_speed <= 0:
+            line = next(s.line for s in b.toolpath.segments if s.kind == CUT)
+            raise ValueError(f"line {line}: block {block} feeds with the spindle off throughout (no M3/M4 with S > 0): "
+                             f"the simulator cuts with the spindle on only")
         return MachiningProgram((b.toolpath,), b.spindle_speed, name=f"{self.name}[{block}]")
 
 
 class _State:
     """The controller's modal state while reading (SI inside)."""
 
-    def __init__(self) -> None:
+    def __init__(self, machine_zero) -> None:
         self.motion = None
         self.plane = 17
         self.unit = MM
         self.absolute = True
         self.arc_absolute = False
+        self.retract = 98  # G98: back to the initial Z (LinuxCNC's and Fanuc's default)
+        self.cycle: dict = {}  # the sticky words of the modal drilling cycle (RS274NGC sec. 3.5.16)
         self.feed = None  # m/s
         self.rpm = None
         self.spindle = 0  # +1 M3, -1 M4, 0 off
@@ -214,6 +179,9 @@ class _State:
         self.rotary = (0.0, 0.0)  # A, B [rad]
         self.t_selected = None
         self.t_active = None
+        self.zero = np.array(machine_zero, dtype=float)
+        self.homes = [np.zeros(3), np.zeros(3)]  # G28, G30 in machine coordinates (LinuxCNC: 0 until G28.1 / G30.1)
+        self.dwell = 0.0
 
 
 def _is_file(text: str) -> bool:
@@ -223,23 +191,26 @@ def _is_file(text: str) -> bool:
         return False
 
 
-def _lines(source) -> tuple[list[str], str]:
+def _lines(source) -> tuple[list[str], str | None]:
     if isinstance(source, Path) or (isinstance(source, str) and "\n" not in source and (_is_file(source) or source.strip()
                                     .lower().endswith((".nc", ".gcode", ".ngc", ".tap", ".cnc", ".txt")))):
         path = Path(source)
         if not path.is_file():
             raise ValueError(f"source: no G-code file {str(path)!r}")
-        return path.read_text().splitlines(), path.stem
+        try:
+            return path.read_text().splitlines(), path.stem
+        except UnicodeDecodeError as err:
+            raise ValueError(f"source: {path.name} is not a text file ({err.reason})") from None
     if isinstance(source, str):
-        return source.splitlines(), "gcode"
+        return source.splitlines(), None
     if isinstance(source, (list, tuple)) and all(isinstance(s, str) for s in source):
-        return [s.rstrip("\n") for s in source], "gcode"
+        return [s.rstrip("\n") for s in source], None
     raise ValueError(f"source must be a path, a G-code string or a list of lines, got {type(source).__name__}")
 
 
-def _strip(text: str, where: str) -> str:
-    """The line without its comments: ``( ... )`` and everything after ``;``."""
-    out, depth = [], 0
+def _strip(text: str, where: str) -> tuple[str, str]:
+    """(the line without its comments, the text of its first ``( )`` comment)."""
+    out, depth, comment, comments = [], 0, [], []
     for ch in text:
         if ch == ";" and depth == 0:
             break
@@ -251,11 +222,15 @@ def _strip(text: str, where: str) -> str:
             if not depth:
                 raise ValueError(f"{where}: ')' without '('")
             depth = 0
-        elif not depth:
+            comments.append("".join(comment))
+            comment = []
+        elif depth:
+            comment.append(ch)
+        else:
             out.append(ch)
     if depth:
         raise ValueError(f"{where}: comment '(' not closed")
-    return "".join(out)
+    return "".join(out), (comments[0].strip() if comments else "")
 
 
 def _words(text: str, where: str) -> list[tuple[str, float, str]]:
@@ -269,11 +244,14 @@ def _words(text: str, where: str) -> list[tuple[str, float, str]]:
         m = _WORD.match(body, pos)
         if m is None:
             rest = body[pos:pos + 12]
-            why = ("parameters and expressions are not supported" if any(c in body[pos:] for c in "#[]=") else
+            why = ("parameters and expressions are not supported" if any(c in body[pos:] for c in "#[]=<>") else
                    "not a G-code word (a letter and a number)")
             raise ValueError(f"{where}: {rest!r}: {why}")
         letter, number = m.group(1).upper(), m.group(2)
-        words.append((letter, float(number), f"{letter}{number}"))
+        value = float(number)
+        if abs(value) > MAX_WORD:
+            raise ValueError(f"{where}: {letter}{number}: out of range (|value| > {MAX_WORD:g})")
+        words.append((letter, value, f"{letter}{number}"))
         pos = m.end()
     return words
 
@@ -282,22 +260,47 @@ def _code(letter: str, value: float) -> str:
     return f"{letter}{value:g}" if value != int(value) else f"{letter}{int(value)}"
 
 
-def parse(source, *, tools: dict | None = None) -> GcodeProgram:
+def _allowed(codes: list[str], motion) -> str:
+    """The letters a line with ``codes`` and the motion mode ``motion`` in effect may carry."""
+    allowed = "XYZABFSTN"
+    if motion in ("G2", "G3"):
+        allowed += "IJKRP"
+    if motion in CYCLES:
+        allowed += "RLPQ"
+    if "G64" in codes:
+        allowed += "PQ"
+    if "G4" in codes:
+        allowed += "P"
+    if "G43" in codes:
+        allowed += "H"
+    if "M61" in codes:
+        allowed += "Q"
+    return allowed
+
+
+def parse(source, *, tools: dict | None = None, machine_zero=MACHINE_ZERO) -> GcodeProgram:
     """Read ``source`` (a path, a string or lines) into a :class:`GcodeProgram` (module
-    docstring). ``tools``: {T number: catalogue tool name}; needed as soon as a T word
-    appears (a program without T cuts with tool ``tools.get(0)`` or, without ``tools``,
-    the catalogue's ``carbide-4f-d20``)."""
+    docstring, docs/gcode.md). ``tools``: {T number: catalogue tool name}; needed as soon as a
+    T word appears (a program without T cuts with tool ``tools.get(0)`` or, without ``tools``,
+    the catalogue's ``carbide-4f-d20``). ``machine_zero``: the machine origin in the program
+    frame [m] (``MACHINE_ZERO``), where G53 measures from and G28 / G30 go."""
+    from cnc_gym._validation import real_array
     from cnc_gym.materials import get_tool
 
     tools = {} if tools is None else dict(tools)
-    for t, name in tools.items():
+    for t, tool in tools.items():
         if isinstance(t, bool) or not isinstance(t, (int, np.integer)) or t < 0:
             raise ValueError(f"tools: keys must be T numbers (non-negative integers), got {t!r}")
-        get_tool(name)
-    lines, name = _lines(source)
-    st = _State()
+        get_tool(tool)
+    zero = real_array("machine_zero", machine_zero, finite=True)
+    if zero.shape != (3,):
+        raise ValueError(f"machine_zero must be a point (x, y, z) [m], got shape {zero.shape}")
+    lines, stem = _lines(source)
+    st = _State(zero)
     blocks: list[GcodeBlock] = []
     current: dict | None = None
+    number_word = title = None
+    where, line_no, tape, started = "line 0", 0, False, False
 
     def tool_name(t):
         if t is None:
@@ -308,49 +311,112 @@ def parse(source, *, tools: dict | None = None) -> GcodeProgram:
 
     def close():
         nonlocal current
-        if current is not None and current["toolpath"].segments:
-            if current["rpm"] is None:
-                raise ValueError(f"{current['where']}: the tool cuts with no spindle speed (S)")
-            blocks.append(GcodeBlock(current["tool"], -1 if current["t"] is None else current["t"], current["toolpath"],
-                                     current["rpm"] * RPM, current["dir"], current["rotary"], current["cut"],
-                                     current["rapid"]))
-        current = None
+        if current is not None and current["feeds"]:  # a block is a tool's (a setup's) feed moves
+            rpm = current["rpm"] or 0.0
+            blocks.append(GcodeBlock(current["tool"], -1 if current["t"] is None else current["t"],
+                                     Toolpath(current["start"], ACCEL, RAPID_SPEED, tuple(current["segments"])),
+                                     rpm * RPM, current["dir"], current["rotary"], current["cut"], current["rapid"],
+                                     st.dwell))
+        current, st.dwell = None, 0.0
+
+    def emit(kind: str, target, path=None):
+        """Append a rapid or feed move to ``target`` (or along ``path``) to the open block."""
+        nonlocal current
+        if st.position is None:
+            if kind != RAPID:
+                raise ValueError(f"{where}: {st.motion}: the first move must be a rapid (G0) to a known position")
+            st.position = np.array(target, dtype=float)  # the first position: where the first block starts
+            return
+        if path is None:
+            if np.linalg.norm(target - st.position) <= MIN_MOVE:
+                return
+            path = LinearPath(st.position, target)
+        if current is None:
+            current = {"tool": tool_name(st.t_active), "t": st.t_active, "start": st.position, "segments": [],
+                       "time": 0.0, "rpm": None, "dir": 0, "rotary": st.rotary, "cut": 0.0, "rapid": 0.0,
+                       "feeds": 0}
+        spindle = True
+        if kind == CUT:
+            if st.feed is None:
+                raise ValueError(f"{where}: {st.motion}: a feed move with no feed (F) given")
+            spindle = st.spindle != 0 and bool(st.rpm)
+            if spindle and current["rpm"] is None:
+                current["rpm"], current["dir"], current["rotary"] = st.rpm, st.spindle, st.rotary
+            elif spindle and (current["rpm"] != st.rpm or current["dir"] != st.spindle):
+                raise ValueError(f"{where}: S{st.rpm:g}: the spindle speed changes between feed moves of one tool "
+                                 f"(the simulator cuts a block at one speed); change it with a tool change")
+            current["feeds"] += 1
+            current["cut"] += float(path.length)
+        else:
+            current["rapid"] += float(path.length)
+        feed = st.feed if kind == CUT else RAPID_SPEED
+        seg = Segment(Trajectory(path, TrapezoidalProfile.from_accel(path.length, feed, ACCEL)), feed, kind,
+                      current["time"], line=line_no, spindle=spindle)
+        current["segments"].append(seg)
+        current["time"] = seg.t_end
+        st.position = np.array(path.end, dtype=float)
 
     ended = False
-    where = "line 0"
-    for number, raw in enumerate(lines, start=1):
-        where = f"line {number}"
-        text = _strip(raw, where).strip()
-        if not text or text == "%":
+    for line_no, raw in enumerate(lines, start=1):
+        where = f"line {line_no}"
+        text, comment = _strip(raw, where)
+        text = text.strip()
+        if text.startswith("%"):
+            if text.strip("%").strip():
+                raise ValueError(f"{where}: {text[:12]!r}: text after a '%' tape mark")
+            if tape or started:
+                break  # the closing tape mark: nothing after it is read
+            tape = True
+            continue
+        if not text:
             continue
         if text.startswith("/"):
             raise ValueError(f"{where}: '/': block delete is not supported")
+        o_word = _O_WORD.match(text)
+        if o_word is not None:
+            label, rest = o_word.groups()
+            if label.startswith("<") or rest.split(" ")[0].lower() in _FLOW or re.match(r"[a-zA-Z]{2}", rest):
+                raise ValueError(f"{where}: {text[:24]!r}: O-word control flow (LinuxCNC o-word subroutines, calls, "
+                                 f"if / while / repeat) is not supported; give the program with its loops unrolled")
+            if rest:
+                raise ValueError(f"{where}: O{label}: a program number stands on its own line (Fanuc / Haas)")
+            if number_word is not None or started:
+                raise ValueError(f"{where}: O{label}: program numbers after the first (Fanuc subprograms, "
+                                 f"M98 / M99) are not supported")
+            number_word, title = int(label), comment or None
+            continue
+        started = True
         words = _words(text, where)
         if words and words[0][0] == "N":
-            where = f"line {number} ({words[0][2]})"
+            where = f"line {line_no} ({words[0][2]})"
             words = words[1:]
         if ended:
             continue
-        values: dict[str, float] = {}
         codes = [_code(letter, value) for letter, value, _ in words if letter in "GM"]
-        for code in codes:  # a refused code is named before its words (G83's Q, M98's P)
+        for code in codes:  # a refused code is named before its words (M98's P)
             if code in _REFUSED:
                 raise ValueError(f"{where}: {code}: {_REFUSED[code]}")
+        line_motion = [c for c in codes if c in _MOTION]
+        if len(line_motion) > 1:
+            raise ValueError(f"{where}: {line_motion[1]}: two motion codes on one line")
+        motion = line_motion[0] if line_motion else st.motion
+        allowed = _allowed(codes, motion)
+        values: dict[str, float] = {}
         for letter, value, word in words:
             if letter in "GM":
                 continue
-            elif letter == "O":
-                raise ValueError(f"{where}: {word}: program numbers / subroutines (O-words) are not supported")
-            elif letter == "N":
-                raise ValueError(f"{where}: {word}: a line number must open the line")
-            elif letter in "XYZIJKRFSTAB" or (letter == "H" and "G43" in codes):
-                if letter in values:
-                    raise ValueError(f"{where}: {word}: {letter} given twice on one line")
-                values[letter] = value
-            elif letter in "HD":
-                raise ValueError(f"{where}: {word}: {letter} words (offset registers) are only accepted with G43")
-            else:
-                raise ValueError(f"{where}: {word}: the word {letter} is not supported")
+            if letter not in allowed:
+                if letter == "N":
+                    raise ValueError(f"{where}: {word}: a line number must open the line")
+                if letter in "HD":
+                    raise ValueError(f"{where}: {word}: {letter} words (offset registers) are only accepted with G43")
+                if letter in "CUVW":
+                    raise ValueError(f"{where}: {word}: the axis {letter} is not one of the twin's (X Y Z A B)")
+                raise ValueError(f"{where}: {word}: the word {letter} is not supported on this line "
+                                 f"(motion {motion or 'none'}, codes {' '.join(codes) or 'none'})")
+            if letter in values:
+                raise ValueError(f"{where}: {word}: {letter} given twice on one line")
+            values[letter] = value
         for code in codes:  # units first: F on a G20/G21 line is in the new unit
             if code in ("G20", "G21"):
                 setattr(st, *_MODAL[code])
@@ -368,147 +434,168 @@ def parse(source, *, tools: dict | None = None) -> GcodeProgram:
                 raise ValueError(f"{where}: T{t:g}: a tool number is a non-negative integer")
             st.t_selected = int(t)
             tool_name(st.t_selected)
-        motion_on_line = None
+        homing = None
         for code in codes:
-            if code in ("G0", "G1", "G2", "G3"):
-                if motion_on_line is not None:
-                    raise ValueError(f"{where}: {code}: two motion codes on one line")
-                motion_on_line = code
-            elif code in _MODAL:
+            if code in _MOTION:
+                continue
+            if code in _MODAL:
                 setattr(st, *_MODAL[code])
-            elif code == "M6":
+            elif code in ("M6", "M61"):
+                if code == "M61":
+                    q = values.get("Q")
+                    if q is None or q != int(q) or q < 0:
+                        raise ValueError(f"{where}: M61: give the tool in the spindle as Q (a tool number)")
+                    st.t_selected = int(q)
+                    tool_name(st.t_selected)
                 if st.t_selected is None:
                     raise ValueError(f"{where}: M6: tool change with no tool selected (T)")
                 close()
                 st.t_active = st.t_selected
             elif code in ("M2", "M30"):
                 ended = True
-            elif code in NO_OP_CODES:
-                if code == "G43" and "H" not in values:
-                    raise ValueError(f"{where}: G43: tool length compensation needs H (the tool's length register)")
-            else:
-                raise ValueError(f"{where}: {code}: not supported (supported: G0-G3, G17-G21, G90/G91, G90.1/G91.1, "
-                                 f"M2-M6, M30 and the no-op codes {', '.join(NO_OP_CODES)})")
-        if motion_on_line is not None:
-            st.motion = motion_on_line
+            elif code == "G4":
+                p = values.get("P")
+                if p is None or p < 0 or any(k in values for k in "XYZAB"):
+                    raise ValueError(f"{where}: G4: a dwell takes P >= 0 (seconds) and no axis words")
+                st.dwell += p
+            elif code == "G43":
+                h = values.get("H")
+                if h is not None and (h != int(h) or h < 0):
+                    raise ValueError(f"{where}: G43 H{h:g}: a length register is a non-negative integer")
+                if h is not None and h not in (0, st.t_active) and st.t_active is not None:
+                    raise ValueError(f"{where}: G43 H{h:g}: another tool's length (T{st.t_active} is in the spindle) "
+                                     f"is not modelled: the toolpath is the loaded tool's tip")
+            elif code in _HOME or code in ("G28.1", "G30.1", "G53"):
+                if homing is not None:
+                    raise ValueError(f"{where}: {code}: two of G28 / G30 / G53 on one line")
+                homing = code
+            elif code not in NO_OP_CODES:
+                raise ValueError(f"{where}: {code}: not supported (docs/gcode.md lists what is read: G0-G4, "
+                                 f"G17-G21, G28/G30, G53, G73, G80-G83, G85, G89, G90/G91, G98/G99, M0-M6, "
+                                 f"M30, M60, M61 and the no-op codes {', '.join(NO_OP_CODES)})")
+        if line_motion:
+            st.motion = line_motion[0]
+            if st.motion not in CYCLES or st.cycle.get("code") != st.motion:
+                st.cycle = {"code": st.motion} if st.motion in CYCLES else {}
         axes = [values.get(k) for k in "XYZ"]
+        has_axes = any(v is not None for v in axes)
+        if homing is not None and homing != "G53":
+            _home(st, homing, axes, values, emit, where)
+            continue
         rotary = [values.get(k) for k in "AB"]
         if any(v is not None for v in rotary):
+            if st.motion in CYCLES:
+                raise ValueError(f"{where}: A/B: rotary axis words in a canned cycle (RS274NGC: an error)")
             new = tuple(np.deg2rad(v) if v is not None else old for v, old in zip(rotary, st.rotary))
-            if new != st.rotary and (st.motion in ("G1", "G2", "G3") and any(v is not None for v in axes)):
+            if new != st.rotary and (st.motion in ("G1", "G2", "G3") and has_axes):
                 raise ValueError(f"{where}: A/B: a feed move that turns a rotary axis (simultaneous 5-axis) is not "
                                  f"supported; position A and B on their own line or with G0 (3+2)")
-            if new != st.rotary and current is not None and current["toolpath"].segments:
+            if new != st.rotary:
                 close()  # the stock is re-posed: the moves after it are another setup
             st.rotary = new
-        if not any(v is not None for v in axes):
-            if any(k in values for k in "IJKR"):
-                raise ValueError(f"{where}: an arc needs its end point (X Y Z)")
+        arc_only = st.motion in ("G2", "G3") and any(k in values for k in "IJKR")
+        if not has_axes and not arc_only:
+            if line_motion and line_motion[0] in CYCLES:
+                raise ValueError(f"{where}: {line_motion[0]}: X, Y and Z all missing in a canned cycle")
+            if any(k in values for k in "RLQ") and st.motion in CYCLES:
+                raise ValueError(f"{where}: {st.motion}: a canned-cycle line needs X, Y or Z (RS274NGC sec. 3.5.16)")
             continue
         if st.motion is None:
-            raise ValueError(f"{where}: a move with no motion code (G0/G1/G2/G3) in effect")
-        base = st.position if st.position is not None else np.zeros(3)
-        if st.absolute:
-            target = np.array([base[i] if v is None else v * st.unit for i, v in enumerate(axes)])
+            raise ValueError(f"{where}: a move with no motion code (G0/G1/G2/G3/G81...) in effect"
+                             + (" (G80 cancelled the last one)" if "G80" in codes else ""))
+        if st.motion == "G80":
+            raise ValueError(f"{where}: G80: axis words with G80 (motion cancelled; RS274NGC: an error)")
+        if homing == "G53":
+            if st.motion not in ("G0", "G1"):
+                raise ValueError(f"{where}: G53: a move in machine coordinates needs G0 or G1 (LinuxCNC)")
+            if not st.absolute:
+                raise ValueError(f"{where}: G53: machine coordinates are absolute; G53 in G91 is not read")
+            base = st.position if st.position is not None else np.zeros(3)
+            target = np.array([base[i] if v is None else st.zero[i] + v * st.unit for i, v in enumerate(axes)])
         else:
-            target = base + np.array([0.0 if v is None else v * st.unit for v in axes])
-        if st.position is None:
-            if st.motion != "G0":
+            target = _target(st, axes)
+        if st.motion in CYCLES:
+            _cycle(st, values, axes, emit, where)
+        elif st.motion == "G0":
+            emit(RAPID, target)
+        elif st.motion == "G1":
+            emit(CUT, target)
+        else:
+            if st.position is None:
                 raise ValueError(f"{where}: {st.motion}: the first move must be a rapid (G0) to a known position")
-            st.position = target  # the first position: where the first block starts
-            continue
-        if current is None:
-            current = _new_block(st, tool_name(st.t_active), where)
-        tp = current["toolpath"]
-        if st.motion == "G0":
-            if np.linalg.norm(target - st.position) > MIN_MOVE:
-                tp = tp.rapid_to(target)
-                current["rapid"] += float(np.linalg.norm(target - st.position))
-        else:
-            if st.feed is None:
-                raise ValueError(f"{where}: {st.motion}: a feed move with no feed (F) given")
-            if st.spindle == 0 or not st.rpm:
-                raise ValueError(f"{where}: {st.motion}: a feed move with the spindle off (M3/M4 and S > 0 first)")
-            if current["rpm"] is None:
-                current["rpm"], current["dir"], current["rotary"] = st.rpm, st.spindle, st.rotary
-            elif current["rpm"] != st.rpm or current["dir"] != st.spindle:
-                raise ValueError(f"{where}: S{st.rpm:g}: the spindle speed changes between feed moves of one tool "
-                                 f"(the simulator cuts a block at one speed); change it with a tool change")
-            if st.motion == "G1":
-                length = float(np.linalg.norm(target - st.position))
-                if length > MIN_MOVE:
-                    tp = tp.append(LinearPath(st.position, target), st.feed, CUT)
-                    current["cut"] += length
-            else:
-                path = _arc(st, values, target, where)
-                tp = tp.append(path, st.feed, CUT)
-                current["cut"] += float(path.length)
-                target = path.end  # on the circle (the programmed end is within ARC_TOLERANCE of it)
-        current["toolpath"] = tp
-        st.position = target
+            path = arc(st.position, target, clockwise=st.motion == "G2", plane=st.plane, unit=st.unit, values=values,
+                       arc_absolute=st.arc_absolute, where=where, code=st.motion)
+            emit(CUT, None, path)  # its end on the circle (the programmed end is within ARC_TOLERANCE of it)
     close()
     if not blocks:
-        raise ValueError(f"source: the program {name!r} has no moves")
-    return GcodeProgram(tuple(blocks), name)
+        raise ValueError(f"source: the program {stem or 'given'!r} has no moves that feed (G1/G2/G3 or a cycle)")
+    name = stem or title or (f"O{number_word}" if number_word is not None else "gcode")
+    return GcodeProgram(tuple(blocks), name, number_word, title)
 
 
-def _new_block(st: _State, tool: str, where: str) -> dict:
-    """A block being read: its moves start at the current position."""
-    return {"tool": tool, "t": st.t_active, "toolpath": Toolpath(start=st.position, accel=ACCEL, rapid_speed=RAPID_SPEED),
-            "rpm": None, "dir": st.spindle, "rotary": st.rotary, "cut": 0.0, "rapid": 0.0, "where": where}
+def _target(st: _State, axes) -> np.ndarray:
+    """The programmed point of axis words ``axes`` (X Y Z or None): absolute or incremental."""
+    base = st.position if st.position is not None else np.zeros(3)
+    if st.absolute:
+        return np.array([base[i] if v is None else v * st.unit for i, v in enumerate(axes)])
+    return base + np.array([0.0 if v is None else v * st.unit for v in axes])
 
 
-def _arc(st: _State, values: dict, target: np.ndarray, where: str):
-    """The G2/G3 move from ``st.position`` to ``target`` in the active plane."""
-    u, v, w = _PLANES[st.plane]
-    start = st.position
-    clockwise = st.motion == "G2"
-    normal = np.zeros(3)
-    normal[w] = -1.0 if clockwise else 1.0  # the direction of travel is right-handed about the axis
-    a, b = start[[u, v]], target[[u, v]]
-    chord = b - a
-    d = float(np.hypot(*chord))
-    if "R" in values:
-        if any(k in values for k in "IJK"):
-            raise ValueError(f"{where}: {st.motion}: give the centre (I J K) or the radius (R), not both")
-        r = values["R"] * st.unit
-        if d < MIN_MOVE:
-            raise ValueError(f"{where}: {st.motion} R: a full circle needs the centre form (I J K)")
-        if abs(r) < d / 2 - ARC_TOLERANCE:
-            raise ValueError(f"{where}: {st.motion} R{values['R']:g}: the end point is {d / st.unit:g} from the start, "
-                             f"more than the diameter")
-        h = np.sqrt(max(r * r - d * d / 4, 0.0))
-        left = np.array([-chord[1], chord[0]]) / d  # left of the chord, in the plane (u, v)
-        side = -1.0 if clockwise else 1.0  # a short arc's centre: right of the chord for G2, left for G3
-        if r < 0:
-            side = -side  # R < 0: the arc over 180 degrees
-        center_uv = a + chord / 2 + side * h * left
+def _home(st: _State, code: str, axes, values: dict, emit, where: str) -> None:
+    """G28 / G30 (rapids through the programmed point to the stored position, machine
+    coordinates from ``st.zero``) and G28.1 / G30.1 (store the current position)."""
+    if code in ("G28.1", "G30.1"):
+        if any(v is not None for v in axes) or st.position is None:
+            raise ValueError(f"{where}: {code}: stores the current position: no axis words, after a first move")
+        st.homes[0 if code == "G28.1" else 1] = st.position - st.zero
+        return
+    named = tuple(i for i, v in enumerate(axes) if v is not None)
+    rotary = [k for k in "AB" if k in values]
+    if rotary and not named:
+        st.rotary = tuple(0.0 if k in rotary else old for k, old in zip("AB", st.rotary))  # A, B home at 0
+        return
+    if rotary:
+        raise ValueError(f"{where}: {code}: home the rotary axes (A/B) on a line of their own")
+    for point in home(_target(st, axes), st.zero + st.homes[_HOME[code]], named):
+        emit(RAPID, point)
+
+
+def _cycle(st: _State, values: dict, axes, emit, where: str) -> None:
+    """A drilling-cycle line: its words (sticky Z, R, P, Q while the cycle is modal), the L
+    repeats, absolute or incremental (G91: R from the initial Z, Z from R, X Y per repeat),
+    expanded by ``gcode_moves.drill``."""
+    code = st.motion
+    if st.plane != 17:
+        raise ValueError(f"{where}: {code}: drilling outside the XY plane (G18/G19) is not supported: the twin "
+                         f"drills along Z")
+    if st.position is None:
+        raise ValueError(f"{where}: {code}: the first move must be a rapid (G0) to a known position")
+    words = {}
+    for letter in "ZRPQ":
+        value = values.get("Z" if letter == "Z" else letter, st.cycle.get(letter))
+        if value is None and (letter in "ZR" or (letter == "Q" and code in ("G73", "G83"))):
+            raise ValueError(f"{where}: {code}: no {letter} given for the cycle (RS274NGC sec. 3.5.16)")
+        words[letter] = value
+        st.cycle[letter] = value
+    repeats = values.get("L", 1)
+    if repeats != int(repeats) or not 1 <= repeats <= 10_000:
+        raise ValueError(f"{where}: {code} L{repeats:g}: the repeats L are an integer in 1..10000")
+    old = st.position.copy()
+    u = st.unit
+    if st.absolute:
+        r_plane, bottom = words["R"] * u, words["Z"] * u
+        x, y = (old[i] if axes[i] is None else axes[i] * u for i in (0, 1))
+        holes = [(x, y)] * int(repeats)
     else:
-        names = _OFFSETS[st.plane]
-        offsets = np.array([values.get(names[0], 0.0), values.get(names[1], 0.0)]) * st.unit
-        for axis_index, letter in _AXIS_OFFSET.items():
-            if axis_index == w and letter in values:
-                raise ValueError(f"{where}: {letter}: not an offset of the G{st.plane} plane (use {'/'.join(names)})")
-        if not any(k in values for k in names):
-            raise ValueError(f"{where}: {st.motion}: an arc needs its centre (I J K) or its radius (R)")
-        center_uv = offsets if st.arc_absolute else a + offsets
-    r_start, r_end = float(np.hypot(*(a - center_uv))), float(np.hypot(*(b - center_uv)))
-    tol = max(ARC_TOLERANCE, ARC_RELATIVE_TOLERANCE * r_start)
-    if r_start < MIN_MOVE:
-        raise ValueError(f"{where}: {st.motion}: the centre is the start point (a zero radius)")
-    if abs(r_end - r_start) > tol:
-        raise ValueError(f"{where}: {st.motion}: the end point is {abs(r_end - r_start) / st.unit:.6g} off the circle "
-                         f"(radius {r_start / st.unit:g} at the start, {r_end / st.unit:g} at the end; tolerance "
-                         f"{tol / st.unit:.3g})")
-    ang_a = np.arctan2(*(a - center_uv)[::-1])
-    ang_b = np.arctan2(*(b - center_uv)[::-1])
-    sweep = (ang_a - ang_b) if clockwise else (ang_b - ang_a)
-    sweep = float(np.mod(sweep, 2 * np.pi))
-    if sweep < 1e-12 or d < MIN_MOVE:
-        sweep = 2 * np.pi  # end = start: a full circle
-    center = np.array(start, dtype=float)
-    center[[u, v]] = center_uv
-    rise = float(target[w] - start[w])
-    if abs(rise) > MIN_MOVE:
-        return HelicalPath(normal, center, start, sweep, rise * normal[w])
-    return CircularPath(normal, center, start, sweep)
+        r_plane = old[2] + words["R"] * u
+        bottom = r_plane + words["Z"] * u
+        dx, dy = ((axes[i] or 0.0) * u for i in (0, 1))
+        holes = [(old[0] + k * dx, old[1] + k * dy) for k in range(1, int(repeats) + 1)]
+    clear = r_plane if st.retract == 99 else max(old[2], r_plane)
+    peck = None if words["Q"] is None else abs(words["Q"]) * u
+    if words["P"] is not None and code in ("G82", "G89"):
+        if words["P"] < 0:
+            raise ValueError(f"{where}: {code} P{words['P']:g}: the dwell must be non-negative")
+        st.dwell += words["P"] * len(holes)
+    for kind, point in drill(code, old, holes, r_plane, bottom, clear, peck, where):
+        emit(CUT if kind == "feed" else RAPID, point)

@@ -11,9 +11,11 @@ from pathlib import Path
 
 import numpy as np
 
-from cnc_gym._validation import MAX_SIZE, bounded_size, finite_scalar, positive_int
+from cnc_gym._validation import bounded_size, finite_scalar, positive_int
 from cnc_gym.contact import ZMap
+from cnc_gym.gcode import parse
 from cnc_gym.program import MachiningProgram
+from cnc_gym.stock import MAX_GRID_CELLS, _grid_cells  # noqa: F401 (MAX_GRID_CELLS: this module's name for it before)
 from cnc_gym.trajectory import Toolpath, TrapezoidalProfile
 
 CM = 0.01
@@ -26,20 +28,8 @@ SPINDLE_MATCH = 0.5 * 2 * np.pi / 60
 CLEARANCE = 2e-3
 #: Axis acceleration of cutting moves [m/s^2] (trajectory.Toolpath default).
 ACCEL = 2.0
-#: Most cells (per machine) a stock height map here may have, refused before allocating.
-MAX_GRID_CELLS = MAX_SIZE
 #: Most passes (toolpaths) one generated program may have.
 MAX_PASSES = 10_000
-
-
-def _grid_cells(length: float, width: float, resolution: float) -> tuple[int, int]:
-    """(nx, ny) cells of a ``length x width`` map at ``resolution``, bounded before allocating."""
-    nx, ny = round(length / resolution), round(width / resolution)
-    bounded_size("grid cells", float(nx) * float(ny), MAX_GRID_CELLS,
-                 detail=f"{length} m x {width} m at resolution={resolution} m; coarsen the resolution")
-    if nx < 1 or ny < 1:
-        raise ValueError(f"resolution={resolution} is coarser than the stock ({length} x {width})")
-    return int(nx), int(ny)
 
 
 def feed_rate(feed_per_tooth: float, flutes: int, spindle_speed: float) -> float:
@@ -202,8 +192,6 @@ def part_path(name) -> Path:
 
 def gcode_rotary(source, tool: str) -> tuple:
     """(A, B) [rad] of a one-setup G-code part cut with catalogue ``tool`` (``gcode_program``'s file)."""
-    from cnc_gym.gcode import parse
-
     program = parse(part_path(source), tools={0: tool, 1: tool})
     return tuple(float(v) for v in program.blocks[0].rotary)
 
@@ -212,8 +200,6 @@ def gcode_program(source, tool: str, spindle_speed: float | None = None) -> Mach
     """The part program of G-code ``source`` (a library name, a path) cut with catalogue
     ``tool`` as T1 (or T0): its single tool's moves (``cnc_gym.gcode``). With
     ``spindle_speed`` [rad/s], the file's S must match it (``SPINDLE_MATCH``)."""
-    from cnc_gym.gcode import parse
-
     path = part_path(source)
     program = parse(path, tools={0: tool, 1: tool})
     if len(program.blocks) != 1:

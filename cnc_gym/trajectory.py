@@ -463,16 +463,25 @@ def _kind(name: str, kind) -> str:
 
 @dataclass(frozen=True, eq=False)
 class Segment:
-    """One move of a toolpath: a trajectory, its commanded feed [m/s] and kind (cut/rapid)."""
+    """One move of a toolpath: a trajectory, its commanded feed [m/s] and kind (cut/rapid);
+    ``line``: the number of the program line it was read from (a G-code program's; None
+    for a toolpath built in Python), ``spindle``: False for a feed move programmed with the
+    spindle off (M5), which the simulator refuses to cut material with."""
 
     trajectory: Trajectory
     feed: float
     kind: str
     t_start: float
+    line: int | None = None
+    spindle: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.trajectory, Trajectory):
             raise ValueError(f"trajectory must be a Trajectory, got {type(self.trajectory).__name__}")
+        if self.line is not None and (isinstance(self.line, bool) or not isinstance(self.line, int) or self.line < 0):
+            raise ValueError(f"line must be None or a non-negative integer, got {self.line!r}")
+        if not isinstance(self.spindle, bool):
+            raise ValueError(f"spindle must be True or False, got {self.spindle!r}")
         object.__setattr__(self, "feed", _scalar("feed", self.feed, positive=True))
         _kind("kind", self.kind)
         object.__setattr__(self, "t_start", _scalar("t_start", self.t_start, nonnegative=True))

@@ -147,18 +147,35 @@ def test_rotary_positioning_records_the_pose_and_starts_a_new_setup():
 
 
 @pytest.mark.parametrize("line,match", [
-    ("G81 X0 Y0 Z-3 R1", r"line 4: G81: canned cycles"),
-    ("G83 X0 Y0 Z-3 R1 Q1", r"line 4: G83: canned cycles"),
+    ("G84 X0 Y0 Z-3 R1", r"line 4: G84: tapping cycles are not supported"),
+    ("G83 X0 Y0 Z-3 R1", r"line 4: G83: no Q given for the cycle"),
+    ("G81 X0 Y0 Z-3", r"line 4: G81: no R given for the cycle"),
+    ("G81 X0 Y0 Z3 R1", r"line 4: G81: the hole's bottom Z is above the R plane"),
+    ("G18 G81 X0 Y0 Z-3 R1", r"line 4: G81: drilling outside the XY plane"),
+    ("G81 X0 Y0 Z-3 R1 A5", r"line 4: A/B: rotary axis words in a canned cycle"),
+    ("G81 R1", r"line 4: G81: X, Y and Z all missing in a canned cycle"),
+    ("G80 X5", r"line 4: G80: axis words with G80"),
+    ("o100 sub", r"line 4: 'o100 sub': O-word control flow"),
+    ("o<probe> call [1]", r"line 4: 'o<probe> call \[1\]': O-word control flow"),
+    ("O200 G0 X1", r"line 4: O200: a program number stands on its own line"),
+    ("G53 G2 X1 Y1 I1", r"line 4: G53: a move in machine coordinates needs G0 or G1"),
+    ("G91 G53 G0 Z0", r"line 4: G53: machine coordinates are absolute"),
+    ("G43 H7", r"line 4: G43 H7: another tool's length \(T1 is in the spindle\)"),
+    ("G2 I5 P0 F300", r"line 4: G2 P0: the number of turns is a positive integer"),
+    ("G1 X1e5", r"line 4: E5: the word E is not supported"),
+    ("G1 X123456789 F300", r"line 4: X123456789: out of range"),
+    ("G1 X5 C3 F300", r"line 4: C3: the axis C is not one of the twin's"),
     ("G5.2 X1 Y1", r"line 4: G5.2: NURBS"),
     ("G41 D1 G1 X5", r"line 4: G41: cutter radius compensation"),
     ("M98 P100", r"line 4: M98: subroutines"),
-    ("O100", r"line 4: O100: program numbers"),
+    ("O100", r"line 4: O100: program numbers after the first"),
     ("#1=5", r"line 4: '#1=5': parameters and expressions"),
     ("G1 X[1+2]", r"line 4: 'X\[1\+2\]': parameters and expressions"),
     ("G95 F0.1", r"line 4: G95: feed per revolution"),
-    ("G28 X0", r"line 4: G28: not supported"),
+    ("G28.2 X0", r"line 4: G28.2: not supported"),
     ("G1 X5 X6", r"line 4: X6: X given twice"),
-    ("N40 G4", r"line 4 \(N40\): G4: not supported"),
+    ("N40 G4", r"line 4 \(N40\): G4: a dwell takes P >= 0"),
+    ("N40 G7", r"line 4 \(N40\): G7: lathe cycles"),
     ("G2 X5 Y10 I5 J0 F300", r"line 4: G2: the end point is 5 off the circle"),
     ("G2 X50 Y0 R10 F300", r"line 4: G2 R10: the end point is 50 from the start, more than the diameter"),
     ("G2 X0 Y0 R10 F300", r"line 4: G2 R: a full circle needs the centre form"),
@@ -172,14 +189,17 @@ def test_rotary_positioning_records_the_pose_and_starts_a_new_setup():
 ])
 def test_refusals_name_the_line_the_word_and_why(line, match):
     with pytest.raises(ValueError, match=match):
-        parse(HEAD + "G0 X0 Y0 Z-1\n" + line + "\n", tools={1: "carbide-4f-d20"})
+        parse("T1 M6 G43 H1 " + HEAD + "G0 X0 Y0 Z-1\n" + line + "\n", tools={1: "carbide-4f-d20"})
 
 
 def test_other_refusals():
     with pytest.raises(ValueError, match=r"line 3: G1: a feed move with no feed \(F\)"):
         parse("S3000 M3\nG0 X0 Y0 Z0\nG1 X5\n")
-    with pytest.raises(ValueError, match=r"line 3: G1: a feed move with the spindle off"):
-        parse("G21\nG0 X0 Y0 Z0\nG1 X5 F100\n")
+    # the spindle off: the reader reads the moves; the simulator's program names the line
+    off = parse("G21\nG0 X0 Y0 Z0\nG1 X5 F100\n")
+    assert off.blocks[0].spindle_speed == 0.0 and off.blocks[0].toolpath.segments[0].spindle is False
+    with pytest.raises(ValueError, match=r"line 3: block 0 feeds with the spindle off throughout"):
+        off.program(0)
     with pytest.raises(ValueError, match=r"line 2: G1: the first move must be a rapid"):
         parse("S3000 M3\nG1 X5 F100\n")
     with pytest.raises(ValueError, match=r"line 5: S4000: the spindle speed changes between feed moves"):

@@ -1,0 +1,168 @@
+"""The moves a G-code line commands, for the reader ``cnc_gym.gcode``: arcs (G2/G3), the
+drilling cycles (G73, G81-G83, G85, G89) expanded into rapids and feeds, and the
+return-to-home moves (G28/G30). Plain geometry on program-frame points [m]: this module
+reads no text and imports neither ``gcode`` nor ``programs``.
+
+Sources: NIST RS274NGC Interpreter - Version 3 (T. Kramer, F. Proctor, E. Messina, NISTIR
+6556, 2000): sec. 3.5.3 (arcs), 3.5.16 and 3.5.20 (canned cycles), 3.6.3 (G28/G30); the
+LinuxCNC G-code reference (linuxcnc.org/docs/html/gcode/g-code.html: "G2, G3 Arc", "G28,
+G28.1", "G30, G30.1", "G53", "G73", "G80-G89 Canned Cycles", "G81", "G82", "G83", "G98,
+G99"); the Fanuc Series 0i-MD operator's manual (B-64304EN), "Canned cycle for drilling" and
+"Reference position return".
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cnc_gym._validation import bounded_size
+from cnc_gym.trajectory import CircularPath, HelicalPath
+
+#: An arc's end may miss its circle by this much [m] (or 1e-4 of the radius, the larger) --
+#: the rounding of a CAM post-processor's 3-4 decimals (LinuxCNC allows 0.002 mm / 0.1 %).
+ARC_TOLERANCE = 2e-6
+ARC_RELATIVE_TOLERANCE = 1e-4
+#: Moves shorter than this [m] are dropped (a repeated position).
+MIN_MOVE = 1e-9
+#: G83's rapid back down stops this far above the hole's last depth, G73 backs off this far
+#: after each peck [m]: LinuxCNC's G83_RAPID_DELTA and G73_RETRACT, 0.010 inch
+#: (src/emc/rs274ngc/interp_cycles.cc; the LinuxCNC reference's "G73" and "G83").
+PECK_CLEARANCE = 0.010 * 25.4e-3
+#: Most pecks (and most L repeats) one cycle line may expand into, refused before expanding.
+MAX_PECKS = 10_000
+_PLANES = {17: (0, 1, 2), 18: (2, 0, 1), 19: (1, 2, 0)}  # (u, v, normal) axes: right-handed about the normal
+OFFSETS = {17: ("I", "J"), 18: ("K", "I"), 19: ("J", "K")}
+_AXIS_OFFSET = {0: "I", 1: "J", 2: "K"}
+#: The drilling cycles expanded here (canned cycles are group-1 motion codes).
+CYCLES = ("G73", "G81", "G82", "G83", "G85", "G89")
+
+
+def arc(start, target, *, clockwise: bool, plane: int, unit: float, values: dict, arc_absolute: bool,
+        where: str, code: str):
+    """The G2/G3 move from ``start`` to ``target`` [m] in ``plane`` (17, 18, 19): I J K the
+    centre (incremental from the start unless ``arc_absolute``, G90.1) or R the radius (R < 0:
+    the arc over 180 deg), P the number of turns (LinuxCNC's "G2, G3 Arc"); an end = start
+    with the centre form is a full circle (RS274NGC sec. 3.5.3: omitted axis words keep the
+    current position, so ``G2 I-5`` turns once round); a move along the plane's normal: a
+    helix. ``values``: the line's words, in program units."""
+    u, v, w = _PLANES[plane]
+    normal = np.zeros(3)
+    normal[w] = -1.0 if clockwise else 1.0  # the direction of travel is right-handed about the axis
+    a, b = start[[u, v]], target[[u, v]]
+    chord = b - a
+    d = float(np.hypot(*chord))
+    turns = values.get("P", 1.0)
+    if turns != int(turns) or turns < 1:
+        raise ValueError(f"{where}: {code} P{turns:g}: the number of turns is a positive integer")
+    turns = bounded_size("turns", int(turns), MAX_PECKS)
+    if "R" in values:
+        if any(k in values for k in "IJK"):
+            raise ValueError(f"{where}: {code}: give the centre (I J K) or the radius (R), not both")
+        r = values["R"] * unit
+        if d < MIN_MOVE:
+            raise ValueError(f"{where}: {code} R: a full circle needs the centre form (I J K)")
+        if abs(r) < d / 2 - ARC_TOLERANCE:
+            raise ValueError(f"{where}: {code} R{values['R']:g}: the end point is {d / unit:g} from the start, "
+                             f"more than the diameter")
+        h = np.sqrt(max(r * r - d * d / 4, 0.0))
+        left = np.array([-chord[1], chord[0]]) / d  # left of the chord, in the plane (u, v)
+        side = -1.0 if clockwise else 1.0  # a short arc's centre: right of the chord for G2, left for G3
+        if r < 0:
+            side = -side  # R < 0: the arc over 180 degrees
+        center_uv = a + chord / 2 + side * h * left
+    else:
+        names = OFFSETS[plane]
+        for axis_index, letter in _AXIS_OFFSET.items():
+            if axis_index == w and letter in values:
+                raise ValueError(f"{where}: {letter}: not an offset of the G{plane} plane (use {'/'.join(names)})")
+        if not any(k in values for k in names):
+            raise ValueError(f"{where}: {code}: an arc needs its centre (I J K) or its radius (R)")
+        offsets = np.array([values.get(names[0], 0.0), values.get(names[1], 0.0)]) * unit
+        center_uv = offsets if arc_absolute else a + offsets
+    r_start, r_end = float(np.hypot(*(a - center_uv))), float(np.hypot(*(b - center_uv)))
+    tol = max(ARC_TOLERANCE, ARC_RELATIVE_TOLERANCE * r_start)
+    if r_start < MIN_MOVE:
+        raise ValueError(f"{where}: {code}: the centre is the start point (a zero radius)")
+    if abs(r_end - r_start) > tol:
+        raise ValueError(f"{where}: {code}: the end point is {abs(r_end - r_start) / unit:.6g} off the circle "
+                         f"(radius {r_start / unit:g} at the start, {r_end / unit:g} at the end; tolerance "
+                         f"{tol / unit:.3g})")
+    ang_a = np.arctan2(*(a - center_uv)[::-1])
+    ang_b = np.arctan2(*(b - center_uv)[::-1])
+    sweep = float(np.mod((ang_a - ang_b) if clockwise else (ang_b - ang_a), 2 * np.pi))
+    if sweep < 1e-12 or d < MIN_MOVE:
+        sweep = 2 * np.pi  # end = start: a full circle
+    sweep += 2 * np.pi * (turns - 1)
+    center = np.array(start, dtype=float)
+    center[[u, v]] = center_uv
+    rise = float(target[w] - start[w])
+    if abs(rise) > MIN_MOVE:
+        return HelicalPath(normal, center, start, sweep, rise * normal[w])
+    return CircularPath(normal, center, start, sweep)
+
+
+def drill(code: str, position, holes, r_plane: float, bottom: float, clear: float, peck: float | None,
+          where: str) -> list[tuple[str, np.ndarray]]:
+    """[("rapid" | "feed", point)] of drilling cycle ``code`` from ``position`` [m] at each
+    (x, y) of ``holes`` (the L repeats), in the XY plane (RS274NGC sec. 3.5.16, LinuxCNC
+    "Canned Cycles"): if the tool is below the R plane it first rises to it (once); then, per
+    hole, a rapid in XY, a rapid down to R, the cycle's moves (G81/G82: feed to the bottom;
+    G83: pecks of ``peck``, each followed by a rapid out to R and a rapid back down to
+    ``PECK_CLEARANCE`` above the depth reached; G73: pecks backing off ``PECK_CLEARANCE``;
+    G85/G89: feed to the bottom and feed back out to R) and a rapid out to ``clear`` (R under
+    G99, the higher of R and the initial Z under G98). A dwell (G82, G89 P) adds no move."""
+    if bottom > r_plane:
+        raise ValueError(f"{where}: {code}: the hole's bottom Z is above the R plane (RS274NGC sec. 3.5.16: an error)")
+    if code in ("G73", "G83"):
+        if peck is None or peck <= 0:
+            raise ValueError(f"{where}: {code}: the peck depth Q must be positive")
+        bounded_size("pecks", (r_plane - bottom) / peck, MAX_PECKS,
+                     detail=f"{where}: {code} with Q = {peck * 1e3:g} mm over {(r_plane - bottom) * 1e3:g} mm")
+    moves: list[tuple[str, np.ndarray]] = []
+    p = np.array(position, dtype=float)
+
+    def go(kind: str, x=None, y=None, z=None):
+        nonlocal p
+        q = p.copy()
+        for i, value in enumerate((x, y, z)):
+            if value is not None:
+                q[i] = value
+        if np.linalg.norm(q - p) > MIN_MOVE:
+            moves.append((kind, q))
+        p = q
+
+    if p[2] < r_plane:
+        go("rapid", z=r_plane)
+    for x, y in holes:
+        go("rapid", x=x, y=y)
+        go("rapid", z=r_plane)
+        if code in ("G81", "G82"):
+            go("feed", z=bottom)
+        elif code in ("G85", "G89"):
+            go("feed", z=bottom)
+            go("feed", z=r_plane)
+        else:
+            depth = r_plane
+            while depth > bottom + MIN_MOVE:
+                depth = max(depth - peck, bottom)
+                go("feed", z=depth)
+                if depth <= bottom + MIN_MOVE:
+                    break
+                if code == "G83":
+                    go("rapid", z=r_plane)
+                    go("rapid", z=min(depth + PECK_CLEARANCE, r_plane))
+                else:
+                    go("rapid", z=min(depth + PECK_CLEARANCE, r_plane))
+        go("rapid", z=clear)
+    return moves
+
+
+def home(intermediate, home_point, axes) -> list[np.ndarray]:
+    """The two rapids' ends of G28/G30 (RS274NGC sec. 3.6.3, LinuxCNC "G28, G28.1"): the
+    ``intermediate`` point (the programmed axes; the others where they are), then the named
+    ``axes`` (indices 0-2) at ``home_point`` -- every axis when none is named."""
+    via = np.array(intermediate, dtype=float)
+    end = via.copy()
+    for i in (axes or (0, 1, 2)):
+        end[i] = home_point[i]
+    return [via, end]
