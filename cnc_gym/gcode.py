@@ -30,7 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from cnc_gym.gcode_moves import ARC_RELATIVE_TOLERANCE, ARC_TOLERANCE, CYCLES, MIN_MOVE, PECK_CLEARANCE, arc, drill, home
+from cnc_gym.gcode_moves import (ARC_RELATIVE_TOLERANCE, ARC_TOLERANCE, CYCLES, MIN_MOVE, PECK_CLEARANCE, REFUSED,
+                                 arc, cycle_line, home_line, target_of)
 from cnc_gym.stock import PROGRAM_FROM_BASE, posed_stock, rotary_chain, stock_pose
 from cnc_gym.trajectory import CUT, RAPID, LinearPath, Segment, Toolpath, Trajectory, TrapezoidalProfile
 
@@ -57,34 +58,10 @@ MACHINE_ZERO = (0.0, 0.0, 0.1)
 #: Words whose |value| exceeds this are refused (no program coordinate, feed or speed is near it).
 MAX_WORD = 1e7
 NO_OP_CODES = ("G40", "G43", "G49", "G54", "G55", "G56", "G57", "G58", "G59", "G59.1", "G59.2", "G59.3", "G61",
-               "G61.1", "G64", "G80", "G94", "G97", "M0", "M1", "M7", "M8", "M9", "M48", "M49", "M60")
-_SUB = "subroutines are not supported"
-_REFUSED = {
-    "G74": "tapping cycles are not supported (the spindle reverses at the bottom)",
-    "G84": "tapping cycles are not supported (the spindle reverses at the bottom)",
-    **{f"G{n}": "boring cycles that stop or orient the spindle are not supported" for n in (76, 86, 87, 88)},
-    **{f"G{n}": "lathe cycles are not supported (a mill's twin)" for n in (70, 71, 72, 7, 8)},
-    "G5.2": "NURBS interpolation is not supported", "G5": "spline interpolation is not supported",
-    "G5.1": "spline interpolation is not supported",
-    "G41": "cutter radius compensation is not supported: give the tool-centre path (G40)",
-    "G42": "cutter radius compensation is not supported: give the tool-centre path (G40)",
-    "G41.1": "cutter radius compensation is not supported: give the tool-centre path (G40)",
-    "G42.1": "cutter radius compensation is not supported: give the tool-centre path (G40)",
-    "G43.1": "dynamic tool length offsets are not supported (the toolpath is the catalogue tool's tip)",
-    "G43.2": "added tool length offsets are not supported (the toolpath is the catalogue tool's tip)",
-    "G95": "feed per revolution is not supported: use G94 (feed per minute)",
-    "G93": "inverse-time feed is not supported: use G94 (feed per minute)",
-    "G96": "constant surface speed is not supported: use G97 (rpm)",
-    "G10": "setting offsets or the tool table (G10) is not supported: the twin's work offsets are at zero",
-    "G92": "coordinate offsets (G92) are not supported: the twin's work offsets are at zero",
-    "G52": "local coordinate offsets (G52) are not supported: the twin's work offsets are at zero",
-    "G33": "spindle-synchronised motion is not supported", "G33.1": "rigid tapping is not supported",
-    **{f"G38.{n}": "probing is not supported (a probe move ends where the probe trips)" for n in (2, 3, 4, 5)},
-    "M98": _SUB, "M99": _SUB, "G65": "macro calls are not supported",
-    "G68": "coordinate rotation is not supported", "G68.2": "tilted work planes are not supported: use A/B positioning",
-    "G15": "polar coordinates are not supported", "G16": "polar coordinates are not supported",
-    "G51": "scaling is not supported",
-}
+               "G61.1", "G64", "G80", "G94", "G97", "M0", "M1", "M7", "M8", "M9", "M48", "M49", "M50", "M51", "M52",
+               "M53", "M60", "M62", "M63", "M64", "M65")
+#: No-op codes that take a P word (LinuxCNC: the override switch or the output number).
+_P_CODES = ("M50", "M51", "M52", "M53", "M62", "M63", "M64", "M65")
 #: Codes that set one modal value of the controller: code -> (state field, value).
 _MODAL = {"G17": ("plane", 17), "G18": ("plane", 18), "G19": ("plane", 19), "G20": ("unit", INCH), "G21": ("unit", MM),
           "G90": ("absolute", True), "G91": ("absolute", False), "G90.1": ("arc_absolute", True),
@@ -245,6 +222,7 @@ def _words(text: str, where: str) -> list[tuple[str, float, str]]:
         if m is None:
             rest = body[pos:pos + 12]
             why = ("parameters and expressions are not supported" if any(c in body[pos:] for c in "#[]=<>") else
+                   "polar coordinates (LinuxCNC's @ radius and ^ angle) are not supported" if body[pos] in "@^" else
                    "not a G-code word (a letter and a number)")
             raise ValueError(f"{where}: {rest!r}: {why}")
         letter, number = m.group(1).upper(), m.group(2)
@@ -269,7 +247,7 @@ def _allowed(codes: list[str], motion) -> str:
         allowed += "RLPQ"
     if "G64" in codes:
         allowed += "PQ"
-    if "G4" in codes:
+    if "G4" in codes or any(c in _P_CODES for c in codes):
         allowed += "P"
     if "G43" in codes:
         allowed += "H"
@@ -394,8 +372,8 @@ def parse(source, *, tools: dict | None = None, machine_zero=MACHINE_ZERO) -> Gc
             continue
         codes = [_code(letter, value) for letter, value, _ in words if letter in "GM"]
         for code in codes:  # a refused code is named before its words (M98's P)
-            if code in _REFUSED:
-                raise ValueError(f"{where}: {code}: {_REFUSED[code]}")
+            if code in REFUSED:
+                raise ValueError(f"{where}: {code}: {REFUSED[code]}")
         line_motion = [c for c in codes if c in _MOTION]
         if len(line_motion) > 1:
             raise ValueError(f"{where}: {line_motion[1]}: two motion codes on one line")
@@ -455,7 +433,7 @@ def parse(source, *, tools: dict | None = None, machine_zero=MACHINE_ZERO) -> Gc
                 ended = True
             elif code == "G4":
                 p = values.get("P")
-                if p is None or p < 0 or any(k in values for k in "XYZAB"):
+                if p is None or p < 0 or (not line_motion and any(k in values for k in "XYZAB")):
                     raise ValueError(f"{where}: G4: a dwell takes P >= 0 (seconds) and no axis words")
                 st.dwell += p
             elif code == "G43":
@@ -480,7 +458,7 @@ def parse(source, *, tools: dict | None = None, machine_zero=MACHINE_ZERO) -> Gc
         axes = [values.get(k) for k in "XYZ"]
         has_axes = any(v is not None for v in axes)
         if homing is not None and homing != "G53":
-            _home(st, homing, axes, values, emit, where)
+            home_line(st, homing, axes, values, emit, where)
             continue
         rotary = [values.get(k) for k in "AB"]
         if any(v is not None for v in rotary):
@@ -513,9 +491,9 @@ def parse(source, *, tools: dict | None = None, machine_zero=MACHINE_ZERO) -> Gc
             base = st.position if st.position is not None else np.zeros(3)
             target = np.array([base[i] if v is None else st.zero[i] + v * st.unit for i, v in enumerate(axes)])
         else:
-            target = _target(st, axes)
+            target = target_of(st, axes)
         if st.motion in CYCLES:
-            _cycle(st, values, axes, emit, where)
+            cycle_line(st, values, axes, emit, where)
         elif st.motion == "G0":
             emit(RAPID, target)
         elif st.motion == "G1":
@@ -532,70 +510,3 @@ def parse(source, *, tools: dict | None = None, machine_zero=MACHINE_ZERO) -> Gc
     name = stem or title or (f"O{number_word}" if number_word is not None else "gcode")
     return GcodeProgram(tuple(blocks), name, number_word, title)
 
-
-def _target(st: _State, axes) -> np.ndarray:
-    """The programmed point of axis words ``axes`` (X Y Z or None): absolute or incremental."""
-    base = st.position if st.position is not None else np.zeros(3)
-    if st.absolute:
-        return np.array([base[i] if v is None else v * st.unit for i, v in enumerate(axes)])
-    return base + np.array([0.0 if v is None else v * st.unit for v in axes])
-
-
-def _home(st: _State, code: str, axes, values: dict, emit, where: str) -> None:
-    """G28 / G30 (rapids through the programmed point to the stored position, machine
-    coordinates from ``st.zero``) and G28.1 / G30.1 (store the current position)."""
-    if code in ("G28.1", "G30.1"):
-        if any(v is not None for v in axes) or st.position is None:
-            raise ValueError(f"{where}: {code}: stores the current position: no axis words, after a first move")
-        st.homes[0 if code == "G28.1" else 1] = st.position - st.zero
-        return
-    named = tuple(i for i, v in enumerate(axes) if v is not None)
-    rotary = [k for k in "AB" if k in values]
-    if rotary and not named:
-        st.rotary = tuple(0.0 if k in rotary else old for k, old in zip("AB", st.rotary))  # A, B home at 0
-        return
-    if rotary:
-        raise ValueError(f"{where}: {code}: home the rotary axes (A/B) on a line of their own")
-    for point in home(_target(st, axes), st.zero + st.homes[_HOME[code]], named):
-        emit(RAPID, point)
-
-
-def _cycle(st: _State, values: dict, axes, emit, where: str) -> None:
-    """A drilling-cycle line: its words (sticky Z, R, P, Q while the cycle is modal), the L
-    repeats, absolute or incremental (G91: R from the initial Z, Z from R, X Y per repeat),
-    expanded by ``gcode_moves.drill``."""
-    code = st.motion
-    if st.plane != 17:
-        raise ValueError(f"{where}: {code}: drilling outside the XY plane (G18/G19) is not supported: the twin "
-                         f"drills along Z")
-    if st.position is None:
-        raise ValueError(f"{where}: {code}: the first move must be a rapid (G0) to a known position")
-    words = {}
-    for letter in "ZRPQ":
-        value = values.get("Z" if letter == "Z" else letter, st.cycle.get(letter))
-        if value is None and (letter in "ZR" or (letter == "Q" and code in ("G73", "G83"))):
-            raise ValueError(f"{where}: {code}: no {letter} given for the cycle (RS274NGC sec. 3.5.16)")
-        words[letter] = value
-        st.cycle[letter] = value
-    repeats = values.get("L", 1)
-    if repeats != int(repeats) or not 1 <= repeats <= 10_000:
-        raise ValueError(f"{where}: {code} L{repeats:g}: the repeats L are an integer in 1..10000")
-    old = st.position.copy()
-    u = st.unit
-    if st.absolute:
-        r_plane, bottom = words["R"] * u, words["Z"] * u
-        x, y = (old[i] if axes[i] is None else axes[i] * u for i in (0, 1))
-        holes = [(x, y)] * int(repeats)
-    else:
-        r_plane = old[2] + words["R"] * u
-        bottom = r_plane + words["Z"] * u
-        dx, dy = ((axes[i] or 0.0) * u for i in (0, 1))
-        holes = [(old[0] + k * dx, old[1] + k * dy) for k in range(1, int(repeats) + 1)]
-    clear = r_plane if st.retract == 99 else max(old[2], r_plane)
-    peck = None if words["Q"] is None else abs(words["Q"]) * u
-    if words["P"] is not None and code in ("G82", "G89"):
-        if words["P"] < 0:
-            raise ValueError(f"{where}: {code} P{words['P']:g}: the dwell must be non-negative")
-        st.dwell += words["P"] * len(holes)
-    for kind, point in drill(code, old, holes, r_plane, bottom, clear, peck, where):
-        emit(CUT if kind == "feed" else RAPID, point)

@@ -8,7 +8,9 @@ Sources: NIST RS274NGC Interpreter - Version 3 (T. Kramer, F. Proctor, E. Messin
 LinuxCNC G-code reference (linuxcnc.org/docs/html/gcode/g-code.html: "G2, G3 Arc", "G28,
 G28.1", "G30, G30.1", "G53", "G73", "G80-G89 Canned Cycles", "G81", "G82", "G83", "G98,
 G99"); the Fanuc Series 0i-MD operator's manual (B-64304EN), "Canned cycle for drilling" and
-"Reference position return".
+"Reference position return". The ``*_line`` functions take the reader's modal state ``st``
+(``gcode._State``: position, unit, absolute, plane, retract, cycle, homes, zero, dwell) and
+its ``emit(kind, point)``.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from cnc_gym._validation import bounded_size
-from cnc_gym.trajectory import CircularPath, HelicalPath
+from cnc_gym.trajectory import CUT, RAPID, CircularPath, HelicalPath
 
 #: An arc's end may miss its circle by this much [m] (or 1e-4 of the radius, the larger) --
 #: the rounding of a CAM post-processor's 3-4 decimals (LinuxCNC allows 0.002 mm / 0.1 %).
@@ -30,6 +32,34 @@ MIN_MOVE = 1e-9
 PECK_CLEARANCE = 0.010 * 25.4e-3
 #: Most pecks (and most L repeats) one cycle line may expand into, refused before expanding.
 MAX_PECKS = 10_000
+_SUB = "subroutines are not supported"
+#: The codes the reader refuses, each with its reason (docs/gcode.md).
+REFUSED = {
+    "G74": "tapping cycles are not supported (the spindle reverses at the bottom)",
+    "G84": "tapping cycles are not supported (the spindle reverses at the bottom)",
+    **{f"G{n}": "boring cycles that stop or orient the spindle are not supported" for n in (76, 86, 87, 88)},
+    **{f"G{n}": "lathe cycles are not supported (a mill's twin)" for n in (70, 71, 72, 7, 8)},
+    "G5.2": "NURBS interpolation is not supported", "G5": "spline interpolation is not supported",
+    "G5.1": "spline interpolation is not supported",
+    "G41": "cutter radius compensation is not supported: give the tool-centre path (G40)",
+    "G42": "cutter radius compensation is not supported: give the tool-centre path (G40)",
+    "G41.1": "cutter radius compensation is not supported: give the tool-centre path (G40)",
+    "G42.1": "cutter radius compensation is not supported: give the tool-centre path (G40)",
+    "G43.1": "dynamic tool length offsets are not supported (the toolpath is the catalogue tool's tip)",
+    "G43.2": "added tool length offsets are not supported (the toolpath is the catalogue tool's tip)",
+    "G95": "feed per revolution is not supported: use G94 (feed per minute)",
+    "G93": "inverse-time feed is not supported: use G94 (feed per minute)",
+    "G96": "constant surface speed is not supported: use G97 (rpm)",
+    "G10": "setting offsets or the tool table (G10) is not supported: the twin's work offsets are at zero",
+    "G92": "coordinate offsets (G92) are not supported: the twin's work offsets are at zero",
+    "G52": "local coordinate offsets (G52) are not supported: the twin's work offsets are at zero",
+    "G33": "spindle-synchronised motion is not supported", "G33.1": "rigid tapping is not supported",
+    **{f"G38.{n}": "probing is not supported (a probe move ends where the probe trips)" for n in (2, 3, 4, 5)},
+    "M98": _SUB, "M99": _SUB, "G65": "macro calls are not supported",
+    "G68": "coordinate rotation is not supported", "G68.2": "tilted work planes are not supported: use A/B positioning",
+    "G15": "polar coordinates are not supported", "G16": "polar coordinates are not supported",
+    "G51": "scaling is not supported",
+}
 _PLANES = {17: (0, 1, 2), 18: (2, 0, 1), 19: (1, 2, 0)}  # (u, v, normal) axes: right-handed about the normal
 OFFSETS = {17: ("I", "J"), 18: ("K", "I"), 19: ("J", "K")}
 _AXIS_OFFSET = {0: "I", 1: "J", 2: "K"}
@@ -166,3 +196,71 @@ def home(intermediate, home_point, axes) -> list[np.ndarray]:
     for i in (axes or (0, 1, 2)):
         end[i] = home_point[i]
     return [via, end]
+
+
+def target_of(st, axes) -> np.ndarray:
+    """The programmed point of axis words ``axes`` (X Y Z or None): absolute or incremental."""
+    base = st.position if st.position is not None else np.zeros(3)
+    if st.absolute:
+        return np.array([base[i] if v is None else v * st.unit for i, v in enumerate(axes)])
+    return base + np.array([0.0 if v is None else v * st.unit for v in axes])
+
+
+def home_line(st, code: str, axes, values: dict, emit, where: str) -> None:
+    """G28 / G30 (rapids through the programmed point to the stored position, machine
+    coordinates from ``st.zero``) and G28.1 / G30.1 (store the current position)."""
+    if code in ("G28.1", "G30.1"):
+        if any(v is not None for v in axes) or st.position is None:
+            raise ValueError(f"{where}: {code}: stores the current position: no axis words, after a first move")
+        st.homes[0 if code == "G28.1" else 1] = st.position - st.zero
+        return
+    named = tuple(i for i, v in enumerate(axes) if v is not None)
+    rotary = [k for k in "AB" if k in values]
+    if rotary and not named:
+        st.rotary = tuple(0.0 if k in rotary else old for k, old in zip("AB", st.rotary))  # A, B home at 0
+        return
+    if rotary:
+        raise ValueError(f"{where}: {code}: home the rotary axes (A/B) on a line of their own")
+    for point in home(target_of(st, axes), st.zero + st.homes[0 if code == "G28" else 1], named):
+        emit(RAPID, point)
+
+
+def cycle_line(st, values: dict, axes, emit, where: str) -> None:
+    """A drilling-cycle line: its words (sticky Z, R, P, Q while the cycle is modal), the L
+    repeats, absolute or incremental (G91: R from the initial Z, Z from R, X Y per repeat),
+    expanded by ``gcode_moves.drill``."""
+    code = st.motion
+    if st.plane != 17:
+        raise ValueError(f"{where}: {code}: drilling outside the XY plane (G18/G19) is not supported: the twin "
+                         f"drills along Z")
+    if st.position is None:
+        raise ValueError(f"{where}: {code}: the first move must be a rapid (G0) to a known position")
+    words = {}
+    for letter in "ZRPQ":
+        value = values.get("Z" if letter == "Z" else letter, st.cycle.get(letter))
+        if value is None and (letter in "ZR" or (letter == "Q" and code in ("G73", "G83"))):
+            raise ValueError(f"{where}: {code}: no {letter} given for the cycle (RS274NGC sec. 3.5.16)")
+        words[letter] = value
+        st.cycle[letter] = value
+    repeats = values.get("L", 1)
+    if repeats != int(repeats) or not 1 <= repeats <= 10_000:
+        raise ValueError(f"{where}: {code} L{repeats:g}: the repeats L are an integer in 1..10000")
+    old = st.position.copy()
+    u = st.unit
+    if st.absolute:
+        r_plane, bottom = words["R"] * u, words["Z"] * u
+        x, y = (old[i] if axes[i] is None else axes[i] * u for i in (0, 1))
+        holes = [(x, y)] * int(repeats)
+    else:
+        r_plane = old[2] + words["R"] * u
+        bottom = r_plane + words["Z"] * u
+        dx, dy = ((axes[i] or 0.0) * u for i in (0, 1))
+        holes = [(old[0] + k * dx, old[1] + k * dy) for k in range(1, int(repeats) + 1)]
+    clear = r_plane if st.retract == 99 else max(old[2], r_plane)
+    peck = None if words["Q"] is None else abs(words["Q"]) * u
+    if words["P"] is not None and code in ("G82", "G89"):
+        if words["P"] < 0:
+            raise ValueError(f"{where}: {code} P{words['P']:g}: the dwell must be non-negative")
+        st.dwell += words["P"] * len(holes)
+    for kind, point in drill(code, old, holes, r_plane, bottom, clear, peck, where):
+        emit(CUT if kind == "feed" else RAPID, point)

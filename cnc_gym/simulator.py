@@ -514,6 +514,9 @@ class MachiningSimulator:
                 profile = engagement_profile(zmap, geo, plan.centre[:, :2], plan.centre[:, 2], plan.direction)
             in_contact = profile.contact  # (N, M)
             depth = profile.axial_depth
+            if not plan.segment.spindle and in_contact.any():  # a G-code feed move after M5
+                raise ValueError(f"line {plan.segment.line}: a feed move with the spindle off (M5, or no M3/M4 with "
+                                 f"S > 0) reaches the stock: the simulator cuts with the spindle on only")
         else:  # rapid moves are traverses in air by construction of the program
             in_contact = np.zeros((n, mid.size), dtype=bool)
             depth = np.zeros((n, mid.size))
