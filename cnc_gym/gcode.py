@@ -488,7 +488,7 @@ def parse(source, *, tools: dict | None = None, machine_zero=MACHINE_ZERO) -> Gc
                 raise ValueError(f"{where}: G53: a move in machine coordinates needs G0 or G1 (LinuxCNC)")
             if not st.absolute:
                 raise ValueError(f"{where}: G53: machine coordinates are absolute; G53 in G91 is not read")
-            base = st.position if st.position is not None else np.zeros(3)
+            base = st.position if st.position is not None else st.zero  # the machine starts homed
             target = np.array([base[i] if v is None else st.zero[i] + v * st.unit for i, v in enumerate(axes)])
         else:
             target = target_of(st, axes)

@@ -15,6 +15,8 @@ its ``emit(kind, point)``.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from cnc_gym._validation import bounded_size
@@ -146,7 +148,7 @@ def drill(code: str, position, holes, r_plane: float, bottom: float, clear: floa
     if code in ("G73", "G83"):
         if peck is None or peck <= 0:
             raise ValueError(f"{where}: {code}: the peck depth Q must be positive")
-        bounded_size("pecks", (r_plane - bottom) / peck, MAX_PECKS,
+        bounded_size("pecks", math.ceil((r_plane - bottom) / peck), MAX_PECKS,
                      detail=f"{where}: {code} with Q = {peck * 1e3:g} mm over {(r_plane - bottom) * 1e3:g} mm")
     moves: list[tuple[str, np.ndarray]] = []
     p = np.array(position, dtype=float)
@@ -200,7 +202,7 @@ def home(intermediate, home_point, axes) -> list[np.ndarray]:
 
 def target_of(st, axes) -> np.ndarray:
     """The programmed point of axis words ``axes`` (X Y Z or None): absolute or incremental."""
-    base = st.position if st.position is not None else np.zeros(3)
+    base = st.position if st.position is not None else st.zero  # the machine starts homed, at machine zero
     if st.absolute:
         return np.array([base[i] if v is None else v * st.unit for i, v in enumerate(axes)])
     return base + np.array([0.0 if v is None else v * st.unit for v in axes])
