@@ -29,6 +29,10 @@ from cnc_gym.benchmarks._io import RESULTS_DIR, machine_info, write_json
 from cnc_gym.benchmarks._io import parser as benchmark_parser
 
 SUFFIXES = (".ngc", ".nc")
+#: The published corpus (docs/gcode.md): LinuxCNC's ``nc_files`` as Debian 12's
+#: ``linuxcnc-uspace`` 2.9.0~pre1+git20230208.f1270d6ed7 installs them (/usr/share/linuxcnc/ncfiles)
+#: and, from the LinuxCNC/linuxcnc repository, ``nc_files`` programs the package lacks.
+CORPUS = "LinuxCNC nc_files (linuxcnc-uspace 2.9.0~pre1 + repository-only programs)"
 TOOL = "carbide-4f-d10"
 _COMMENT = re.compile(r"\([^)]*\)|;.*$", re.M)
 _LATHE = re.compile(r"(?i)(?<![a-z])g\s*0*(?:70|71|72|76|7|8)(?![\d.])")
@@ -47,6 +51,12 @@ def reason(message: str) -> str:
     text = re.sub(r"'[^']*'", "'...'", text)
     text = re.sub(r"(?<![A-Za-z])([A-FH-LN-Z])[-+]?(\d+\.?\d*|\.\d+)", r"\1#", text)  # a word's number; G/M codes stay
     return re.sub(r"(?<![A-Za-z#\d.])[-+]?(\d+\.?\d*|\.\d+)(?![\d])", "#", text)
+
+
+def folder(path: Path) -> str:
+    """The repository folder of a saved program: its name's part before the last ``__``
+    (the programs are saved as their repository path with ``/`` replaced by ``__``)."""
+    return path.name.rsplit("__", 1)[0] if "__" in path.name else "."
 
 
 def load_parser(name: str):
@@ -82,12 +92,19 @@ def run(directory: Path, parse) -> dict:
         else:
             parsed.append(path.name)
     milling = len(files) - len(skipped)
+    folders: dict[str, dict] = {}
+    for path in files:
+        if path.name in skipped:
+            continue
+        row = folders.setdefault(folder(path), {"milling": 0, "parsed": 0})
+        row["milling"] += 1
+        row["parsed"] += path.name in parsed
     return {
         "files": len(files), "lathe_skipped": len(skipped), "milling": milling, "parsed": len(parsed),
         "parsed_share": len(parsed) / milling if milling else 0.0, "refused": sum(refused.values()),
         "crashed": len(crashed), "seconds": time.perf_counter() - start,
         "refusals": [{"reason": k, "programs": n, "example": examples[k]} for k, n in refused.most_common()],
-        "crashes": crashed, "parsed_files": parsed,
+        "crashes": crashed, "parsed_files": parsed, "by_folder": dict(sorted(folders.items())),
     }
 
 
@@ -101,7 +118,7 @@ def main(argv=None) -> dict:
     if not args.dir.is_dir():
         parser.error(f"--dir {args.dir} is not a folder")
     result = run(args.dir, load_parser(args.parser))
-    payload = {"benchmark": "gcode_corpus", "parser": args.parser, "corpus": str(args.dir.name), **result}
+    payload = {"benchmark": "gcode_corpus", "parser": args.parser, "corpus": CORPUS, **result}
     if args.baseline is not None:
         before = json.loads(args.baseline.read_text())
         payload["before"] = {k: before[k] for k in ("parser", "milling", "parsed", "parsed_share", "refused", "crashed")}
@@ -112,6 +129,8 @@ def main(argv=None) -> dict:
           f"({100 * result['parsed_share']:.1f} %), {result['refused']} refused, {result['crashed']} crashed")
     for row in result["refusals"][:12]:
         print(f"  {row['programs']:4d}  {row['reason'][:110]}")
+    for name, row in result["by_folder"].items():
+        print(f"  {name:40s} {row['parsed']:3d} / {row['milling']:3d} parsed")
     for row in result["crashes"][:10]:
         print(f"  CRASH {row['file']}: {row['error'][:150]}")
     return payload
