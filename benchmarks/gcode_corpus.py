@@ -34,7 +34,7 @@ SUFFIXES = (".ngc", ".nc")
 #: and, from the LinuxCNC/linuxcnc repository, ``nc_files`` programs the package lacks.
 CORPUS = "LinuxCNC nc_files (linuxcnc-uspace 2.9.0~pre1 + repository-only programs)"
 TOOL = "carbide-4f-d10"
-_COMMENT = re.compile(r"\([^)]*\)|;.*$", re.M)
+_COMMENT = re.compile(r"\([^)]*\)|;.*$", re.MULTILINE)
 _LATHE = re.compile(r"(?i)(?<![a-z])g\s*0*(?:70|71|72|76|7|8)(?![\d.])")
 _T_WORD = re.compile(r"(?i)(?<![a-z])t\s*(\d+)")
 

@@ -30,10 +30,28 @@ from pathlib import Path
 
 import numpy as np
 
-from cnc_gym.gcode_moves import (ARC_RELATIVE_TOLERANCE, ARC_TOLERANCE, CYCLES, MIN_MOVE, PECK_CLEARANCE, REFUSED,
-                                 arc, cycle_line, home_line, target_of)
+from cnc_gym.gcode_moves import (
+    ARC_RELATIVE_TOLERANCE,
+    ARC_TOLERANCE,
+    CYCLES,
+    MIN_MOVE,
+    PECK_CLEARANCE,
+    REFUSED,
+    arc,
+    cycle_line,
+    home_line,
+    target_of,
+)
 from cnc_gym.stock import PROGRAM_FROM_BASE, posed_stock, rotary_chain, stock_pose
-from cnc_gym.trajectory import CUT, RAPID, LinearPath, Segment, Toolpath, Trajectory, TrapezoidalProfile
+from cnc_gym.trajectory import (
+    CUT,
+    RAPID,
+    LinearPath,
+    Segment,
+    Toolpath,
+    Trajectory,
+    TrapezoidalProfile,
+)
 
 __all__ = ["ACCEL", "ARC_RELATIVE_TOLERANCE", "ARC_TOLERANCE", "MACHINE_ZERO", "MIN_MOVE", "NO_OP_CODES",
            "PECK_CLEARANCE", "PROGRAM_FROM_BASE", "RAPID_SPEED", "RPM", "GcodeBlock", "GcodeProgram", "parse",

@@ -57,7 +57,7 @@ REFUSED = {
     "G52": "local coordinate offsets (G52) are not supported: the twin's work offsets are at zero",
     "G33": "spindle-synchronised motion is not supported", "G33.1": "rigid tapping is not supported",
     **{f"G38.{n}": "probing is not supported (a probe move ends where the probe trips)" for n in (2, 3, 4, 5)},
-    "M98": _SUB, "M99": _SUB, "G65": "macro calls are not supported",
+    "M98": _SUB, "M99": _SUB, "M97": _SUB, "G65": "macro calls are not supported",
     "G68": "coordinate rotation is not supported", "G68.2": "tilted work planes are not supported: use A/B positioning",
     "G15": "polar coordinates are not supported", "G16": "polar coordinates are not supported",
     "G51": "scaling is not supported",
