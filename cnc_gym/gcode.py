@@ -37,6 +37,7 @@ from cnc_gym.gcode_moves import (
     MIN_MOVE,
     PECK_CLEARANCE,
     REFUSED,
+    ReaderState,
     arc,
     cycle_line,
     home_line,
@@ -156,29 +157,6 @@ class GcodeProgram:
         return MachiningProgram((b.toolpath,), b.spindle_speed, name=f"{self.name}[{block}]")
 
 
-class _State:
-    """The controller's modal state while reading (SI inside)."""
-
-    def __init__(self, machine_zero) -> None:
-        self.motion = None
-        self.plane = 17
-        self.unit = MM
-        self.absolute = True
-        self.arc_absolute = False
-        self.retract = 98  # G98: back to the initial Z (LinuxCNC's and Fanuc's default)
-        self.cycle: dict = {}  # the sticky words of the modal drilling cycle (RS274NGC sec. 3.5.16)
-        self.feed = None  # m/s
-        self.rpm = None
-        self.spindle = 0  # +1 M3, -1 M4, 0 off
-        self.position = None  # (3,) m, None until the first X Y Z
-        self.rotary = (0.0, 0.0)  # A, B [rad]
-        self.t_selected = None
-        self.t_active = None
-        self.zero = np.array(machine_zero, dtype=float)
-        self.homes = [np.zeros(3), np.zeros(3)]  # G28, G30 in machine coordinates (LinuxCNC: 0 until G28.1 / G30.1)
-        self.dwell = 0.0
-
-
 def _is_file(text: str) -> bool:
     try:
         return len(text) < 4096 and Path(text).is_file()
@@ -292,7 +270,7 @@ def parse(source, *, tools: dict | None = None, machine_zero=MACHINE_ZERO) -> Gc
     if zero.shape != (3,):
         raise ValueError(f"machine_zero must be a point (x, y, z) [m], got shape {zero.shape}")
     lines, stem = _lines(source)
-    st = _State(zero)
+    st = ReaderState(zero)
     blocks: list[GcodeBlock] = []
     current: dict | None = None
     number_word = title = None

@@ -9,7 +9,7 @@ LinuxCNC G-code reference (linuxcnc.org/docs/html/gcode/g-code.html: "G2, G3 Arc
 G28.1", "G30, G30.1", "G53", "G73", "G80-G89 Canned Cycles", "G81", "G82", "G83", "G98,
 G99"); the Fanuc Series 0i-MD operator's manual (B-64304EN), "Canned cycle for drilling" and
 "Reference position return". The ``*_line`` functions take the reader's modal state ``st``
-(``gcode._State``: position, unit, absolute, plane, retract, cycle, homes, zero, dwell) and
+(``ReaderState``: position, unit, absolute, plane, retract, cycle, homes, zero, dwell) and
 its ``emit(kind, point)``.
 """
 
@@ -67,6 +67,30 @@ OFFSETS = {17: ("I", "J"), 18: ("K", "I"), 19: ("J", "K")}
 _AXIS_OFFSET = {0: "I", 1: "J", 2: "K"}
 #: The drilling cycles expanded here (canned cycles are group-1 motion codes).
 CYCLES = ("G73", "G81", "G82", "G83", "G85", "G89")
+
+
+class ReaderState:
+    """The controller's modal state while ``gcode.parse`` reads (SI inside); the ``*_line``
+    functions below read and update it."""
+
+    def __init__(self, machine_zero) -> None:
+        self.motion = None
+        self.plane = 17
+        self.unit = 1e-3  # G21
+        self.absolute = True
+        self.arc_absolute = False
+        self.retract = 98  # G98: back to the initial Z (LinuxCNC's and Fanuc's default)
+        self.cycle: dict = {}  # the sticky words of the modal drilling cycle (RS274NGC sec. 3.5.16)
+        self.feed = None  # m/s
+        self.rpm = None
+        self.spindle = 0  # +1 M3, -1 M4, 0 off
+        self.position = None  # (3,) m, None until the first X Y Z
+        self.rotary = (0.0, 0.0)  # A, B [rad]
+        self.t_selected = None
+        self.t_active = None
+        self.zero = np.array(machine_zero, dtype=float)
+        self.homes = [np.zeros(3), np.zeros(3)]  # G28, G30 in machine coordinates (LinuxCNC: 0 until G28.1 / G30.1)
+        self.dwell = 0.0
 
 
 def arc(start, target, *, clockwise: bool, plane: int, unit: float, values: dict, arc_absolute: bool,
