@@ -220,3 +220,12 @@ def test_mutated_programs_parse_or_raise_value_error(text):
     for b in p.blocks:
         assert np.isfinite(b.cut_length) and b.cut_length > 0 and np.isfinite(b.rapid_length)
         assert all(1 <= s.line <= n_lines for s in b.toolpath.segments)
+
+
+def test_the_closing_tape_mark_ends_the_program():
+    p = parse("%\nO0042\nG21 S3000 M3\nG0 X0 Y0 Z1\nG1 Z-1 F100\n%\nG1 X50\n")
+    assert p.cut_length == pytest.approx(2 * MM) and (p.number, p.title, p.name) == (42, None, "O42")
+    with pytest.raises(ValueError, match=r"line 1: '%abc': text after a '%' tape mark"):
+        parse("%abc\nG0 X0\n")
+    with pytest.raises(ValueError, match=r"line 3: O7: program numbers after the first"):
+        parse("O1\nG21\nO7\n")
