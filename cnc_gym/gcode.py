@@ -475,10 +475,10 @@ def parse(source, *, tools: dict | None = None, machine_zero=MACHINE_ZERO) -> Gc
                 raise ValueError(f"{where}: {st.motion}: a canned-cycle line needs X, Y or Z (RS274NGC sec. 3.5.16)")
             continue
         if st.motion is None:
-            raise ValueError(f"{where}: a move with no motion code (G0/G1/G2/G3/G81...) in effect"
-                             + (" (G80 cancelled the last one)" if "G80" in codes else ""))
+            raise ValueError(f"{where}: a move with no motion code (G0/G1/G2/G3/G81...) in effect")
         if st.motion == "G80":
-            raise ValueError(f"{where}: G80: axis words with G80 (motion cancelled; RS274NGC: an error)")
+            raise ValueError(f"{where}: G80: axis words " + ("with G80 (RS274NGC: an error)" if "G80" in codes else
+                             "after G80 with no motion code (G80 cancelled the motion mode)"))
         if homing == "G53":
             if st.motion not in ("G0", "G1"):
                 raise ValueError(f"{where}: G53: a move in machine coordinates needs G0 or G1 (LinuxCNC)")

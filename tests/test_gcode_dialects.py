@@ -175,6 +175,8 @@ def test_incremental_drilling_repeats_and_sticky_words():
     # G85 feeds back out to R
     r = parse("G21 G90 S3000 M3 F100\nG0 X0 Y0 Z10\nG85 X5 Y5 Z-4 R1\n")
     assert [round(s.trajectory.path.p_end[2] / MM, 9) for s in _segments(r) if s.kind == CUT] == [-4, 1]
+    with pytest.raises(ValueError, match=r"line 5: G80: axis words after G80 with no motion code"):
+        parse("G21 G90 S3000 M3 F100\nG0 X0 Y0 Z10\nG85 X5 Y5 Z-4 R1\nG80\nX20\n")
 
 
 VALID = [
