@@ -164,7 +164,7 @@ class Scenario:
             return thesis_stock(self.resolution)
         rotary = self.rotary()
         if rotary != (0.0, 0.0):
-            from cnc_gym.shop.gcode import posed_stock
+            from cnc_gym.sim.stock import posed_stock
 
             return posed_stock(self.length, self.width, self.top, rotary, self.resolution)
         return block(self.length, self.width, self.top, self.resolution)
@@ -305,7 +305,7 @@ def gcode_scenario(base: Scenario, program, stock=None) -> Scenario:
                      for seg in cuts)
         rotary = gcode_rotary(path, base.tool)
         if rotary != (0.0, 0.0):  # a 3+2 part: the top of the posed blank
-            from cnc_gym.shop.gcode import posed_stock
+            from cnc_gym.sim.stock import posed_stock
 
             top_here = float(posed_stock(length, width, top, rotary, base.resolution).heights.max())
         else:

@@ -60,7 +60,7 @@ class SegmentPhysics:
         program is cut the same way; the cache is used only for machines whose part equals
         ``heights`` exactly)."""
         s = self.stock
-        one = ZMap(heights[None].copy(), s.x0, s.y0, s.resolution, s.floor, s.pose)
+        one = ZMap(heights[None].copy(), s.x0, s.y0, s.resolution, s.floor, s.pose, s.setup)
         profile = engagement_profile(one, self.geometry, plan.centre[:, :2], plan.centre[:, 2], plan.direction)
         removed = self._remove(one, plan.segment)
         state = PartState(heights.copy(), profile, one.heights[0].copy(), float(removed[0]))
@@ -81,6 +81,9 @@ class SegmentPhysics:
                 profile = engagement_profile(zmap, geo, plan.centre[:, :2], plan.centre[:, 2], plan.direction)
             in_contact = profile.contact  # (N, M)
             depth = profile.axial_depth
+            if not plan.segment.spindle and in_contact.any():  # a G-code feed move after M5
+                raise ValueError(f"line {plan.segment.line}: a feed move with the spindle off (M5, or no M3/M4 with "
+                                 f"S > 0) reaches the stock: the simulator cuts with the spindle on only")
         else:  # rapid moves are traverses in air by construction of the program
             in_contact = np.zeros((n, mid.size), dtype=bool)
             depth = np.zeros((n, mid.size))

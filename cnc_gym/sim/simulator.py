@@ -137,7 +137,9 @@ class MachiningSimulator(SegmentPhysics):
                     f"spindle_speed={prog.spindle_speed} rad/s exceeds {SPEED_HEADROOM:.0%} of the {motor.name!r} "
                     f"motor's no-load speed {motor.no_load_speed:.0f} rad/s"
                 )
-        self.stock = ZMap(stock.heights.copy(), stock.x0, stock.y0, stock.resolution, stock.floor, machine.workpiece_pose)
+        # the machine poses the program's frame; the part keeps its own setup within it (3+2)
+        self.stock = ZMap(stock.heights.copy(), stock.x0, stock.y0, stock.resolution, stock.floor, machine.workpiece_pose,
+                          stock.setup)
         tools = as_list("tools", tools, n, Tool)
         if len({t.geometry for t in tools}) != 1:
             raise ValueError("tools must share one geometry (diameter, flutes, flute length, helix)")
@@ -222,7 +224,7 @@ class MachiningSimulator(SegmentPhysics):
     def zmap(self) -> ZMap:
         """The parts on the machines (a view of ``state.heights``)."""
         s = self.stock
-        return ZMap(self.state.heights, s.x0, s.y0, s.resolution, s.floor, s.pose)
+        return ZMap(self.state.heights, s.x0, s.y0, s.resolution, s.floor, s.pose, s.setup)
 
     # ------------------------------------------------------------------ state
     def reset_machines(self, rows, *, initial_vb=0.0, rate_multiplier=1.0, materials=None, wear_laws=None,
@@ -386,7 +388,8 @@ class MachiningSimulator(SegmentPhysics):
             self._samples[(job, k_pass)] = toolpath.sample(fs)
         samples = self._samples[(job, k_pass)]
         n, s_total = st.n, samples.t.size
-        zmap = ZMap(st.heights, self.stock.x0, self.stock.y0, self.stock.resolution, self.stock.floor, self.stock.pose)
+        zmap = ZMap(st.heights, self.stock.x0, self.stock.y0, self.stock.resolution, self.stock.floor, self.stock.pose,
+                    self.stock.setup)
         # the shared tables; the machines' own usage counters (dicts, updated in place)
         tables = MomentTables(n, shared=self._tables, usage=list(st.usage))
         omega = program.spindle_speed

@@ -19,7 +19,12 @@ class ZMap:
     ``heights[n, i, j]`` is the top of the material [m] over cell (i, j) of machine n, in
     the workpiece frame; cell (i, j) covers x in [x0 + i r, x0 + (i+1) r), y likewise. Where
     nothing is left the height equals ``floor``. ``pose`` is the workpiece frame in the
-    machine base frame (e.g. ``workpiece_chain(...).fkine(q)``).
+    machine base frame (e.g. ``workpiece_chain(...).fkine(q)``; the simulator sets it to its
+    machine's ``workpiece_pose``): the frame the program's tool positions are given in.
+    ``setup`` is the part's own rigid motion within that frame -- a 3+2 part turned by the
+    rotary axes A, B (``cnc_gym.sim.stock.stock_pose``), identity for a 3-axis part: the
+    heights are those of the moved part, and ``part_pose`` = pose @ setup is the part's frame
+    in the base frame.
     """
 
     heights: np.ndarray
@@ -28,6 +33,7 @@ class ZMap:
     resolution: float
     floor: float = 0.0
     pose: np.ndarray = field(default_factory=lambda: np.eye(4))
+    setup: np.ndarray = field(default_factory=lambda: np.eye(4))
 
     def __post_init__(self) -> None:
         self.heights = np.asarray(self.heights, dtype=float)
@@ -43,9 +49,16 @@ class ZMap:
         self.floor = finite_scalar("floor", self.floor)
         if np.any(self.heights < self.floor):
             raise ValueError(f"heights must not lie below floor={self.floor}")
-        self.pose = np.asarray(self.pose, dtype=float)
-        if self.pose.shape != (4, 4) or not np.all(np.isfinite(self.pose)):
-            raise ValueError(f"pose must be a finite (4, 4) transform, got shape {self.pose.shape}")
+        for name in ("pose", "setup"):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if value.shape != (4, 4) or not np.all(np.isfinite(value)):
+                raise ValueError(f"{name} must be a finite (4, 4) transform, got shape {value.shape}")
+            setattr(self, name, value)
+
+    @property
+    def part_pose(self) -> np.ndarray:
+        """(4, 4) the part's frame in the machine base frame: ``pose @ setup``."""
+        return self.pose @ self.setup
 
     @classmethod
     def block(
@@ -84,7 +97,8 @@ class ZMap:
         return self.resolution**2
 
     def copy(self) -> "ZMap":
-        return ZMap(self.heights.copy(), self.x0, self.y0, self.resolution, self.floor, self.pose.copy())
+        return ZMap(self.heights.copy(), self.x0, self.y0, self.resolution, self.floor, self.pose.copy(),
+                    self.setup.copy())
 
     def cell_centers(self) -> tuple[np.ndarray, np.ndarray]:
         nx, ny = self.shape
