@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from cnc_gym.agents.episodes import ToolLife, ToolSet
-from cnc_gym.benchmarks import soh
+from cnc_gym.benchmarks import soh, soh_run
 from cnc_gym.envs import DEFAULT_COSTS
 from cnc_gym.machine.features import DEFAULT_LAYOUT
 
@@ -350,7 +350,7 @@ def test_the_robustness_profile_has_one_row_per_nuisance(monkeypatch):
         asked.append((realism.name, seed))
         return ToolSet([_linear_tool(10)])
 
-    monkeypatch.setattr(soh, "_tools", fake_tools)
+    monkeypatch.setattr(soh_run, "_tools", fake_tools)  # where robustness_row looks it up
     config = soh.BenchmarkConfig(robustness_scenario="steel-slot", robustness_tools=1)
     profile = soh.robustness_profile({"taylor_prior": TaylorPrior(), "same": TaylorPrior()}, config, REALISMS["shop"])
     assert list(profile) == list(EFFECTS) and all(set(row) == {"taylor_prior", "same"} for row in profile.values())
