@@ -30,6 +30,7 @@ from __future__ import annotations
 import cProfile
 import pstats
 import time
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -40,13 +41,26 @@ from cnc_gym.benchmarks._io import machine_info, write_json
 from cnc_gym.benchmarks._oracle import wanted
 
 #: (stage, ((module file suffix, function name), ...)) whose cumulative time is the stage's.
+#: Each stage's functions: the compiled owner (its module, function name: the file is found from the
+#: module, so a moved module keeps its stage) and the numpy oracle's (a file under tests/oracle/).
 STAGES = (
-    ("engagement", (("cnc_gym/contact.py", "engagement_lookup"),)),
-    ("lookup_forces", (("cnc_gym/cutting.py", "lookup_forces"), ("oracle/pipeline.py", "lookup_forces"))),
-    ("spindle", (("cnc_gym/spindle.py", "respond"),)),
-    ("sensors", (("cnc_gym/simulator.py", "_sense"), ("oracle/pipeline.py", "sense"))),
-    ("features", (("cnc_gym/features.py", "pass_features"), ("oracle/features.py", "pass_features"))),
+    ("engagement", (("cnc_gym.process.contact.lookup", "engagement_lookup"),)),
+    ("lookup_forces", (("cnc_gym.process.cutting.forces", "lookup_forces"), ("oracle/pipeline.py", "lookup_forces"))),
+    ("spindle", (("cnc_gym.machine.spindle.drive", "respond"),)),
+    ("sensors", (("cnc_gym.sim.segment", "_sense"), ("oracle/pipeline.py", "sense"))),
+    ("features", (("cnc_gym.machine.features", "pass_features"), ("oracle/features.py", "pass_features"))),
 )
+
+
+def _owner_file(owner: str) -> str:
+    """The file of a stage owner: a module's (dotted name) or a path under tests/ as given."""
+    if owner.endswith(".py"):
+        return owner
+    import importlib
+
+    return Path(importlib.import_module(owner).__file__).resolve().as_posix()
+
+
 CASES = (("steel-slot", "clean"), ("steel-slot", "shop"), ("nasa-cast-iron", "shop"), ("job-shop", "shop"))
 
 
@@ -77,8 +91,10 @@ def profile_case(scenario: str, realism: str, steps: int) -> dict:
     total = sum(tt for (_, _, _), (_, _, tt, _, _) in stats.items())
     shares = {}
     for stage, owners in STAGES:
+        files = [(_owner_file(owner), name) for owner, name in owners]
         shares[stage] = sum(ct for (file, _, func), (_, _, _, ct, _) in stats.items()
-                            if any(file.replace("\\", "/").endswith(path) and func == name for path, name in owners)) / total
+                            if any(Path(file).resolve().as_posix().endswith(path) and func == name
+                                   for path, name in files)) / total
     shares["other"] = max(1.0 - sum(shares.values()), 0.0)
     env.close()
     return {"step_ms_best": 1e3 * min(times), "step_ms_median": 1e3 * float(np.median(times)),
