@@ -13,7 +13,7 @@ import numpy as np
 
 from cnc_gym.benchmarks._io import parser as benchmark_parser
 from cnc_gym.benchmarks._io import best_of, machine_info, write_json
-from cnc_gym.machine.kinematics import DHChain, DHLink, tool_chain, workpiece_chain
+from cnc_gym.machine.kinematics import DHChain, DHLink, thesis_workpiece_chain, tool_chain
 
 TARGET_CONFIGS_PER_S = 1e6
 
@@ -24,7 +24,7 @@ def five_joint_workpiece_chain() -> DHChain:
     The machine's five axes (X, Z of the tool side; Y, A, B of the table side) as one
     chain: Table 3.1's two links followed by Table 3.2's three, posed by eq. 3.11.
     """
-    wc = workpiece_chain(0.10, 0.05, 0.05)
+    wc = thesis_workpiece_chain()
     tc = tool_chain(0.0)
     links: tuple[DHLink, ...] = tc.links + wc.links
     return DHChain(links, base=wc.base, tool=np.eye(4))
@@ -39,7 +39,7 @@ def main(argv=None) -> dict:
     results = {}
     for name, chain in (
         ("workpiece_chain_5_joint", five_joint_workpiece_chain()),
-        ("workpiece_chain_3_joint", workpiece_chain(0.10, 0.05, 0.05)),
+        ("workpiece_chain_3_joint", thesis_workpiece_chain()),
         ("tool_chain_2_joint", tool_chain(0.1)),
     ):
         q = rng.uniform(-1.0, 1.0, (args.configs, chain.n_joints))

@@ -288,3 +288,17 @@ def test_factored_fkine_equals_product_of_eq_3_1_matrices():
         rot, pos = chain.frames(q)
         np.testing.assert_allclose(rot[-1], product[:3, :3], atol=1e-14)
         np.testing.assert_allclose(pos[-1], product[:3, 3], atol=1e-14)
+
+
+def test_one_workpiece_chain_for_the_presets_the_stock_poses_and_the_figures():
+    """Table 3.2's illustrative offsets are stated once (``THESIS_WORKPIECE_OFFSETS``): the machine
+    presets' chain and the 3+2 stock poses' chain are that chain (10 cm, 5 cm, 5 cm)."""
+    from cnc_gym.machine.kinematics import THESIS_WORKPIECE_OFFSETS, thesis_workpiece_chain, workpiece_chain
+    from cnc_gym.machine.presets import get_machine
+    from cnc_gym.sim.stock import rotary_chain
+
+    assert THESIS_WORKPIECE_OFFSETS == (0.10, 0.05, 0.05)
+    q = np.array([[0.0, 0.0, 0.0], [0.02, 0.3, -0.7]])
+    expected = workpiece_chain(0.10, 0.05, 0.05).fkine(q)
+    for chain in (thesis_workpiece_chain(), get_machine("machining-centre").workpiece, rotary_chain()):
+        np.testing.assert_allclose(chain.fkine(q), expected, atol=1e-15)

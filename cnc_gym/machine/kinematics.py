@@ -309,6 +309,17 @@ def workpiece_chain(a_bar: float, a1_bar: float, a2_bar: float) -> DHChain:
     return DHChain(links, base=base_to_workpiece_base(a1_bar, a2_bar))
 
 
+#: The workpiece chain's offsets (a_bar, a1_bar, a2_bar) [m] of the thesis's illustrative
+#: machine (Table 3.2 with a_bar = 10 cm, a1_bar = a2_bar = 5 cm): the one copy of these numbers
+#: (the machine presets, the 3+2 stock poses, the figures and the kinematics benchmark use it).
+THESIS_WORKPIECE_OFFSETS = (0.10, 0.05, 0.05)
+
+
+def thesis_workpiece_chain() -> DHChain:
+    """The workpiece chain of the thesis's illustrative machine (``THESIS_WORKPIECE_OFFSETS``)."""
+    return workpiece_chain(*THESIS_WORKPIECE_OFFSETS)
+
+
 #: Table 3.3: surface vertices of a 10 cm cube in the frame of joint 3, converted to m.
 TABLE_3_3_VERTICES = 0.01 * np.array(
     [

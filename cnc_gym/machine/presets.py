@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cnc_gym._util.validation import finite_scalar, lookup
-from cnc_gym.machine.kinematics import DHChain, tool_chain, workpiece_chain
+from cnc_gym.machine.kinematics import DHChain, thesis_workpiece_chain, tool_chain
 from cnc_gym.machine.spindle import MOTORS, SpindleMotor
 
 
@@ -66,7 +66,7 @@ class Machine:
 
     name: str
     motor: SpindleMotor
-    workpiece: DHChain = field(default_factory=lambda: workpiece_chain(0.10, 0.05, 0.05))
+    workpiece: DHChain = field(default_factory=thesis_workpiece_chain)
     workpiece_joints: tuple[float, float, float] = (0.0, 0.0, 0.0)
     tool: DHChain = field(default_factory=lambda: tool_chain(0.10))
     feed_drive: FeedDrive = FeedDrive()

@@ -34,10 +34,11 @@ def _grid_cells(length: float, width: float, resolution: float) -> tuple[int, in
 
 def rotary_chain():
     """The workpiece chain whose joints theta2, theta3 are A, B: the thesis's Table 3.2 with
-    its illustrative offsets (a_bar 10 cm, a1_bar = a2_bar = 5 cm; ``figures.thesis_workpiece_chain``)."""
-    from cnc_gym.machine.kinematics import workpiece_chain
+    its illustrative offsets (``kinematics.THESIS_WORKPIECE_OFFSETS``: a_bar 10 cm,
+    a1_bar = a2_bar = 5 cm), the machine presets' chain."""
+    from cnc_gym.machine.kinematics import thesis_workpiece_chain
 
-    return workpiece_chain(a_bar=0.10, a1_bar=0.05, a2_bar=0.05)
+    return thesis_workpiece_chain()
 
 
 def stock_pose(rotary, chain=None) -> np.ndarray:
