@@ -39,6 +39,7 @@ def test_taylor_prior_follows_the_nominal_law_and_spreads_with_the_rate():
     assert prior.estimate().soh == pytest.approx(0.0, abs=1e-9)  # the law reaches VB_lim at the Taylor life
 
 
+@pytest.mark.slow
 def test_prior_on_the_env_uses_observations_only():
     env = gym.make("CNCMill-v0", scenario="steel-slot", wear_scale=20.0)
     obs, info = env.reset(seed=0)

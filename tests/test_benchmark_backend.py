@@ -61,6 +61,7 @@ def _assert_same(a, b, path="results"):
         assert a == b, (path, a, b)
 
 
+@pytest.mark.slow
 def test_ray_gives_the_local_results(ray_cluster):
     local = soh.run(TINY, progress=False)
     on_ray = soh.run(TINY, progress=False, backend="ray")
@@ -72,6 +73,7 @@ def test_ray_gives_the_local_results(ray_cluster):
     _assert_same(_numbers(local), _numbers(on_ray))
 
 
+@pytest.mark.slow
 def test_the_cli_runs_on_ray(ray_cluster, monkeypatch, tmp_path):
     import json
 
@@ -101,6 +103,7 @@ def test_address_and_workers_are_for_ray_only(capsys, tmp_path):
         soh.run(TINY, progress=False, backend="dask")
 
 
+@pytest.mark.slow
 def test_a_trained_agent_travels_any_number_of_times():
     """A Ray task's result goes on as the next task's argument: pickled twice, the same actions
     (an SB3 model pickled as it is fails the second time, on its training env's VecNormalize)."""

@@ -77,6 +77,7 @@ def test_jobs_keep_levels_of_their_own():
     assert _alarms(_observations(l, path)) == []
 
 
+@pytest.mark.slow
 def test_false_alarms_on_in_control_lives_are_rare():
     """300 tool lives of 300 passes, each at a level and spread of its own (Gaussian): at most
     2 alarms in 90,000 passes (measured: 1) -- the in-control run length is hundreds of tool
@@ -99,6 +100,7 @@ def chipped_life():
     return record_tools("steel-slot", 1, 12, num_envs=1, progress=False, realism=realism)[0]
 
 
+@pytest.mark.slow
 def test_a_known_chip_on_a_simulated_shop_life_is_declared_within_three_passes(chipped_life):
     """A shop steel-slot life (every nuisance: runout, edge spread, sensors ...) with the chip
     hazard raised so that a 40 um chip comes mid-life (seed 12: after pass 246, first seen in
@@ -146,6 +148,7 @@ def test_jump_moments_of_a_first_and_a_second_chip():
         0.25 * 40e-6 + 0.75 * np.mean(np.maximum(np.linspace(20e-6, 60e-6, 100001) - 30e-6, 0)), rel=1e-4)
 
 
+@pytest.mark.slow
 def test_the_ekf_follows_a_declared_chip(chipped_life):
     """The shipped EKF with ``chip_monitor`` on the life above: one more state (c), raised by the
     published chip's mean (40 um) at the monitor's alarm (36 um at the life's end, the torque's
@@ -175,6 +178,7 @@ def test_the_ekf_follows_a_declared_chip(chipped_life):
     assert clean.chips is None and clean.kf.x.size == len(STATES)
 
 
+@pytest.mark.slow
 def test_a_steady_climbing_level_is_not_a_chip():
     """Without runout l is steadier (0.02-0.04 from pass to pass) and climbs ~0.15 per 100
     passes with the wear (measured on steel-slot lives with one nuisance each): the spread's

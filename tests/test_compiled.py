@@ -39,6 +39,7 @@ def test_closed_loop_equals_the_modal_filters(motor):
     np.testing.assert_allclose(final, ref_final, rtol=1e-9, atol=1e-9 * np.abs(ref_final).max())
 
 
+@pytest.mark.slow
 def test_limited_loop_equals_the_numpy_stepwise_loop_bit_for_bit():
     m = MOTORS["machining-centre"]
     drive = SpindleDrive.design(m, 5000.0)
@@ -169,8 +170,14 @@ def _life(scenario, realism, seed, steps):
     return np.concatenate(features)[-steps_run:], np.array(vb)
 
 
-@pytest.mark.parametrize("realism", ["clean", "shop"])
-@pytest.mark.parametrize("scenario", ["steel-slot", "aluminium-side", "nasa-cast-iron", "nasa-steel", "job-shop", "thesis"])
+@pytest.mark.parametrize("scenario, realism", [
+    # the default run: one scenario with edge forces and the thesis model; the rest are slow
+    ("aluminium-side", "clean"), ("thesis", "clean"), ("thesis", "shop"),
+    *(pytest.param(s, r, marks=pytest.mark.slow) for s, r in [
+        ("steel-slot", "clean"), ("steel-slot", "shop"), ("aluminium-side", "shop"), ("nasa-cast-iron", "clean"),
+        ("nasa-cast-iron", "shop"), ("nasa-steel", "clean"), ("nasa-steel", "shop"), ("job-shop", "clean"),
+        ("job-shop", "shop")]),
+])
 def test_whole_life_equals_the_numpy_oracle(scenario, realism):
     """A tool life (to the VB limit or 40 passes; wear x25, x2 for nasa-steel) on the compiled core and on the
     numpy oracle of every stage: observations (the features) and VB within 1e-9."""

@@ -243,6 +243,7 @@ def _hand_flute_terms(prof, cloud, f_z, theta, position, chip, wear):
                      per(on.astype(float), wear[:, None]), per(sin, wear[:, None]), per(cos, wear[:, None])])
 
 
+@pytest.mark.slow
 def test_zero_flute_terms_change_nothing():
     """flute_chip = flute_wear = 0 (or None) gives today's moments bit for bit and no terms."""
     prof, cloud, f_z, theta, position, chip, wear = _flute_case()
@@ -332,6 +333,7 @@ def test_bad_flute_arguments_name_the_field(kwargs, field):
         runout_chip_load(-1e-6, 0.0, 4)
 
 
+@pytest.mark.slow
 def test_flute_terms_with_a_cached_profile_this_call_does_not_sample():
     """A profile tabled from an earlier call, present among the positions but not sampled now."""
     prof, cloud, f_z, theta, position, chip, wear = _flute_case()

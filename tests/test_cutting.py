@@ -163,6 +163,7 @@ def test_air_cut_gives_zero_force():
     assert not eng.contact.any()
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None)
 @given(
     material=st.sampled_from(sorted(MATERIALS)),
@@ -306,6 +307,7 @@ def _slot_revolutions(flute_chip=None, flute_wear=None, helix_deg=0.0, vb=0.0, c
     return mechanistic_forces(eng, coeffs, vb, tool.radius), eng, tool, cloud
 
 
+@pytest.mark.slow
 def test_zero_flute_terms_give_todays_forces_bit_for_bit():
     plain, _, _, _ = _slot_revolutions(vb=0.1 * MM)
     zero, eng, _, _ = _slot_revolutions(np.zeros(4), np.zeros(4), vb=0.1 * MM)
@@ -376,6 +378,7 @@ def test_runout_gives_the_kline_devor_once_per_revolution_line():
     assert _line(plain_helical.torque[0], 1) < 1e-9 * expected
 
 
+@pytest.mark.slow
 def test_chipped_flute_raises_its_torque_peaks_by_the_wear_land_rubbing():
     """Flute 0 with delta = 50 um more flank wear: while it is engaged (phi_0 = theta in
     [0, pi): the first two tooth periods of each revolution) each of its 10 points rubs with

@@ -43,6 +43,7 @@ def ray_cluster():
     ray.shutdown()
 
 
+@pytest.mark.slow
 def test_ray_backend_writes_the_local_backends_bytes(ray_cluster, tmp_path):
     from cnc_gym import datasets
 

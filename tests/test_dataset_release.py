@@ -41,6 +41,7 @@ def small(tmp_path_factory):
     return out, manifest
 
 
+@pytest.mark.slow
 def test_layout_schema_units_and_manifest(small):
     out, manifest = small
     names = layout().names
@@ -149,6 +150,7 @@ def test_signals_files_block_average_the_sensed_samples(small):
         data.signals(99)
 
 
+@pytest.mark.slow
 def test_same_seed_gives_byte_identical_files_and_another_seed_does_not(small, tmp_path):
     out, _ = small
     again = tmp_path / "again"
@@ -254,6 +256,7 @@ def _command(out: Path, tools: int) -> list[str]:
             "--tools", str(tools), "--seed", "3", "--wear-scale", "20", "--sample-rate", "2000", "--no-progress"]
 
 
+@pytest.mark.slow
 def test_a_killed_generation_resumes_without_redoing_finished_tools(tmp_path):
     reference = tmp_path / "reference"
     datasets.generate(reference, track="shop", scenarios="steel-slot", tools=8, seed=3, wear_scale=20.0,

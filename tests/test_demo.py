@@ -34,6 +34,7 @@ def scores(text: str) -> dict:
             "ekf_coverage": int(cover[1]) / 100, "prior_coverage": int(cover[2]) / 100}
 
 
+@pytest.mark.slow
 def test_demo_ekf_beats_the_prior_on_the_demo_life(default_run):
     _, text = default_run
     assert "steel-slot, realism shop, seed 0: one tool" in text
@@ -53,6 +54,7 @@ def test_demo_ekf_beats_the_prior_on_the_demo_life(default_run):
     assert np.all(ekf_half > 0)
 
 
+@pytest.mark.slow
 def test_demo_writes_a_readable_png(default_run):
     out, text = default_run
     path = out / demo.FIGURE_NAME
@@ -93,6 +95,7 @@ def test_table_and_plot_of_a_small_life(tmp_path):
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow
 def test_demo_imports_no_torch_and_nothing_imports_the_demo():
     code = ("import sys, cnc_gym, cnc_gym.agents.baselines, cnc_gym.agents.ekf, cnc_gym.agents.belief\n"
             "assert 'cnc_gym.demo' not in sys.modules, 'the package or the agents import the demo'\n"

@@ -77,6 +77,7 @@ def test_pass_model_reproduces_the_simulator():
     assert max(model.residual_std) < 0.01  # N m, against a torque of ~7-13 N m
 
 
+@pytest.mark.slow
 def test_ekf_converges_on_a_noiseless_nominal_tool():
     out = _track(0, randomize=False, noise=0.0)
     errors = np.array([est.vb - vb for vb, est, _, _ in out])
@@ -177,6 +178,7 @@ def test_shape_modes_vanish_at_a_new_edge_and_at_the_limit():
                                    rel=1e-3)
 
 
+@pytest.mark.slow
 def test_edge_models_respond_as_the_coefficients_do():
     sc = get_scenario("steel-slot")
     base = calibrate_pass_model(sc, True, strength_range=(0.8, 1.2))
@@ -202,6 +204,7 @@ def test_job_of_recognises_each_job_of_the_mix_and_refuses_a_stranger():
     assert EstimatorContext.from_scenario(get_scenario("steel-slot")).job_of(stranger) == 0  # one job: no question
 
 
+@pytest.mark.slow
 def test_honest_filter_tracks_shop_tools_and_v1_does_not():
     """Six shop-floor steel-slot tools (every nuisance on), 120 passes each: the honest
     filter's error pooled over the tools stays within a few of its own sigmas (RMS < 12 um,

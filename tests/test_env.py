@@ -24,7 +24,7 @@ CHECKED = [
     ("CNCMill-v0", {"obs_mode": "signals"}),
     ("CNCMillMaintenance-v0", {"shift_passes": 5}),
     ("CNCMillMaintenance-v0", {"shift_passes": 5, "obs_mode": "signals"}),
-    ("CNCMill-v0", {"scenario": "job-shop", "pass_budget": 6}),
+    pytest.param("CNCMill-v0", {"scenario": "job-shop", "pass_budget": 6}, marks=pytest.mark.slow),
     ("CNCMill-v0", {"realism": "clean"}),
 ]
 
@@ -86,7 +86,7 @@ def test_seeded_rollouts_are_bit_identical():
     assert not np.array_equal(a[1], c[1])
 
 
-@pytest.mark.parametrize("scenario", ["steel-slot", "job-shop"])
+@pytest.mark.parametrize("scenario", ["steel-slot", pytest.param("job-shop", marks=pytest.mark.slow)])
 def test_pickle_mid_episode_continues_identically(scenario):
     env = gym.make("CNCMill-v0", scenario=scenario)
     env.reset(seed=3)
@@ -117,6 +117,7 @@ def test_native_vector_env_equals_sync_vector_env():
     assert ended >= n  # the comparison crossed episode ends and autoresets
 
 
+@pytest.mark.slow
 def test_job_shop_parts_differ_and_vector_equals_sync():
     """Sub-envs on different parts of the job mix: native == SyncVectorEnv exactly; every
     part's programmed conditions are in the observation."""
@@ -301,6 +302,7 @@ def _law(ref, key):
     return WearLaw(TaylorLaw(*t), vb_limit, g_b, s_b, g_a, m)
 
 
+@pytest.mark.slow
 def test_clean_realism_reproduces_the_0_1_episodes(monkeypatch):
     """``realism="clean"`` gives cnc-gym 0.1's episodes: observations recorded with 0.1
     (tests/data, seed 7, five steps) on the same wear law, VB to 1e-9 relative. The
@@ -351,7 +353,8 @@ def _reproduce_0_1(monkeypatch, Path):
         np.testing.assert_allclose(vbs, ref[f"{key}_vb"], rtol=1e-9, atol=0)
 
 
-@pytest.mark.parametrize("scenario", ["steel-slot", "aluminium-side", "nasa-cast-iron", "nasa-steel", "thesis"])
+@pytest.mark.parametrize("scenario", ["steel-slot", "aluminium-side", *(pytest.param(s, marks=pytest.mark.slow)
+                                                                     for s in ("nasa-cast-iron", "nasa-steel")), "thesis"])
 def test_observation_bounds_hold_and_fit_the_scenario(scenario):
     """Finite bounds that hold every observation of randomized (shop) episodes, and lie
     within ~10x of the largest values the scenario produces."""
@@ -406,7 +409,8 @@ def test_lower_sample_rate_option():
         gym.make("CNCMill-v0", sample_rate=-5.0)
 
 
-@pytest.mark.parametrize("scenario", ["aluminium-side", "nasa-cast-iron", "nasa-steel", "thesis"])
+@pytest.mark.parametrize("scenario", ["aluminium-side", *(pytest.param(s, marks=pytest.mark.slow)
+                                                        for s in ("nasa-cast-iron", "nasa-steel")), "thesis"])
 def test_every_scenario_checked_seeded_pickled_and_vectorised(scenario):
     """The checks of the default scenario and job-shop, short, on every other scenario (shop)."""
     kwargs = dict(scenario=scenario, pass_budget=3, wear_scale=20.0)

@@ -24,6 +24,7 @@ def test_cutting_figures_are_png(tmp_path):
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 50_000
 
 
+@pytest.mark.slow
 def test_simulation_figures_are_png(tmp_path):
     paths = figures.simulation_figures(tmp_path)
     assert sorted(p.name for p in paths) == ["physical_run.png", "thesis_run_200.png", "thesis_run_300.png",

@@ -204,6 +204,7 @@ def test_clik_tracks_thesis_trajectories(which):
     np.testing.assert_allclose(res.x[-1], pos[-1], atol=1e-6)
 
 
+@pytest.mark.slow
 def test_clik_error_decays_as_predicted_by_K():
     dt, gain = 1e-3, 5.0
     traj = _line_table_4_1()

@@ -61,6 +61,7 @@ def test_the_feed_pass_model_keeps_the_torque_and_sees_the_wear():
     assert max(both.residual_std[2:]) < 0.01  # A, against currents of 0.1-1 A
 
 
+@pytest.mark.slow
 def test_the_table_force_holds_the_radial_coefficients():
     sc = get_scenario("steel-slot")
     base = calibrate_pass_model(sc, True, strength_range=(0.8, 1.2), feed=FEED_CHANNELS)
@@ -79,6 +80,7 @@ def _life(channels, seed=3, passes=40):
     return live_passes(seed, passes, scenario="steel-slot", realism="shop", channels=channels, wear_scale=4.0)
 
 
+@pytest.mark.slow
 def test_the_filter_uses_what_the_layout_has():
     sc = get_scenario("steel-slot")
     lay = layout(FEED)
@@ -99,6 +101,7 @@ def test_the_filter_uses_what_the_layout_has():
         WearEKF(feed_currents="yes")
 
 
+@pytest.mark.slow
 def test_the_torque_track_is_the_same_whichever_channels_are_recorded():
     """The chip-blind, feed-blind filter on a life recorded with the feed channels equals the
     one on the same life's default-layout columns: extra channels change nothing it reads."""
@@ -116,6 +119,7 @@ def test_the_torque_track_is_the_same_whichever_channels_are_recorded():
         assert (ea.vb, ea.soh_std, ea.rul_seconds) == (eb.vb, eb.soh_std, eb.rul_seconds)
 
 
+@pytest.mark.slow
 def test_the_feed_currents_separate_the_edge_from_the_wear():
     """Edge-coefficient spread alone (every other nuisance off): on six steel-slot tools the
     filter with the feed currents tracks VB closer than the torque's own filter, pooled

@@ -58,6 +58,7 @@ def test_in_cut_current_reads_like_case_1(first_passes):
     assert all(0.03e-3 < info["vb"] < 0.1e-3 for info in first_passes)
 
 
+@pytest.mark.slow
 def test_vector_env_batches_passes_of_other_lengths():
     """A job mix's parts differ in length: the per-sample records of such a step are object
     arrays of each sub-env's own pass (a (num_envs, S) array when the lengths agree)."""

@@ -99,6 +99,7 @@ def test_a_stream_continues_across_calls():
     assert not np.array_equal(whole, noise.standard_normal(noise.new_state(6), 3000))
 
 
+@pytest.mark.slow
 def test_distribution_is_standard_normal():
     """Moments, tail masses beyond 1..4.5 sigma (each within 5 binomial standard deviations)
     and Kolmogorov-Smirnov on 4 million draws."""

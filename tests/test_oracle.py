@@ -71,6 +71,7 @@ def _ratio(tools, plan):
     return sum(c[n - 1] for (c, _), n in zip(tables, plan)) / sum(g[n - 1] for (_, g), n in zip(tables, plan))
 
 
+@pytest.mark.slow
 def test_no_policy_beats_the_oracle_on_replayed_lives():
     """Lives whose last passes reach the breakage hazard's steep part. Exactly (expected long-run
     cost per good part of each plan): the renewal oracle is at or below every fixed interval and
@@ -104,6 +105,7 @@ def _table(tools, shift_passes, passes):
     return np.broadcast_to(per_tool, (shift_passes, len(tools), shift_passes + 1)).copy()
 
 
+@pytest.mark.slow
 def test_shift_expectations_match_the_replayed_shifts():
     """The exact recursion against the replay env's own draws: 2,000 shifts of 40 passes on
     tools whose hazard is high (kept to 1.3 x VB_lim), mean total cost and good parts within
@@ -121,6 +123,7 @@ def test_shift_expectations_match_the_replayed_shifts():
         assert abs(mc.mean() - exact) < 4 * mc.std() / np.sqrt(mc.size), (mc.mean(), exact)
 
 
+@pytest.mark.slow
 def test_the_shift_oracle_s_own_expectations_match_its_replayed_shifts():
     """The shift oracle's table depends on the step (it lets the last tool run out the shift):
     its plan's E[cost] and E[good] against 3,000 replays of the oracle itself, within 4
@@ -139,6 +142,7 @@ def test_the_shift_oracle_s_own_expectations_match_its_replayed_shifts():
         assert abs(mc.mean() - exact) < 4 * mc.std() / np.sqrt(mc.size), (mc.mean(), exact)
 
 
+@pytest.mark.slow
 def test_the_shift_oracle_is_at_or_below_every_plan():
     """600-pass shifts of 250-400-pass tools (the benchmark's sizes): the shift plan's expected
     cost per good part is strictly below the renewal plan's (which buys a tool for the last
@@ -161,6 +165,7 @@ def test_the_shift_oracle_is_at_or_below_every_plan():
     assert cost / good == pytest.approx(plan.cost_per_good_part, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_the_shift_oracle_is_not_beaten_on_replayed_shifts():
     """100 replayed shifts (common random numbers): no fixed interval and no threshold on the true
     SOH has a mean cost per good part below the shift oracle's beyond the 95 % interval of their

@@ -75,12 +75,14 @@ def _checkout_files() -> dict[str, str]:
     return shipped
 
 
+@pytest.mark.slow
 def test_wheel_installs_only_cnc_gym(release):
     tops = {name.split("/")[0] for name in release["wheel_files"]}
     assert tops == {"cnc_gym", release["dist_info"]}, sorted(tops)
     assert not any(name.startswith(("agents/", "benchmarks/", "tests/")) for name in release["wheel_files"])
 
 
+@pytest.mark.slow
 def test_wheel_holds_every_file_of_the_package_folders(release):
     """Every tracked file under cnc_gym/, agents/ and benchmarks/ (code, the part library, the
     hyper-parameter files, the trained models) is in the wheel at its installed path: a new
@@ -95,6 +97,7 @@ def test_wheel_holds_every_file_of_the_package_folders(release):
     assert not extra, extra
 
 
+@pytest.mark.slow
 def test_wheel_holds_what_the_code_reads_at_run_time(release):
     """The named run-time data, each where its reader looks for it."""
     files = release["wheel_files"]
@@ -112,6 +115,7 @@ def test_wheel_holds_what_the_code_reads_at_run_time(release):
     assert rl_models.MODELS == Path(rl_models.__file__).parent / "models"
 
 
+@pytest.mark.slow
 def test_metadata_version_and_console_script(release):
     pyproject = tomllib.loads((ROOT / "pyproject.toml").read_text())
     assert pyproject["project"]["dynamic"] == ["version"]
@@ -121,6 +125,7 @@ def test_metadata_version_and_console_script(release):
     assert pyproject["project"]["scripts"] == {"cnc-gym": "cnc_gym.cli:main"}
 
 
+@pytest.mark.slow
 def test_sdist_holds_the_sources_tests_docs_and_changelog(release):
     files = release["sdist_files"]
     for path in _checkout_files():

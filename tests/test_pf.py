@@ -94,6 +94,7 @@ def test_tracks_a_shop_tool_with_an_honest_interval(shop):
     assert np.isfinite(out[-1].rul_seconds)
 
 
+@pytest.mark.slow
 def test_learns_a_fast_tool_the_prior_misses():
     """A clean steel-slot tool that wears off-nominal (the EKF's test tool, seed 3): after
     120 passes the filter is within 4 um where the prior is > 10 um off."""

@@ -81,6 +81,7 @@ def test_shipped_methods_conform_to_the_protocols():
         check_policy(OldAct())
 
 
+@pytest.mark.slow
 def test_every_shipped_method_conforms_and_declares_its_kind():
     from cnc_gym.agents.protocols import is_trainable
     from cnc_gym.benchmarks import soh_methods
@@ -96,6 +97,7 @@ def test_every_shipped_method_conforms_and_declares_its_kind():
         soh_methods.build("nonesuch", known)
 
 
+@pytest.mark.slow
 def test_the_rl_estimators_read_their_features_by_name():
     """An RL model trained on the default layout, given a four-channel observation: the same
     estimates as on the default-layout rows of the same passes."""

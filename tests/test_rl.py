@@ -52,6 +52,7 @@ def _assert_curve(curve) -> None:
     assert all(np.isfinite(r) and length >= 1 for _, r, length in curve)
 
 
+@pytest.mark.slow
 def test_ppo_on_the_live_vector_env():
     # a live step machines a whole part (~40 ms here): one rollout of 2 x 16 parts, ~4 tool lives
     venv = SB3VecEnv(num_envs=2, seed=0, scenario=SCENARIO, **SHORT)
@@ -174,6 +175,7 @@ def test_maintenance_trains_evaluates_and_round_trips(tools, algo, tmp_path):
     np.testing.assert_array_equal(loaded.predict(rows), actions)
 
 
+@pytest.mark.slow
 def test_same_seed_same_parameters(tools):
     def parameters(seed: int) -> dict:
         agent = rl.train(tools, total_timesteps=256, n_envs=2, seed=seed, algo_kwargs=SMALL_PPO)

@@ -127,6 +127,7 @@ def test_replay_env_state_round_trip(tools):
         assert ra[1:4] == rb[1:4]
 
 
+@pytest.mark.slow
 def test_belief_features_are_the_ekf_on_the_observations_only(tools):
     life = tools[0]
     context = belief.context_for(SCENARIO, "shop")
@@ -160,6 +161,7 @@ def test_belief_values_are_checked():
         belief.belief_vector(Estimate(float("nan"), 0.1, 0.0, 1.0, 1.0))
 
 
+@pytest.mark.slow
 def test_belief_estimator_replays_what_the_agent_was_trained_on(tools):
     aug = belief.with_belief(tools, "shop")
     agent = rl.train(aug, total_timesteps=128, seed=0, n_envs=4, algo_kwargs=SMALL, env_kwargs={"target": "current"})
@@ -200,6 +202,7 @@ def small_training(monkeypatch, tmp_path):
     return rl_training, tmp_path
 
 
+@pytest.mark.slow
 def test_training_command_writes_model_curve_results_and_figure(small_training):
     import json
 
@@ -332,6 +335,7 @@ class _Recorder:
         return next(self.actions, 0)
 
 
+@pytest.mark.slow
 def test_belief_policy_feeds_the_rows_the_agent_was_trained_on(tools):
     """Across replacements, breakages and a tool kept past its recorded end, BeliefPolicy on
     the raw replay sees exactly the precomputed belief rows of the training pool's replay."""

@@ -72,6 +72,7 @@ def assert_trained(result: dict) -> None:
         assert math.isfinite(stats[key]), (key, stats[key])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id, env_config", [("cnc_gym:CNCMill-v0", FAST),
                                                 ("cnc_gym:CNCMillMaintenance-v0", MAINTENANCE)],
                          ids=["CNCMill-v0", "CNCMillMaintenance-v0"])
@@ -81,6 +82,7 @@ def test_ppo_one_iteration_with_the_module_form(ray_session, env_id, env_config)
     assert result[ENV_RUNNER_RESULTS]["num_episodes_lifetime"] > 0  # tools ended within the batch
 
 
+@pytest.mark.slow
 def test_register_env_makes_the_plain_id_work(ray_session):
     # RLlib looks the name up in its own registry (shared with the workers through Ray) before
     # gymnasium's; the creator imports cnc_gym in the worker that calls it
@@ -93,6 +95,7 @@ def test_register_env_makes_the_plain_id_work(ray_session):
     assert_trained(train_once(ppo_config("CNCMill-v0", FAST)))
 
 
+@pytest.mark.slow
 def test_ppo_on_the_native_vector_env(ray_session):
     # gymnasium's vector_entry_point mode: the env runner steps cnc-gym's batched
     # CNCMillingVectorEnv (2 machines) instead of a SyncVectorEnv of single envs; the local

@@ -169,6 +169,7 @@ def test_cli_score_prints_the_table_and_writes_the_json(tiny, tmp_path, capsys):
     assert exit_info.value.code == 2 and "predictions miss tool_id" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_the_scorer_imports_no_benchmark_or_agent():
     code = ("import sys, cnc_gym.datasets.score; "
             "print([m for m in sys.modules if m.startswith(('cnc_gym.benchmarks', 'cnc_gym.agents'))])")

@@ -167,6 +167,7 @@ def test_nasa_case_1_current():
     assert 5.0 < steel.true_current[0, steady].mean() < 9.0
 
 
+@pytest.mark.slow
 @settings(max_examples=6, deadline=None)
 @given(
     depth=st.floats(0.3 * MM, 6 * MM),
@@ -233,6 +234,7 @@ def test_side_program_is_up_milling_at_the_given_radial_depth():
         cut_line(zmap, TOOL.geometry, cut.p_start[:2], cut.p_end[:2], cut.p_start[2])
 
 
+@pytest.mark.slow
 def test_a_job_of_the_mix_cuts_as_its_own_program():
     """Each job of a mix engages its own a_p: the edge cloud is sliced per program (a cloud
     sliced over the deepest job's 8 mm engaged slot-light's 2 mm as 1.6 mm, -20 %)."""

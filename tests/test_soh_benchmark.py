@@ -135,6 +135,7 @@ def small_results(tmp_path_factory):
     return results, out
 
 
+@pytest.mark.slow
 def test_the_benchmark_end_to_end_on_a_small_split(small_results):
     results, out = small_results
     clean, shop = results["tracks"]["clean"], results["tracks"]["shop"]
@@ -171,6 +172,7 @@ def test_the_benchmark_end_to_end_on_a_small_split(small_results):
     assert isinstance(results["targets"]["shop/rl_maintenance_target_met"], bool)
 
 
+@pytest.mark.slow
 def test_the_time_budget_skips_seeds(tmp_path):
     config = soh.BenchmarkConfig(**{**SMALL, "train_tools": 1, "supervised_calibration_tools": 1,
                                     "methods": ("taylor_prior", "ekf"), "tracks": SMALL_TRACKS[1:],
@@ -256,6 +258,7 @@ def shop_life():
     return record_tools("nasa-steel", 1, 31_337, num_envs=1, realism="shop")[0]
 
 
+@pytest.mark.slow
 def test_an_estimator_sees_the_context_and_the_observations_only(shop_life):
     from dataclasses import fields
 
@@ -319,6 +322,7 @@ def test_only_the_clairvoyant_is_told_the_draws(shop_life):
     assert set(shop_life.draws) >= {"rate_multiplier", "edge_factors", "part_strength", "spindle_rise", "job"}
 
 
+@pytest.mark.slow
 def test_the_clairvoyant_is_at_or_below_every_filter_on_a_noiseless_tool():
     """No sensor noise (the shop's other nuisances on): what is left is the model; the filter
     told every draw is the floor of the family."""

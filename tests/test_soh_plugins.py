@@ -52,6 +52,7 @@ def plugin_run(tmp_path_factory):
     return work, json.loads((work / "cnc-gym-benchmark" / "soh.json").read_text()), done.stdout
 
 
+@pytest.mark.slow
 def test_a_plugin_from_outside_the_repo_gets_its_full_row(plugin_run):
     work, results, stdout = plugin_run
     assert (work / "cnc-gym-benchmark" / "soh.md").is_file()  # the default --out of a user's run, not the results
@@ -70,6 +71,7 @@ def test_a_plugin_from_outside_the_repo_gets_its_full_row(plugin_run):
     assert "| mine |" in (work / "cnc-gym-benchmark" / "soh.md").read_text() and "mine" in stdout
 
 
+@pytest.mark.slow
 def test_compare_merges_the_same_lives_and_refuses_others(plugin_run, tmp_path):
     work, results, _ = plugin_run
     other = json.loads(json.dumps(results))

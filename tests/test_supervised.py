@@ -155,6 +155,7 @@ def test_history_and_first_pass_round_trip(split, tmp_path, context):
     assert loaded.estimate().vb == pytest.approx(est.predict_vb(tool.observations[1:])[-1], rel=1e-5, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_same_seed_same_network_and_rng_left_alone(split):
     obs = split[1][0].observations[1:]
     state, threads = torch.get_rng_state(), torch.get_num_threads()

@@ -63,6 +63,7 @@ def test_make_vec_gives_the_native_envs():
     assert CNCMillingVectorEnv.metadata["autoreset_mode"] is AutoresetMode.NEXT_STEP  # the class's is untouched
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", MODES, ids=lambda m: m.value)
 def test_estimation_vector_env_equals_sync(mode):
     n = 3
@@ -88,7 +89,8 @@ def test_estimation_vector_env_equals_sync(mode):
     assert finals == (terminated + truncated if mode == AutoresetMode.SAME_STEP else 0)
 
 
-@pytest.mark.parametrize("mode", MODES, ids=lambda m: m.value)
+@pytest.mark.parametrize("mode", [pytest.param(m, marks=pytest.mark.slow) if m.value == "NextStep" else m for m in MODES],
+                         ids=lambda m: m.value)
 def test_maintenance_vector_env_equals_sync(mode):
     n = 4
     sync, native = pair("CNCMillMaintenance-v0", n, mode, **MAINTENANCE)
@@ -127,6 +129,7 @@ def test_partial_reset_equals_sync():
     assert_same(sync.step(act), native.step(act))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id, action", [("CNCMill-v0", np.zeros((2, 1), np.float32)),
                                             ("CNCMillMaintenance-v0", np.zeros(2, np.int64))])
 def test_render_rgb_array_is_the_single_envs_frames(env_id, action):

@@ -299,6 +299,7 @@ def synthetic(w, t, sigma=0.0, seed=0):
     return vb
 
 
+@pytest.mark.slow
 def test_fit_recovers_noise_free_curve():
     true = WearLaw(TaylorLaw(30.0, 1.0, 1.0, 1.0), DEFAULT_VB_LIMIT, 4.0, 0.03e-3, 0.5, 2.5)  # life 30 "min"
     t = np.linspace(1.0, 45.0, 16)  # minutes: any consistent time unit
@@ -309,6 +310,7 @@ def test_fit_recovers_noise_free_curve():
     assert fit.time_to(0.3e-3) == pytest.approx(30.0, rel=0.01)
 
 
+@pytest.mark.slow
 def test_fit_with_noise_and_bounds():
     true = WearLaw(TaylorLaw(1800.0, 1.0, 1.0, 1.0), DEFAULT_VB_LIMIT, 4.0, 0.03e-3, 0.5, 2.5)
     t = np.linspace(60.0, 2700.0, 20)
@@ -327,6 +329,7 @@ def test_fit_with_noise_and_bounds():
     assert 12.0 / wear.LIFE_RANGE <= f.tool_life() <= 12.0 * wear.LIFE_RANGE
 
 
+@pytest.mark.slow
 def test_fit_recovers_three_stage_curve():
     # fast break-in (~30 um in the first minutes), a slow plateau, a sharp rise to VB_lim at
     # 30 min; A_b = 15 um, s_b = 5 um, g_b = 40: break-in ~ 15 + 5 ln 41 = 34 um
@@ -378,6 +381,7 @@ def test_fit_refusals():
         fit_wear_law(np.array([1.0]), np.array([0.1e-3]), shape=law())  # 1 point for 1 parameter
 
 
+@pytest.mark.slow
 def test_fit_conditions_recovers_exponents():
     true = law(gb=2.0, sb=0.03e-3, ga=0.8, m=2.0, life=1800.0, a=0.2, b=0.3)
     conds = [(0.04e-3, 0.75e-3), (0.08e-3, 0.75e-3), (0.04e-3, 1.5e-3)]
@@ -393,6 +397,7 @@ def test_fit_conditions_recovers_exponents():
     assert fit.tool_life(V_NASA, 0.08e-3, 1.5e-3) == pytest.approx(true.tool_life(V_NASA, 0.08e-3, 1.5e-3), rel=0.02)
 
 
+@pytest.mark.slow
 def test_fit_conditions_shares_named_shape_parameters():
     """Two groups of one true break-in scale and exponent, different gains and lives: with
     ``shared_shape`` the fit returns one s_b and m for both, at the truth, each group its own
@@ -476,6 +481,7 @@ def test_nasa_labels(labels):
     assert "case 6" not in [s.label for s in datasets.nasa_wear_series(labels)["steel"]]
 
 
+@pytest.mark.slow
 def test_presets_match_fresh_calibration_and_validate(labels):
     fresh = datasets.calibrate_nasa_wear(labels)
     for name, preset in wear.WEAR_PRESETS.items():

@@ -56,6 +56,7 @@ def test_frame_stack_and_flatten(obs_mode):
     np.testing.assert_array_equal(obs[2][-2 * size:-size], obs[1][-size:])
 
 
+@pytest.mark.slow
 def test_async_vector_env_equals_sync():
     actions = np.random.default_rng(0).uniform(-1, 1, (4, 2, 1)).astype(np.float32)
     results = {}

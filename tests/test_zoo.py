@@ -126,6 +126,7 @@ def train(tmp_path_factory):
     return run
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", list(RUNS))
 def test_zoo_train(train, algo):
     env_id = RUNS[algo][0]
@@ -136,6 +137,7 @@ def test_zoo_train(train, algo):
     assert dict(dict(config)["env_kwargs"]) == _load(algo)[env_id]["env_kwargs"]
 
 
+@pytest.mark.slow
 def test_zoo_enjoy(train):
     folder = train("ppo")
     out = _zoo("rl_zoo3.enjoy", "--algo", "ppo", "--env", "CNCMill-v0", "-f", str(folder), "--exp-id", "1",
