@@ -112,11 +112,40 @@ def test_ekf_rul_interval_brackets_the_mean_and_narrows(rul):
 
 
 @pytest.mark.parametrize("seed", [1, 2])
-def test_ekf_never_negative_vb_or_bad_covariance(seed):
+def test_ekf_covariance_is_the_joseph_update_and_the_band_is_honest(seed, monkeypatch):
+    """Each measurement update of WearEKF against the textbook EKF update computed here from
+    the predicted x, P, R and H: K = P H^T S^-1, x+ = x + K (z - h(x)), and P+ in Joseph form
+    (I - K H) P (I - K H)^T + K R K^T; over a fast-wearing clean tool the error stays within
+    a few of the filter's own sigmas."""
+    import cnc_gym.agents.ekf as ekf_module
+
+    correct, checked = ekf_module.correct, []
+
+    def joseph_checked(kf, z, hx, h_jacobian):
+        x, P, R = kf.x.copy(), kf.P.copy(), kf.R.copy()
+        H = h_jacobian(x)
+        S = H @ P @ H.T + R
+        K = np.linalg.solve(S, H @ P).T  # P H^T S^-1 (P, S symmetric)
+        I_KH = np.eye(x.size) - K @ H
+        P_joseph = I_KH @ P @ I_KH.T + K @ R @ K.T
+        x_post = x + K @ (np.atleast_1d(z) - hx(x))
+        correct(kf, z, hx, h_jacobian)
+        scale = np.sqrt(np.outer(np.diag(P_joseph), np.diag(P_joseph)))  # per-entry sigma_i sigma_j
+        np.testing.assert_allclose(kf.P / scale, P_joseph / scale, atol=1e-10, rtol=0)
+        np.testing.assert_allclose((kf.x - x_post) / np.sqrt(np.diag(P)), 0.0, atol=1e-10)
+        # a measurement never adds variance (P+ = P - K S K^T), and it informs VB
+        assert np.all(np.diag(kf.P) <= np.diag(P) * (1 + 1e-12)) and kf.P[0, 0] < P[0, 0]
+        checked.append(np.linalg.eigvalsh(P_joseph).min() / np.diag(P_joseph).max())
+        return None
+
+    monkeypatch.setattr(ekf_module, "correct", joseph_checked)
+    z, ctx = [], EstimatorContext.from_scenario(get_scenario("steel-slot"))
     for vb_true, est, P, _ in _track(seed, passes=60, wear_scale=4.0):
-        assert est.vb >= 0.0 and np.isfinite(est.soh) and np.isfinite(est.rul_seconds)
-        np.testing.assert_allclose(P, P.T, atol=0)
-        assert np.all(np.linalg.eigvalsh(P) > -1e-18)
+        assert np.isfinite(est.soh) and np.isfinite(est.rul_seconds)
+        z.append((est.vb - vb_true) / (est.soh_std * ctx.vb_limit))
+    assert len(checked) == 60 and min(checked) > -1e-12  # the Joseph form keeps P positive semi-definite
+    z = np.abs(z)
+    assert z.max() < 4.0 and np.mean(z <= 1.645) > 0.8  # 0.93 / 1.0 and 2.8 / 0.97 when written
 
 
 def test_ekf_refuses_bad_noise_and_a_context_without_scenario():

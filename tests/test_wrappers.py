@@ -33,13 +33,41 @@ def test_record_episode_statistics_reports_the_episode():
     assert episode["l"] == 3 and -3.0 <= episode["r"] <= 0.0
 
 
+class _Recorder(gym.ObservationWrapper):
+    """Keeps every raw observation (reset and step) that the wrapper above it sees."""
+
+    def __init__(self, env):
+        super().__init__(env)
+        self.seen = []
+
+    def observation(self, observation):
+        self.seen.append(np.array(observation, dtype=np.float64))
+        return observation
+
+
 def test_normalize_observation_standardises_the_features():
-    env = NormalizeObservation(gym.make("CNCMill-v0", **FAST))
+    recorder = _Recorder(gym.make("CNCMill-v0", **FAST))
+    env = NormalizeObservation(recorder)
     env.action_space.seed(0)
     obs, _ = _run(env, 6)
     assert np.all(np.isfinite(obs)) and obs.shape[1] == env.observation_space.shape[0]
-    # the running statistics moved away from the identity for the features that vary
-    assert np.any(np.abs(env.obs_rms.mean) > 0) and np.all(env.obs_rms.var >= 0)
+    raw = np.array(recorder.seen)
+    n = len(raw)
+    assert n == len(obs) == 9  # 3 resets (pass budget 3) + 6 steps
+    # the running statistics are those of the raw observations pooled with RunningMeanStd's
+    # prior (count 1e-4 at mean 0, variance 1), in closed form (not Chan's incremental update)
+    prior = env.obs_rms.count - n
+    assert prior == pytest.approx(1e-4)
+    mean = raw.sum(axis=0) / (n + prior)
+    var = (prior * (1.0 + mean**2) + ((raw - mean) ** 2).sum(axis=0)) / (n + prior)
+    np.testing.assert_allclose(env.obs_rms.mean, mean, rtol=1e-5, atol=1e-9)
+    np.testing.assert_allclose(env.obs_rms.var, var, rtol=1e-5, atol=1e-12)
+    varies = raw.var(axis=0) > 0.05  # where the prior's pseudo-sample is negligible: numpy's var
+    assert varies.sum() >= 10
+    np.testing.assert_allclose(env.obs_rms.var[varies], raw.var(axis=0)[varies], rtol=1e-3)
+    # the last output is the last raw observation standardised with the statistics after it
+    np.testing.assert_allclose(obs[-1], (raw[-1] - env.obs_rms.mean) / np.sqrt(env.obs_rms.var + env.epsilon),
+                               rtol=1e-5, atol=1e-5)
 
 
 @pytest.mark.parametrize("obs_mode", ["features", "signals"])
