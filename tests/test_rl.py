@@ -59,24 +59,46 @@ def test_ppo_on_the_live_vector_env():
     agent = rl.train(venv, total_timesteps=32, seed=0, algo_kwargs={"n_steps": 16, "batch_size": 16, "n_epochs": 2})
     venv.close()
     _assert_curve(agent.learning_curve)
-    assert all(r <= 0 for _, r, _ in agent.learning_curve)  # sums of rewards in [-1, 0]
     assert agent.task == "estimation" and agent.algo == "ppo" and agent.stacked_size == N_STACK * DEFAULT_LAYOUT.size
     eval_env = SB3VecEnv(num_envs=2, seed=100, scenario=SCENARIO, **SHORT)
     result = rl.evaluate(agent, eval_env, n_episodes=2, seed=100)
     eval_env.close()
     assert result["n_episodes"] == len(result["episode_rewards"]) == 2
-    assert 0.0 <= result["soh_mae"] <= 1.0
-    assert result["mean_length"] >= 1 and -result["mean_length"] <= result["mean_reward"] <= 0
+    # the env's rewards (-|SOH_est - SOH_true| per step) and evaluate's errors (from the
+    # actions and info["soh"]) are the same numbers: the returns sum to -MAE x steps
+    steps = result["n_episodes"] * result["mean_length"]
+    assert -sum(result["episode_rewards"]) == pytest.approx(result["soh_mae"] * steps, rel=1e-5)
+    assert result["mean_reward"] == pytest.approx(np.mean(result["episode_rewards"]), rel=1e-12)
+    assert result["std_reward"] == pytest.approx(np.std(result["episode_rewards"]), rel=1e-9, abs=1e-12)
 
 
 def test_replay_estimation_learns_and_evaluates(tools, estimation_agent):
-    _assert_curve(estimation_agent.learning_curve)
+    curve = estimation_agent.learning_curve
+    _assert_curve(curve)
+    assert curve[-1][1] > curve[0][1]  # the episode returns rose during training (-1.27 -> -0.57 when written)
     result = rl.evaluate(estimation_agent, tools, n_episodes=4, seed=1)
-    assert np.isfinite(result["soh_mae"]) and 0.0 <= result["soh_mae"] <= 1.0
-    # the mean reward per step is -MAE (reward = -|SOH_est - SOH_true|)
-    assert result["mean_reward"] / result["mean_length"] == pytest.approx(-result["soh_mae"], rel=0.2)
+    # the same four episodes replayed here: evaluate's one sub-env is a ReplayEstimationEnv
+    # seeded 1 that draws a tool at each reset; each step's action is the agent's on the
+    # stacked rows, scored against the SOH after the pass it cuts
+    env = ReplayEstimationEnv(tools)
+    env.reset(seed=1)
+    errors, returns, lengths = [], [], []
+    for episode in range(4):
+        if episode:
+            env.reset()
+        tool = tools[env.tool_index]
+        rows = _stacked_rows(tool.observations)
+        e = [abs(soh_from_action(estimation_agent.predict(rows[t])) - float(np.clip(tool.soh[t + 1], 0, 1)))
+             for t in range(tool.passes)]
+        errors += e
+        returns.append(-sum(e))
+        lengths.append(tool.passes)
+    assert result["soh_mae"] == pytest.approx(np.mean(errors), rel=1e-9)
+    np.testing.assert_allclose(result["episode_rewards"], returns, rtol=1e-6)  # the VecEnv's float32 rewards
+    assert result["mean_length"] == np.mean(lengths)
+    assert result["mean_reward"] == pytest.approx(np.mean(returns), rel=1e-6)
     constant = np.mean([np.abs(0.5 - np.clip(t.soh[1:], 0, 1)).mean() for t in tools])
-    assert result["soh_mae"] < constant  # better than always answering SOH 0.5
+    assert result["soh_mae"] < 0.7 * constant  # well below always answering SOH 0.5 (0.13 vs 0.29 when written)
 
 
 def test_normalization_is_vec_normalize_exactly(tools, estimation_agent):
@@ -134,7 +156,7 @@ def test_estimator_interface_mirrors_vec_frame_stack(tools, estimation_agent):
         for k, obs in enumerate(tool.observations[1:-1]):
             estimation_agent.update(obs)
             est = estimation_agent.estimate()
-            assert 0.0 <= est.soh <= 1.0 and np.isnan(est.soh_std)
+            assert np.isnan(est.soh_std)  # est.soh: against the VecFrameStack replay below (got == expected)
             assert est.vb == pytest.approx((1.0 - est.soh) * ctx.vb_limit)
             assert est.rul_seconds >= 0 or (np.isnan(est.rul_seconds) and k + 1 < rl.RUL_MIN_POINTS)
             got.append(est.soh)
@@ -163,12 +185,13 @@ def test_maintenance_trains_evaluates_and_round_trips(tools, algo, tmp_path):
     _assert_curve(agent.learning_curve)
     result = rl.evaluate(agent, tools, n_episodes=2, seed=3, env_kwargs=env_kwargs)
     assert "soh_mae" not in result and result["mean_length"] == 40
-    assert np.isfinite(result["mean_reward"]) and np.isfinite(result["std_reward"])
+    assert result["mean_reward"] == pytest.approx(np.mean(result["episode_rewards"]), rel=1e-12)
+    assert result["std_reward"] == pytest.approx(np.std(result["episode_rewards"]), rel=1e-9, abs=1e-12)
     rows = np.concatenate([_stacked_rows(t.observations) for t in tools])
     actions = agent.predict(rows)
-    assert set(np.unique(actions)) <= {0, 1}
     agent.reset(EstimatorContext.from_scenario(get_scenario(SCENARIO)))  # a maintenance agent: a shift starts
-    assert agent.act(tools[0].observations[0], broke=False) in (0, 1)  # the first observation starts its history
+    # the first observation starts its history: the decision on the first stacked row
+    assert agent.act(tools[0].observations[0], broke=False) == actions[0]
     with pytest.raises(ValueError, match="task"):
         agent.update(tools[0].observations[1])  # not an estimator
     loaded = rl.RLAgent.load(agent.save(tmp_path / algo))
