@@ -1,7 +1,9 @@
 """Figures of the kinematics and trajectory chapters (thesis Figs. 3.8-3.11, 4.19-4.24).
 
-matplotlib is imported lazily (the ``plot`` extra); every function writes a PNG
-atomically (temporary file, then rename) and returns its path.
+matplotlib is imported lazily (the ``plot`` extra); every ``plot_*`` function writes a PNG
+atomically (temporary file, then rename) and returns its path. Each draws with its
+``*_figure`` twin, which returns the matplotlib Figure unsaved (what tests/test_figures.py
+inspects: the axes, their lines and the data drawn).
 """
 
 from __future__ import annotations
@@ -71,7 +73,7 @@ def track_in_xz(traj: Trajectory, dt: float, gain: float, offset=(0.0, 0.0), d_b
     return t, pos, vel, clik(tool_chain(d_bar), pos, vel, q0, dt, gain)
 
 
-def plot_clik(t, pos, vel, result: CLIKResult, title: str, path) -> Path:
+def clik_figure(t, pos, vel, result: CLIKResult, title: str):
     """Desired vs actual x/z, velocities, speed along the path and errors (Figs. 4.19-4.24)."""
     plt = pyplot()
     fig, axes = plt.subplots(3, 2, figsize=(11, 9), sharex=True)
@@ -102,7 +104,12 @@ def plot_clik(t, pos, vel, result: CLIKResult, title: str, path) -> Path:
     ax.set_xlabel("t [s]")
     ax.legend(loc="best")
     fig.suptitle(title)
-    return save_figure(fig, path)
+    return fig
+
+
+def plot_clik(t, pos, vel, result: CLIKResult, title: str, path) -> Path:
+    """``clik_figure`` as a PNG at ``path``."""
+    return save_figure(clik_figure(t, pos, vel, result, title), path)
 
 
 # --------------------------------------------------------------------------- workpiece poses
@@ -124,7 +131,7 @@ POSE_CASES = (
 )
 
 
-def plot_workpiece_poses(chain: DHChain, path, home=(0.0, 0.0, 0.0)) -> Path:
+def workpiece_poses_figure(chain: DHChain, home=(0.0, 0.0, 0.0)):
     """Work surface in the home pose (red) and moved (blue), in the base frame."""
     plt = pyplot()
     n = 11
@@ -154,7 +161,12 @@ def plot_workpiece_poses(chain: DHChain, path, home=(0.0, 0.0, 0.0)) -> Path:
         ax.set_zlabel("z_b [cm]")
         ax.legend(loc="upper left", fontsize=8)
     fig.suptitle("Work surface of Table 3.3 posed by the workpiece chain (eq. 3.12)")
-    return save_figure(fig, path)
+    return fig
+
+
+def plot_workpiece_poses(chain: DHChain, path, home=(0.0, 0.0, 0.0)) -> Path:
+    """``workpiece_poses_figure`` as a PNG at ``path``."""
+    return save_figure(workpiece_poses_figure(chain, home), path)
 
 
 def thesis_workpiece_chain() -> DHChain:
@@ -207,7 +219,7 @@ def thesis_tests(times, dh_cm=(1, 2, 3, 4, 5)):
     return omega, runs
 
 
-def plot_thesis_tests(path, duration: float = 10.0) -> Path:
+def thesis_tests_figure(duration: float = 10.0):
     """Figs. 5.10-5.14: motor torque, beta, wear term, F_t and F_n over time for Tests 1-5."""
     plt = pyplot()
     t = np.linspace(0.0, duration, 501)
@@ -229,7 +241,12 @@ def plot_thesis_tests(path, duration: float = 10.0) -> Path:
     fig.suptitle("Thesis Tests 1-5 (omega = 200 rad/s, a = 20 mm, r = 10 mm) under the 'thesis' beta model "
                  "(eq. 5.42-5.46, Kronenberg exponent fixed)")
     fig.tight_layout()
-    return save_figure(fig, path)
+    return fig
+
+
+def plot_thesis_tests(path, duration: float = 10.0) -> Path:
+    """``thesis_tests_figure`` as a PNG at ``path``."""
+    return save_figure(thesis_tests_figure(duration), path)
 
 
 #: Viscous friction of the spindle bearings [N m s/rad] for the physical beta figure: a drag
@@ -278,7 +295,7 @@ def physical_tests(times, depths_mm=(1, 2, 3, 4, 5), revolution_samples: int = 3
     return omega, runs
 
 
-def plot_physical_tests(path, duration: float = 3600.0) -> Path:
+def physical_tests_figure(duration: float = 3600.0):
     """Physical-model counterpart of Figs. 5.10-5.14 over an hour of cutting."""
     plt = pyplot()
     t = np.linspace(0.0, duration, 121)
@@ -307,7 +324,12 @@ def plot_physical_tests(path, duration: float = 3600.0) -> Path:
     fig.suptitle("Physical model: Ø20 mm carbide 4-flute slotting C45, 200 rad/s (120 m/min), f_z = 0.08 mm; "
                  "VB from the NASA-calibrated steel wear law")
     fig.tight_layout()
-    return save_figure(fig, path)
+    return fig
+
+
+def plot_physical_tests(path, duration: float = 3600.0) -> Path:
+    """``physical_tests_figure`` as a PNG at ``path``."""
+    return save_figure(physical_tests_figure(duration), path)
 
 
 def cutting_figures(out_dir) -> list[Path]:
@@ -333,7 +355,7 @@ def thesis_machine_run(spindle_speed: float):
     return sim.run_pass(np.random.default_rng(0))
 
 
-def plot_thesis_machine_run(path, spindle_speed: float) -> Path:
+def thesis_machine_run_figure(spindle_speed: float):
     """Layout of Figs. 5.15-5.17: torque, beta, F_t and F_n, wear, contact, % tool used, dh."""
     plt = pyplot()
     res = thesis_machine_run(spindle_speed)
@@ -364,7 +386,12 @@ def plot_thesis_machine_run(path, spindle_speed: float) -> Path:
     fig.suptitle(f"Thesis run, omega = {spindle_speed:.0f} rad/s: Ø20 mm tool along Table 4.1's line into an inclined "
                  "C45 stock, 'thesis' beta model (toy magnitudes)")
     fig.tight_layout()
-    return save_figure(fig, path)
+    return fig
+
+
+def plot_thesis_machine_run(path, spindle_speed: float) -> Path:
+    """``thesis_machine_run_figure`` as a PNG at ``path``."""
+    return save_figure(thesis_machine_run_figure(spindle_speed), path)
 
 
 def physical_machine_run(max_passes: int = 2000, n_machines: int = 1):
@@ -392,7 +419,7 @@ def physical_machine_run(max_passes: int = 2000, n_machines: int = 1):
     return first, run, last
 
 
-def plot_physical_machine_run(path, result=None) -> Path:
+def physical_machine_run_figure(result=None):
     """Torque and current over the tool's life; ``result`` = a physical_machine_run() output."""
     plt = pyplot()
     first, run, last = physical_machine_run() if result is None else result
@@ -420,7 +447,12 @@ def plot_physical_machine_run(path, result=None) -> Path:
     fig.suptitle("Physical model: Table 4.1's line in C45, Ø20 mm carbide 4-flute, a_p 3 mm, f_z 0.08 mm, "
                  "200 rad/s, run to failure (one new part per pass)")
     fig.tight_layout()
-    return save_figure(fig, path)
+    return fig
+
+
+def plot_physical_machine_run(path, result=None) -> Path:
+    """``physical_machine_run_figure`` as a PNG at ``path``."""
+    return save_figure(physical_machine_run_figure(result), path)
 
 
 def simulation_figures(out_dir, physical_result=None) -> list[Path]:
@@ -479,7 +511,7 @@ def shop_and_clean_pass(scenario: str = "steel-slot", vb: float = 0.1e-3, seed: 
     return results[0], results[1]
 
 
-def plot_shop_pass(path, scenario: str = "steel-slot") -> Path:
+def shop_pass_figure(scenario: str = "steel-slot"):
     """A ``shop`` pass next to a ``clean`` one: torque and current over the pass (idle,
     entry, cut, exit) and a zoom on three revolutions of the cut (runout and a chipped flute:
     the once-per-revolution pattern; clean: four equal teeth)."""
@@ -508,7 +540,12 @@ def plot_shop_pass(path, scenario: str = "steel-slot") -> Path:
     fig.suptitle(f"{scenario}, VB 0.1 mm: realism='clean' vs 'shop' (runout, edge spread, warm spindle, "
                  f"a chipped flute, sensor gain/offset)")
     fig.tight_layout()
-    return save_figure(fig, path)
+    return fig
+
+
+def plot_shop_pass(path, scenario: str = "steel-slot") -> Path:
+    """``shop_pass_figure`` as a PNG at ``path``."""
+    return save_figure(shop_pass_figure(scenario), path)
 
 
 # --------------------------------------------------------------------------- G-code parts
@@ -540,7 +577,7 @@ def _draw_toolpath(ax, toolpath, label: bool = True) -> None:
         ax.plot([], [], "--", color="0.45", label="rapid (G0)")
 
 
-def plot_gcode_parts(path, programs=None, stock=None, base: str = "job-shop") -> Path:
+def gcode_parts_figure(programs=None, stock=None, base: str = "job-shop"):
     """Each G-code program (default: the part library) in two panels: its toolpath over
     the stock outline (rapids dashed, feed moves solid) and the stock's height map after one
     part (depth below the stock top)."""
@@ -566,7 +603,12 @@ def plot_gcode_parts(path, programs=None, stock=None, base: str = "job-shop") ->
         fig.colorbar(im, ax=ax, shrink=0.8, label="depth below the top [mm]")
     fig.suptitle(f"G-code parts on {base}'s machine and tool (one part each)")
     fig.tight_layout()
-    return save_figure(fig, path)
+    return fig
+
+
+def plot_gcode_parts(path, programs=None, stock=None, base: str = "job-shop") -> Path:
+    """``gcode_parts_figure`` as a PNG at ``path``."""
+    return save_figure(gcode_parts_figure(programs, stock, base), path)
 
 
 def plot_main(argv=None) -> Path:

@@ -314,8 +314,9 @@ def test_readme_snippet_plots_a_release(small, tmp_path, monkeypatch):
     (tmp_path / "docs" / "figures").mkdir(parents=True)
     monkeypatch.chdir(tmp_path)
     exec(compile(code, "README.md", "exec"), {})
-    png = tmp_path / "docs" / "figures" / "dataset_vb.png"
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    from _png import assert_png_drawn
+
+    assert_png_drawn(tmp_path / "docs" / "figures" / "dataset_vb.png")  # a real, non-blank PNG
 
 
 def test_a_release_without_test_tools_has_empty_test_tables_of_the_same_schema(tmp_path):

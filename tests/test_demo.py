@@ -79,8 +79,9 @@ def test_figure_path():
     assert demo.figure_path("x/life.png") == demo.Path("x/life.png")
 
 
-def test_table_and_plot_of_a_small_life(tmp_path):
-    """Shape of the outputs on a hand-made life (fast): scores from the arrays, a PNG."""
+def test_table_and_plot_of_a_small_life(tmp_path, monkeypatch):
+    """Shape of the outputs on a hand-made life (fast): scores from the arrays; the figure
+    draws the life's numbers (caught on its way to ``figures.save_figure``), a non-blank PNG."""
     n = 40
     truth = np.linspace(1e-6, 300e-6, n)
     life = demo.DemoLife("steel-slot", "shop", 7, 300e-6, np.arange(1, n + 1) * 5.0, truth,
@@ -91,8 +92,27 @@ def test_table_and_plot_of_a_small_life(tmp_path):
     assert s["prior_coverage_90"] == pytest.approx(np.mean(0.1 * truth <= 1e-6))
     text = demo.table(life)
     assert len(text.splitlines()) == 1 + 11 + 1 and "EKF 2.0 µm" in text
+    from _png import assert_png_drawn
+    from cnc_gym import figures
+
+    drawn, save = [], figures.save_figure
+    monkeypatch.setattr(figures, "save_figure", lambda fig, path: drawn.append(fig) or save(fig, path))
     path = demo.plot(life, tmp_path / "small.png")
-    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert_png_drawn(path, min_size=(600, 900))
+    (fig,) = drawn
+    top, bottom = fig.axes
+    lines = {line.get_label(): np.asarray(line.get_ydata(), float) for line in top.lines}
+    np.testing.assert_allclose(lines["truth (hidden from both)"], 1 - truth / 300e-6)
+    ekf = next(v for k, v in lines.items() if k.startswith("EKF (torque features): SOH, VB RMSE 2.0 µm"))
+    prior = next(v for k, v in lines.items() if k.startswith("Taylor prior (no sensor): SOH"))
+    np.testing.assert_allclose(ekf, 1 - (truth + 2e-6) / 300e-6)
+    np.testing.assert_allclose(prior, 1 - 0.9 * truth / 300e-6)
+    errors = {line.get_label(): np.asarray(line.get_ydata(), float) for line in bottom.lines}
+    np.testing.assert_allclose(errors["EKF (torque features)"], 2.0)  # VB error [µm]
+    np.testing.assert_allclose(errors["Taylor prior (no sensor)"], -0.1 * truth * 1e6)
+    assert len(top.collections) == len(bottom.collections) == 2  # the two 90 % bands, on both panels
+    batches = [line for line in bottom.lines if line.get_linestyle() == ":"]
+    assert [float(line.get_xdata()[0]) for line in batches] == [11.0, 21.0, 31.0]  # a new batch every 10 passes
 
 
 @pytest.mark.slow

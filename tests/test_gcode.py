@@ -298,9 +298,12 @@ def test_cnc_gym_plot_draws_the_part(tmp_path, capsys):
     pytest.importorskip("matplotlib")
     from cnc_gym.cli import main
 
+    from _png import assert_png_drawn
+
     out = tmp_path / "part.png"
     assert main(["plot", "pocket", "--out", str(out)]) == 0
-    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and "wrote" in capsys.readouterr().out
+    assert "wrote" in capsys.readouterr().out
+    assert_png_drawn(out)  # what it draws: tests/test_figures.py (gcode_parts_figure)
 
 
 def test_a_and_b_pose_the_stock_through_the_workpiece_chain():

@@ -224,7 +224,9 @@ def test_training_command_writes_model_curve_results_and_figure(small_training):
     curve = rl_training.read_curve(tmp / "curves" / "estimation-recurrent_ppo-features.csv")
     np.testing.assert_allclose(curve["mean_abs_soh_error"],
                                -curve["mean_episode_reward"] / curve["mean_episode_length"], rtol=1e-5)
-    assert (tmp / "curves.png").stat().st_size > 10_000
+    from _png import assert_png_drawn
+
+    assert_png_drawn(tmp / "curves.png")  # a real, non-blank PNG
     # a second run of the same command resumes from its last checkpoint (here: the end)
     rl_training.main(["--task", "estimation", "--algo", "recurrent_ppo", *common])
     again = json.loads((tmp / "rl_training.json").read_text())["runs"]["estimation-recurrent_ppo-features"]

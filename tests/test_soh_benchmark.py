@@ -163,8 +163,10 @@ def test_the_benchmark_end_to_end_on_a_small_split(small_results):
     assert set(written) >= {"config", "tracks", "targets"} and set(written["tracks"]) == {"clean", "shop"}
     assert written["tracks"]["clean"]["estimation"]["ekf"]["nasa-steel"]["vb_rmse_um"] == ekf["nasa-steel"]["vb_rmse_um"]
     assert "| ekf | nasa-cast-iron (held out) |" in (out / "soh.md").read_text()
+    from _png import assert_png_drawn
+
     for name in ("clean", "shop"):
-        assert (out / f"soh_{name}.png").stat().st_size > 10_000
+        assert_png_drawn(out / f"soh_{name}.png")  # a real, non-blank PNG
     assert "shop/ekf_coverage_90/nasa-steel" in results["targets"]
     best = results["targets"]["shop/rl_best_estimator_over_prior/nasa-steel"]
     prior = shop["estimation"]["taylor_prior"]["nasa-steel"]["vb_rmse_um"]["mean"]
