@@ -225,5 +225,9 @@ def test_kernels_record_their_first_call_and_load_from_the_disk_cache():
     assert all(k.compiled._cache.__class__.__name__ == "FunctionCache" for k in kernels)
     test_features_equal_the_numpy_features()  # makes sure one kernel ran in this process
     times = compile_times()
-    assert "cnc_gym.features._channel_statistics" in times
-    assert all(t >= 0 for t in times.values())
+    assert times["cnc_gym.features._channel_statistics"] > 0
+    # only the first call is timed: running the kernels again records nothing more
+    test_features_equal_the_numpy_features()
+    assert compile_times() == times
+    times.clear()  # a copy: the record stays
+    assert compile_times()["cnc_gym.features._channel_statistics"] > 0

@@ -149,7 +149,7 @@ def test_the_benchmark_end_to_end_on_a_small_split(small_results):
     ekf = clean["estimation"]["ekf"]
     assert ekf["nasa-steel"]["vb_rmse_um"]["mean"] < 3.0  # um; the physics transfers to the held-out material too
     assert ekf["nasa-cast-iron"]["vb_rmse_um"]["mean"] < 5.0
-    assert 0 <= ekf["nasa-steel"]["coverage_90"]["mean"] <= 1 and clean["estimation"]["rl_stack"]["nasa-steel"]["coverage_90"] is None
+    assert ekf["nasa-steel"]["coverage_90"]["mean"] > 0.5 and clean["estimation"]["rl_stack"]["nasa-steel"]["coverage_90"] is None
     # gap_closed: the prior 0 and the clairvoyant 1 by construction
     for T in (clean, shop):
         assert T["estimation"]["taylor_prior"]["nasa-steel"]["gap_closed"]["mean"] == pytest.approx(0.0)
@@ -171,7 +171,17 @@ def test_the_benchmark_end_to_end_on_a_small_split(small_results):
     best = results["targets"]["shop/rl_best_estimator_over_prior/nasa-steel"]
     prior = shop["estimation"]["taylor_prior"]["nasa-steel"]["vb_rmse_um"]["mean"]
     assert best["ratio"] == pytest.approx(shop["estimation"][best["method"]]["nasa-steel"]["vb_rmse_um"]["mean"] / prior)
-    assert isinstance(results["targets"]["shop/rl_maintenance_target_met"], bool)
+    # the maintenance target: met by one belief-state agent, each agent's verdict from its costs
+    # (at most 1.3 x the oracle's and below the fixed interval's on every scenario, issue 15)
+    targets, M = results["targets"], shop["maintenance"]
+    verdicts = {k[len("shop/"):-len("_target_met")]: v for k, v in targets.items()
+                if k.startswith("shop/") and k.endswith("_target_met")
+                and k not in ("shop/rl_maintenance_target_met", "shop/rl_estimator_target_met")}
+    assert verdicts and targets["shop/rl_maintenance_target_met"] == any(verdicts.values())
+    cost = lambda policy, sc: M[policy][sc]["cost"]["mean"]  # noqa: E731
+    for policy, verdict in verdicts.items():
+        assert verdict == all(cost(policy, sc) / cost("oracle", sc) <= 1.3 and cost(policy, sc) < cost("fixed_interval", sc)
+                              for sc in shop["splits"]["train_scenarios"] + shop["splits"]["held_out_scenarios"])
 
 
 @pytest.mark.slow

@@ -61,11 +61,18 @@ def test_a_plugin_from_outside_the_repo_gets_its_full_row(plugin_run):
             cell = T["estimation"]["mine"][sc]
             for key in soh.TOOL_METRICS:
                 assert cell[key] is not None and cell[key]["n"] == T["test_tools_per_scenario"], (name, sc, key)
-            assert cell["gap_closed"] is not None and cell["vs_ekf"]["difference"] is not None
             # 10 % above the prior everywhere: its error exceeds the prior's on every tool of steel-slot
             prior = T["estimation"]["taylor_prior"][sc]["vb_rmse_um"]["mean"]
             assert cell["vb_rmse_um"]["mean"] != pytest.approx(prior)
-            assert T["maintenance"]["threshold_mine"][sc]["cost_over_oracle"] is not None
+            # its comparisons are computed from its own RMSE like the shipped methods'
+            mine, ekf = cell["vb_rmse_um"]["mean"], T["estimation"]["ekf"][sc]["vb_rmse_um"]["mean"]
+            clairvoyant = T["estimation"]["clairvoyant"][sc]["vb_rmse_um"]["mean"]
+            assert cell["gap_closed"]["mean"] == pytest.approx((prior - mine) / (prior - clairvoyant), rel=1e-9)
+            assert cell["vs_ekf"]["difference"]["mean"] == pytest.approx(mine - ekf, rel=1e-9, abs=1e-12)
+            assert cell["vs_taylor_prior"]["difference"]["mean"] == pytest.approx(mine - prior, rel=1e-9, abs=1e-12)
+            shifts = T["maintenance"]
+            assert shifts["threshold_mine"][sc]["cost_over_oracle"]["mean"] == pytest.approx(
+                shifts["threshold_mine"][sc]["cost"]["mean"] / shifts["oracle"][sc]["cost"]["mean"], rel=1e-9)
         assert set(T["estimation"]) == {"taylor_prior", "clairvoyant", "ekf", "mine"}
     assert results["config"]["plugins"] == [["mine", "my_method:make"]]
     assert "| mine |" in (work / "cnc-gym-benchmark" / "soh.md").read_text() and "mine" in stdout

@@ -72,7 +72,9 @@ def test_held_out_vb_error_well_below_the_training_mean(split, estimator):
           f"training-mean predictor {baseline * 1e6:.1f} um")
     assert rmse < RMSE_FRACTION * truth.std()
     assert rmse < RMSE_FRACTION * baseline
-    assert np.all(mean >= 0)
+    # predict() clips the network's VB at 0 and changes nothing else
+    raw = np.concatenate([estimator.predict(t.observations[1:], clip=False)[0] for t in test])
+    np.testing.assert_array_equal(mean, np.maximum(raw, 0.0))
 
 
 def test_calibrated_interval_covers_held_out_tools(split, estimator):
