@@ -245,6 +245,7 @@ def test_benchmark_models_are_named_runs_and_missing_ones_say_how_to_train(tmp_p
         rl_models.policy("rl_maintenance", models=tmp_path)
 
 
+@pytest.mark.slow
 def test_every_belief_run_names_the_filter_it_was_trained_on():
     """A belief agent is run with the filter its training pool was augmented by: the run's spec
     (``RunSpec.belief``) is its results entry's (entries from before issue 27 have none: their
