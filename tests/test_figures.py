@@ -120,7 +120,6 @@ def test_gcode_parts_figure_draws_the_toolpath_and_the_machined_stock(close_figu
     assert depth.sum() * cell == pytest.approx(removed, rel=0.02)
 
 
-@pytest.mark.slow
 def test_thesis_tests_figure_plots_beta_and_its_torque(close_figures):
     t = np.linspace(0.0, 10.0, 501)
     omega, runs = figures.thesis_tests(t)
@@ -139,7 +138,6 @@ def test_thesis_tests_figure_plots_beta_and_its_torque(close_figures):
     assert np.all(np.diff(start) > 0)  # a deeper cut (dh = 1..5 cm) needs more torque
 
 
-@pytest.mark.slow
 def test_physical_tests_figure_torque_is_the_tangential_force_at_the_radius(close_figures):
     from cnc_gym.materials import get_tool
 
@@ -159,7 +157,6 @@ def test_physical_tests_figure_torque_is_the_tangential_force_at_the_radius(clos
         assert row[0].get_ylabel().startswith(f"a_p = {k + 1} mm")
 
 
-@pytest.mark.slow
 def test_thesis_machine_run_figure_follows_the_spindle_and_the_wear(close_figures):
     fig = figures.thesis_machine_run_figure(300.0)
     assert len(fig.axes) == 8 and [len(ax.lines) for ax in fig.axes] == [1, 1, 2, 1, 1, 1, 1, 1]
@@ -173,7 +170,6 @@ def test_thesis_machine_run_figure_follows_the_spindle_and_the_wear(close_figure
     assert 1.0 <= depth.min() and depth.max() <= 2.0  # dh into the inclined stock [cm]
 
 
-@pytest.mark.slow
 def test_shop_pass_figure_overlays_clean_and_shop(close_figures):
     clean, shop = figures.shop_and_clean_pass()
     fig = figures.shop_pass_figure()
