@@ -127,6 +127,7 @@ def test_replay_env_state_round_trip(tools):
         assert ra[1:4] == rb[1:4]
 
 
+@pytest.mark.slow
 def test_belief_features_are_the_ekf_on_the_observations_only(tools):
     life = tools[0]
     context = belief.context_for(SCENARIO, "shop")
@@ -160,6 +161,7 @@ def test_belief_values_are_checked():
         belief.belief_vector(Estimate(float("nan"), 0.1, 0.0, 1.0, 1.0))
 
 
+@pytest.mark.slow
 def test_belief_estimator_replays_what_the_agent_was_trained_on(tools):
     aug = belief.with_belief(tools, "shop")
     agent = rl.train(aug, total_timesteps=128, seed=0, n_envs=4, algo_kwargs=SMALL, env_kwargs={"target": "current"})
@@ -200,6 +202,7 @@ def small_training(monkeypatch, tmp_path):
     return rl_training, tmp_path
 
 
+@pytest.mark.slow
 def test_training_command_writes_model_curve_results_and_figure(small_training):
     import json
 
@@ -221,7 +224,9 @@ def test_training_command_writes_model_curve_results_and_figure(small_training):
     curve = rl_training.read_curve(tmp / "curves" / "estimation-recurrent_ppo-features.csv")
     np.testing.assert_allclose(curve["mean_abs_soh_error"],
                                -curve["mean_episode_reward"] / curve["mean_episode_length"], rtol=1e-5)
-    assert (tmp / "curves.png").stat().st_size > 10_000
+    from _png import assert_png_drawn
+
+    assert_png_drawn(tmp / "curves.png")  # a real, non-blank PNG
     # a second run of the same command resumes from its last checkpoint (here: the end)
     rl_training.main(["--task", "estimation", "--algo", "recurrent_ppo", *common])
     again = json.loads((tmp / "rl_training.json").read_text())["runs"]["estimation-recurrent_ppo-features"]
@@ -240,6 +245,7 @@ def test_benchmark_models_are_named_runs_and_missing_ones_say_how_to_train(tmp_p
         rl_models.policy("rl_maintenance", models=tmp_path)
 
 
+@pytest.mark.slow
 def test_every_belief_run_names_the_filter_it_was_trained_on():
     """A belief agent is run with the filter its training pool was augmented by: the run's spec
     (``RunSpec.belief``) is its results entry's (entries from before issue 27 have none: their
@@ -332,6 +338,7 @@ class _Recorder:
         return next(self.actions, 0)
 
 
+@pytest.mark.slow
 def test_belief_policy_feeds_the_rows_the_agent_was_trained_on(tools):
     """Across replacements, breakages and a tool kept past its recorded end, BeliefPolicy on
     the raw replay sees exactly the precomputed belief rows of the training pool's replay."""

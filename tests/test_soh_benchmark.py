@@ -135,6 +135,7 @@ def small_results(tmp_path_factory):
     return results, out
 
 
+@pytest.mark.slow
 def test_the_benchmark_end_to_end_on_a_small_split(small_results):
     results, out = small_results
     clean, shop = results["tracks"]["clean"], results["tracks"]["shop"]
@@ -148,7 +149,7 @@ def test_the_benchmark_end_to_end_on_a_small_split(small_results):
     ekf = clean["estimation"]["ekf"]
     assert ekf["nasa-steel"]["vb_rmse_um"]["mean"] < 3.0  # um; the physics transfers to the held-out material too
     assert ekf["nasa-cast-iron"]["vb_rmse_um"]["mean"] < 5.0
-    assert 0 <= ekf["nasa-steel"]["coverage_90"]["mean"] <= 1 and clean["estimation"]["rl_stack"]["nasa-steel"]["coverage_90"] is None
+    assert ekf["nasa-steel"]["coverage_90"]["mean"] > 0.5 and clean["estimation"]["rl_stack"]["nasa-steel"]["coverage_90"] is None
     # gap_closed: the prior 0 and the clairvoyant 1 by construction
     for T in (clean, shop):
         assert T["estimation"]["taylor_prior"]["nasa-steel"]["gap_closed"]["mean"] == pytest.approx(0.0)
@@ -162,15 +163,28 @@ def test_the_benchmark_end_to_end_on_a_small_split(small_results):
     assert set(written) >= {"config", "tracks", "targets"} and set(written["tracks"]) == {"clean", "shop"}
     assert written["tracks"]["clean"]["estimation"]["ekf"]["nasa-steel"]["vb_rmse_um"] == ekf["nasa-steel"]["vb_rmse_um"]
     assert "| ekf | nasa-cast-iron (held out) |" in (out / "soh.md").read_text()
+    from _png import assert_png_drawn
+
     for name in ("clean", "shop"):
-        assert (out / f"soh_{name}.png").stat().st_size > 10_000
+        assert_png_drawn(out / f"soh_{name}.png")  # a real, non-blank PNG
     assert "shop/ekf_coverage_90/nasa-steel" in results["targets"]
     best = results["targets"]["shop/rl_best_estimator_over_prior/nasa-steel"]
     prior = shop["estimation"]["taylor_prior"]["nasa-steel"]["vb_rmse_um"]["mean"]
     assert best["ratio"] == pytest.approx(shop["estimation"][best["method"]]["nasa-steel"]["vb_rmse_um"]["mean"] / prior)
-    assert isinstance(results["targets"]["shop/rl_maintenance_target_met"], bool)
+    # the maintenance target: met by one belief-state agent, each agent's verdict from its costs
+    # (at most 1.3 x the oracle's and below the fixed interval's on every scenario, issue 15)
+    targets, M = results["targets"], shop["maintenance"]
+    verdicts = {k[len("shop/"):-len("_target_met")]: v for k, v in targets.items()
+                if k.startswith("shop/") and k.endswith("_target_met")
+                and k not in ("shop/rl_maintenance_target_met", "shop/rl_estimator_target_met")}
+    assert verdicts and targets["shop/rl_maintenance_target_met"] == any(verdicts.values())
+    cost = lambda policy, sc: M[policy][sc]["cost"]["mean"]  # noqa: E731
+    for policy, verdict in verdicts.items():
+        assert verdict == all(cost(policy, sc) / cost("oracle", sc) <= 1.3 and cost(policy, sc) < cost("fixed_interval", sc)
+                              for sc in shop["splits"]["train_scenarios"] + shop["splits"]["held_out_scenarios"])
 
 
+@pytest.mark.slow
 def test_the_time_budget_skips_seeds(tmp_path):
     config = soh.BenchmarkConfig(**{**SMALL, "train_tools": 1, "supervised_calibration_tools": 1,
                                     "methods": ("taylor_prior", "ekf"), "tracks": SMALL_TRACKS[1:],
@@ -256,6 +270,7 @@ def shop_life():
     return record_tools("nasa-steel", 1, 31_337, num_envs=1, realism="shop")[0]
 
 
+@pytest.mark.slow
 def test_an_estimator_sees_the_context_and_the_observations_only(shop_life):
     from dataclasses import fields
 
@@ -319,6 +334,7 @@ def test_only_the_clairvoyant_is_told_the_draws(shop_life):
     assert set(shop_life.draws) >= {"rate_multiplier", "edge_factors", "part_strength", "spindle_rise", "job"}
 
 
+@pytest.mark.slow
 def test_the_clairvoyant_is_at_or_below_every_filter_on_a_noiseless_tool():
     """No sensor noise (the shop's other nuisances on): what is left is the model; the filter
     told every draw is the floor of the family."""
