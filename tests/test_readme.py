@@ -98,6 +98,8 @@ def test_readme_is_short_and_opens_with_the_two_set_up_commands():
     # .ci/run runs README's first 'pip install ... pytest' line: this block's second line
     assert tests.startswith("pip install ") and "pytest" in tests
     assert re.search(r"^pip install .*pytest.*$", text, re.M).group(0) == tests
+    # the whole suite, the slow tests included (pyproject's addopts leave them out by default)
+    assert tests.endswith('pytest -q -m ""')
 
 
 def test_every_link_of_readme_and_the_docs_resolves():
