@@ -18,6 +18,7 @@ from cnc_gym.machine.kinematics import (
     CLIKResult,
     DHChain,
     clik,
+    thesis_workpiece_chain,
     tool_chain,
     workpiece_chain,
     workpiece_points_in_base,
@@ -167,11 +168,6 @@ def workpiece_poses_figure(chain: DHChain, home=(0.0, 0.0, 0.0)):
 def plot_workpiece_poses(chain: DHChain, path, home=(0.0, 0.0, 0.0)) -> Path:
     """``workpiece_poses_figure`` as a PNG at ``path``."""
     return save_figure(workpiece_poses_figure(chain, home), path)
-
-
-def thesis_workpiece_chain() -> DHChain:
-    """Workpiece chain with illustrative offsets a_bar = 10 cm, a1_bar = 5 cm, a2_bar = 5 cm."""
-    return workpiece_chain(a_bar=0.10, a1_bar=0.05, a2_bar=0.05)
 
 
 def kinematics_figures(out_dir) -> list[Path]:
