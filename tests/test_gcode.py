@@ -5,7 +5,7 @@ that removes the expected volume on the simulator."""
 import numpy as np
 import pytest
 
-from cnc_gym.shop.gcode import ARC_TOLERANCE, NO_OP_CODES, RPM, parse
+from cnc_gym.shop.gcode import ARC_TOLERANCE, MACHINE_ZERO, NO_OP_CODES, RPM, parse
 from cnc_gym.process.materials import get_material, get_tool
 from cnc_gym.shop.programs import block
 from cnc_gym.sim.simulator import NOISELESS, MachiningSimulator
@@ -135,7 +135,7 @@ def test_no_op_codes_change_nothing():
     plain = parse(HEAD + "G0 X0 Y0 Z2\nG1 Z-1 F300\nX10\n")
     noisy = parse("G21 G90 G17 G54 G40 G49 G80 G94\nS3000 M3 M8\nG43 H1 G0 X0 Y0 Z2\nG17 G1 Z-1 F300\nG55 X10 M9\n")
     np.testing.assert_array_equal(_points(noisy), _points(plain))
-    assert {"G54", "G40", "G43", "G49", "G80", "G94", "M8"} <= set(NO_OP_CODES)
+    assert {"G40", "G43", "G49", "G80", "G94", "M8"} <= set(NO_OP_CODES)  # G54/G55: coordinate systems, at one origin until G10 sets them
 
 
 def test_rotary_positioning_records_the_pose_and_starts_a_new_setup():
@@ -169,8 +169,8 @@ def test_rotary_positioning_records_the_pose_and_starts_a_new_setup():
     ("G41 D1 G1 X5", r"line 4: G41: cutter radius compensation"),
     ("M98 P100", r"line 4: M98: subroutines"),
     ("O100", r"line 4: O100: program numbers after the first"),
-    ("#1=5", r"line 4: '#1=5': parameters and expressions"),
-    ("G1 X[1+2]", r"line 4: 'X\[1\+2\]': parameters and expressions"),
+    ("#1=5", r"line 4: '#1=5': parameters \(#1, #<name>\) are not supported"),
+    ("G1 X[#1+2]", r"line 4: '#1\+2\]': parameters \(#1, #<name>\) are not supported"),
     ("G95 F0.1", r"line 4: G95: feed per revolution"),
     ("G28.2 X0", r"line 4: G28.2: not supported"),
     ("G1 X5 X6", r"line 4: X6: X given twice"),
@@ -200,12 +200,15 @@ def test_other_refusals():
     assert off.blocks[0].spindle_speed == 0.0 and off.blocks[0].toolpath.segments[0].spindle is False
     with pytest.raises(ValueError, match=r"line 3: block 0 feeds with the spindle off throughout"):
         off.program(0)
-    with pytest.raises(ValueError, match=r"line 2: G1: the first move must be a rapid"):
-        parse("S3000 M3\nG1 X5 F100\n")
+    # a first move that feeds starts where the machine starts: homed, at machine zero
+    first = parse("S3000 M3\nG1 X5 F100\n").blocks[0].toolpath.segments[0].trajectory.path
+    np.testing.assert_allclose(first.p_start, MACHINE_ZERO)
+    np.testing.assert_allclose(first.p_end, [5e-3, 0.0, MACHINE_ZERO[2]])
     with pytest.raises(ValueError, match=r"line 5: S4000: the spindle speed changes between feed moves"):
         parse(HEAD + "G0 X0 Y0 Z0\nG1 X5 F100\nS4000 G1 X6\n")
-    with pytest.raises(ValueError, match="has no moves"):
-        parse("G21 G90\nM30\n")
+    assert parse("G21 G90\nM30\n").blocks == ()  # no moves: a program, with nothing to cut
+    with pytest.raises(ValueError, match="has no feed moves"):
+        parse("G21 G90\nM30\n").program(0)
     with pytest.raises(ValueError, match="no G-code file"):
         parse("missing_part.nc")
     with pytest.raises(ValueError, match="source must be a path"):

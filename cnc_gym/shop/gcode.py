@@ -26,10 +26,22 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
+from cnc_gym.process.trajectory import (
+    CUT,
+    RAPID,
+    LinearPath,
+    Segment,
+    Toolpath,
+    Trajectory,
+    TrapezoidalProfile,
+)
+from cnc_gym.shop.gcode_expr import MAX_WORD
+from cnc_gym.shop.gcode_expr import lines as _lines
+from cnc_gym.shop.gcode_expr import strip as _strip
+from cnc_gym.shop.gcode_expr import words as _words
 from cnc_gym.shop.gcode_moves import (
     ARC_RELATIVE_TOLERANCE,
     ARC_TOLERANCE,
@@ -43,18 +55,10 @@ from cnc_gym.shop.gcode_moves import (
     home_line,
     target_of,
 )
+from cnc_gym.shop.gcode_offsets import OFFSET_CODES, SYSTEMS, offset_line
 from cnc_gym.sim.stock import PROGRAM_FROM_BASE, posed_stock, rotary_chain, stock_pose
-from cnc_gym.process.trajectory import (
-    CUT,
-    RAPID,
-    LinearPath,
-    Segment,
-    Toolpath,
-    Trajectory,
-    TrapezoidalProfile,
-)
 
-__all__ = ["ACCEL", "ARC_RELATIVE_TOLERANCE", "ARC_TOLERANCE", "MACHINE_ZERO", "MIN_MOVE", "NO_OP_CODES",
+__all__ = ["ACCEL", "ARC_RELATIVE_TOLERANCE", "ARC_TOLERANCE", "MACHINE_ZERO", "MAX_WORD", "MIN_MOVE", "NO_OP_CODES",
            "PECK_CLEARANCE", "PROGRAM_FROM_BASE", "RAPID_SPEED", "RPM", "GcodeBlock", "GcodeProgram", "parse",
            "posed_stock", "rotary_chain", "stock_pose"]
 
@@ -74,10 +78,7 @@ RAPID_SPEED = 0.5
 #: axis (the top of Z travel, as on Haas / Fanuc mills where machine zero ends every axis's
 #: travel), X and Y over the program origin. ``parse(machine_zero=...)`` sets another.
 MACHINE_ZERO = (0.0, 0.0, 0.1)
-#: Words whose |value| exceeds this are refused (no program coordinate, feed or speed is near it).
-MAX_WORD = 1e7
-NO_OP_CODES = ("G40", "G43", "G49", "G54", "G55", "G56", "G57", "G58", "G59", "G59.1", "G59.2", "G59.3", "G61",
-               "G61.1", "G64", "G80", "G94", "G97", "M0", "M1", "M7", "M8", "M9", "M48", "M49", "M50", "M51", "M52",
+NO_OP_CODES = ("G40", "G43", "G49", "G61", "G61.1", "G64", "G80", "G94", "G97", "M0", "M1", "M7", "M8", "M9", "M48", "M49", "M50", "M51", "M52",
                "M53", "M60", "M62", "M63", "M64", "M65")
 #: No-op codes that take a P word (LinuxCNC: the override switch or the output number).
 _P_CODES = ("M50", "M51", "M52", "M53", "M62", "M63", "M64", "M65")
@@ -88,7 +89,9 @@ _MODAL = {"G17": ("plane", 17), "G18": ("plane", 18), "G19": ("plane", 19), "G20
           "G98": ("retract", 98), "G99": ("retract", 99)}
 _MOTION = ("G0", "G1", "G2", "G3", "G80", *CYCLES)
 _HOME = {"G28": 0, "G30": 1}
-_WORD = re.compile(r"([A-Za-z])\s*([+-]?(?:\d+\.?\d*|\.\d+))")
+#: The modal state M70 saves and M72 restores (LinuxCNC "M70": units, plane, distance modes,
+#: retract mode, coordinate system, F, S, the spindle; not the motion mode).
+_SAVED = ("unit", "plane", "absolute", "arc_absolute", "retract", "system", "feed", "rpm", "spindle")
 _O_WORD = re.compile(r"[oO]\s*(<[^>]*>?|\d+)\s*(.*)$")
 _FLOW = ("sub", "endsub", "call", "if", "elseif", "else", "endif", "while", "endwhile", "do", "repeat", "endrepeat",
          "break", "continue", "return")
@@ -115,14 +118,17 @@ class GcodeBlock:
 
 @dataclass(frozen=True)
 class GcodeProgram:
-    """A parsed program: ``blocks`` (one per tool change or A/B setup with feed moves),
-    ``name`` (the file's stem; for a text, its title or O number), ``number`` and ``title``
-    (the ``O1001 (NAME)`` line, or None); ``cut_length``, ``rapid_length`` [m]."""
+    """A parsed program: ``blocks`` (one per tool change or A/B setup with feed moves; none
+    for a program that only rapids), ``name`` (the file's stem; for a text, its title or O
+    number), ``number`` and ``title`` (the ``O1001 (NAME)`` line, or None);
+    ``user_commands``: the LinuxCNC user M-codes M100-M199 it runs, (line, code, P, Q), which
+    move nothing; ``cut_length``, ``rapid_length`` [m]."""
 
     blocks: tuple
     name: str = "gcode"
     number: int | None = None
     title: str | None = None
+    user_commands: tuple = ()
 
     @property
     def cut_length(self) -> float:
@@ -139,6 +145,9 @@ class GcodeProgram:
         return posed_stock(length, width, height, self.blocks[block].rotary, resolution)
 
     def _check(self, block) -> None:
+        if not self.blocks:
+            raise ValueError(f"program {self.name!r} has no feed moves (G1/G2/G3 or a drilling cycle): no block to cut "
+                             f"(it only rapids or does not move)")
         if not isinstance(block, (int, np.integer)) or not 0 <= block < len(self.blocks):
             raise ValueError(f"block must be an index in 0..{len(self.blocks) - 1}, got {block!r}")
 
@@ -157,86 +166,22 @@ class GcodeProgram:
         return MachiningProgram((b.toolpath,), b.spindle_speed, name=f"{self.name}[{block}]")
 
 
-def _is_file(text: str) -> bool:
-    try:
-        return len(text) < 4096 and Path(text).is_file()
-    except (OSError, ValueError):
-        return False
-
-
-def _lines(source) -> tuple[list[str], str | None]:
-    if isinstance(source, Path) or (isinstance(source, str) and "\n" not in source and (_is_file(source) or source.strip()
-                                    .lower().endswith((".nc", ".gcode", ".ngc", ".tap", ".cnc", ".txt")))):
-        path = Path(source)
-        if not path.is_file():
-            raise ValueError(f"source: no G-code file {str(path)!r}")
-        try:
-            return path.read_text().splitlines(), path.stem
-        except UnicodeDecodeError as err:
-            raise ValueError(f"source: {path.name} is not a text file ({err.reason})") from None
-    if isinstance(source, str):
-        return source.splitlines(), None
-    if isinstance(source, (list, tuple)) and all(isinstance(s, str) for s in source):
-        return [s.rstrip("\n") for s in source], None
-    raise ValueError(f"source must be a path, a G-code string or a list of lines, got {type(source).__name__}")
-
-
-def _strip(text: str, where: str) -> tuple[str, str]:
-    """(the line without its comments, the text of its first ``( )`` comment)."""
-    out, depth, comment, comments = [], 0, [], []
-    for ch in text:
-        if ch == ";" and depth == 0:
-            break
-        if ch == "(":
-            if depth:
-                raise ValueError(f"{where}: nested comment '('")
-            depth = 1
-        elif ch == ")":
-            if not depth:
-                raise ValueError(f"{where}: ')' without '('")
-            depth = 0
-            comments.append("".join(comment))
-            comment = []
-        elif depth:
-            comment.append(ch)
-        else:
-            out.append(ch)
-    if depth:
-        raise ValueError(f"{where}: comment '(' not closed")
-    return "".join(out), (comments[0].strip() if comments else "")
-
-
-def _words(text: str, where: str) -> list[tuple[str, float, str]]:
-    """[(LETTER, value, text)] of a comment-free line; anything else is refused."""
-    words, pos = [], 0
-    body = text.strip()
-    while pos < len(body):
-        if body[pos].isspace():
-            pos += 1
-            continue
-        m = _WORD.match(body, pos)
-        if m is None:
-            rest = body[pos:pos + 12]
-            why = ("parameters and expressions are not supported" if any(c in body[pos:] for c in "#[]=<>") else
-                   "polar coordinates (LinuxCNC's @ radius and ^ angle) are not supported" if body[pos] in "@^" else
-                   "not a G-code word (a letter and a number)")
-            raise ValueError(f"{where}: {rest!r}: {why}")
-        letter, number = m.group(1).upper(), m.group(2)
-        value = float(number)
-        if abs(value) > MAX_WORD:
-            raise ValueError(f"{where}: {letter}{number}: out of range (|value| > {MAX_WORD:g})")
-        words.append((letter, value, f"{letter}{number}"))
-        pos = m.end()
-    return words
-
-
 def _code(letter: str, value: float) -> str:
     return f"{letter}{value:g}" if value != int(value) else f"{letter}{int(value)}"
 
 
+def _user(code: str) -> bool:
+    """LinuxCNC's user-defined M100-M199 (they run an external program: no motion)."""
+    return code.startswith("M") and "." not in code and 100 <= int(code[1:]) <= 199
+
+
 def _allowed(codes: list[str], motion) -> str:
     """The letters a line with ``codes`` and the motion mode ``motion`` in effect may carry."""
-    allowed = "XYZABFSTN"
+    allowed = "XYZABFSTN@^"
+    if "G10" in codes:
+        allowed += "LPR"
+    if any(_user(c) for c in codes):
+        allowed += "PQ"
     if motion in ("G2", "G3"):
         allowed += "IJKRP"
     if motion in CYCLES:
@@ -275,6 +220,7 @@ def parse(source, *, tools: dict | None = None, machine_zero=MACHINE_ZERO) -> Gc
     current: dict | None = None
     number_word = title = None
     where, line_no, tape, started = "line 0", 0, False, False
+    user: list[tuple] = []  # M100-M199: (line, code, P, Q)
 
     def tool_name(t):
         if t is None:
@@ -297,10 +243,10 @@ def parse(source, *, tools: dict | None = None, machine_zero=MACHINE_ZERO) -> Gc
         """Append a rapid or feed move to ``target`` (or along ``path``) to the open block."""
         nonlocal current
         if st.position is None:
-            if kind != RAPID:
-                raise ValueError(f"{where}: {st.motion}: the first move must be a rapid (G0) to a known position")
-            st.position = np.array(target, dtype=float)  # the first position: where the first block starts
-            return
+            if kind == RAPID:
+                st.position = np.array(target, dtype=float)  # the first position: where the first block starts
+                return
+            st.position = st.zero.copy()  # a first feed starts where the machine starts: homed, at machine zero
         if path is None:
             if np.linalg.norm(target - st.position) <= MIN_MOVE:
                 return
@@ -408,11 +354,26 @@ def parse(source, *, tools: dict | None = None, machine_zero=MACHINE_ZERO) -> Gc
                 raise ValueError(f"{where}: T{t:g}: a tool number is a non-negative integer")
             st.t_selected = int(t)
             tool_name(st.t_selected)
+        for code in codes:  # M70-M72 act before the modes of their line (LinuxCNC's order of execution)
+            if code == "M70":
+                st.saved_modes = {k: getattr(st, k) for k in _SAVED}
+            elif code in ("M71", "M72"):
+                if st.saved_modes is None:
+                    raise ValueError(f"{where}: {code}: no modal state saved (M70) to {'restore' if code == 'M72' else 'invalidate'}")
+                if code == "M72":
+                    for k, v in st.saved_modes.items():
+                        setattr(st, k, v)
+                else:
+                    st.saved_modes = None
         homing = None
         for code in codes:
-            if code in _MOTION:
+            if code in _MOTION or code in ("M70", "M71", "M72"):
                 continue
-            if code in _MODAL:
+            if _user(code):
+                user.append((line_no, code, values.get("P"), values.get("Q")))
+            elif code in SYSTEMS:
+                st.system = SYSTEMS[code]
+            elif code in _MODAL:
                 setattr(st, *_MODAL[code])
             elif code in ("M6", "M61"):
                 if code == "M61":
@@ -439,20 +400,34 @@ def parse(source, *, tools: dict | None = None, machine_zero=MACHINE_ZERO) -> Gc
                 if h is not None and h not in (0, st.t_active) and st.t_active is not None:
                     raise ValueError(f"{where}: G43 H{h:g}: another tool's length (T{st.t_active} is in the spindle) "
                                      f"is not modelled: the toolpath is the loaded tool's tip")
-            elif code in _HOME or code in ("G28.1", "G30.1", "G53"):
+            elif code in _HOME or code in ("G28.1", "G30.1", "G53", *OFFSET_CODES):
                 if homing is not None:
-                    raise ValueError(f"{where}: {code}: two of G28 / G30 / G53 on one line")
+                    raise ValueError(f"{where}: {code}: two of G10 / G28 / G30 / G53 / G92 on one line (one modal "
+                                     f"group)")
                 homing = code
             elif code not in NO_OP_CODES:
                 raise ValueError(f"{where}: {code}: not supported (docs/gcode.md lists what is read: G0-G4, "
-                                 f"G17-G21, G28/G30, G53, G73, G80-G83, G85, G89, G90/G91, G98/G99, M0-M6, "
-                                 f"M30, M60, M61 and the no-op codes {', '.join(NO_OP_CODES)})")
+                                 f"G10 L2/L20, G17-G21, G28/G30, G53, G54-G59.3, G73, G80-G83, G85, G89, G90/G91, "
+                                 f"G92-G92.3, G98/G99, M0-M6, M30, M60, M61, M70-M72, M100-M199 and the no-op "
+                                 f"codes {', '.join(NO_OP_CODES)})")
         if line_motion:
             st.motion = line_motion[0]
             if st.motion not in CYCLES or st.cycle.get("code") != st.motion:
                 st.cycle = {"code": st.motion} if st.motion in CYCLES else {}
         axes = [values.get(k) for k in "XYZ"]
-        has_axes = any(v is not None for v in axes)
+        polar = (values.get("@"), values.get("^"))
+        if any(v is not None for v in polar):
+            if values.get("X") is not None or values.get("Y") is not None:
+                raise ValueError(f"{where}: @/^: polar coordinates give X and Y: not with X or Y words (LinuxCNC)")
+            if homing in ("G28", "G30", "G53", "G28.1", "G30.1"):
+                raise ValueError(f"{where}: {homing}: polar coordinates (@ ^) with {homing} are not read")
+        has_axes = any(v is not None for v in (*axes, *polar))
+        if homing in OFFSET_CODES:
+            if line_motion:
+                raise ValueError(f"{where}: {homing}: a motion code on its line (both use the axis words; "
+                                 f"RS274NGC: an error)")
+            offset_line(st, homing, values, where)
+            continue
         if homing is not None and homing != "G53":
             home_line(st, homing, axes, values, emit, where)
             continue
@@ -487,7 +462,7 @@ def parse(source, *, tools: dict | None = None, machine_zero=MACHINE_ZERO) -> Gc
             base = st.position if st.position is not None else st.zero  # the machine starts homed
             target = np.array([base[i] if v is None else st.zero[i] + v * st.unit for i, v in enumerate(axes)])
         else:
-            target = target_of(st, axes)
+            target = target_of(st, axes, polar, where)
         if st.motion in CYCLES:
             cycle_line(st, values, axes, emit, where)
         elif st.motion == "G0":
@@ -496,13 +471,11 @@ def parse(source, *, tools: dict | None = None, machine_zero=MACHINE_ZERO) -> Gc
             emit(CUT, target)
         else:
             if st.position is None:
-                raise ValueError(f"{where}: {st.motion}: the first move must be a rapid (G0) to a known position")
+                st.position = st.zero.copy()  # as a first G1: from machine zero
             path = arc(st.position, target, clockwise=st.motion == "G2", plane=st.plane, unit=st.unit, values=values,
-                       arc_absolute=st.arc_absolute, where=where, code=st.motion)
+                       arc_absolute=st.arc_absolute, where=where, code=st.motion, origin=st.origin())
             emit(CUT, None, path)  # its end on the circle (the programmed end is within ARC_TOLERANCE of it)
     close()
-    if not blocks:
-        raise ValueError(f"source: the program {stem or 'given'!r} has no moves that feed (G1/G2/G3 or a cycle)")
     name = stem or title or (f"O{number_word}" if number_word is not None else "gcode")
-    return GcodeProgram(tuple(blocks), name, number_word, title)
+    return GcodeProgram(tuple(blocks), name, number_word, title, tuple(user))
 

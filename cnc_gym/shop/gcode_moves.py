@@ -21,6 +21,7 @@ import numpy as np
 
 from cnc_gym._util.validation import bounded_size
 from cnc_gym.process.trajectory import CUT, RAPID, CircularPath, HelicalPath
+from cnc_gym.shop.gcode_offsets import polar as polar_xy
 
 #: An arc's end may miss its circle by this much [m] (or 1e-4 of the radius, the larger) --
 #: the rounding of a CAM post-processor's 3-4 decimals (LinuxCNC allows 0.002 mm / 0.1 %).
@@ -52,9 +53,7 @@ REFUSED = {
     "G95": "feed per revolution is not supported: use G94 (feed per minute)",
     "G93": "inverse-time feed is not supported: use G94 (feed per minute)",
     "G96": "constant surface speed is not supported: use G97 (rpm)",
-    "G10": "setting offsets or the tool table (G10) is not supported: the twin's work offsets are at zero",
-    "G92": "coordinate offsets (G92) are not supported: the twin's work offsets are at zero",
-    "G52": "local coordinate offsets (G52) are not supported: the twin's work offsets are at zero",
+    "G52": "local coordinate offsets (G52) are not supported: use G92 or G10 L2 (gcode_offsets)",
     "G33": "spindle-synchronised motion is not supported", "G33.1": "rigid tapping is not supported",
     **{f"G38.{n}": "probing is not supported (a probe move ends where the probe trips)" for n in (2, 3, 4, 5)},
     "M98": _SUB, "M99": _SUB, "M97": _SUB, "G65": "macro calls are not supported",
@@ -91,16 +90,26 @@ class ReaderState:
         self.zero = np.array(machine_zero, dtype=float)
         self.homes = [np.zeros(3), np.zeros(3)]  # G28, G30 in machine coordinates (LinuxCNC: 0 until G28.1 / G30.1)
         self.dwell = 0.0
+        self.origins = np.zeros((9, 3))  # G54..G59.3 origins in the program frame (gcode_offsets)
+        self.system = 1  # G54
+        self.g92 = np.zeros(3)  # the G92 offset [m] and its stored copy (LinuxCNC's 5211-5213)
+        self.g92_saved = np.zeros(3)
+        self.saved_modes: dict | None = None  # M70's saved modal state
+
+    def origin(self) -> np.ndarray:
+        """The program frame point of program coordinate 0 (``gcode_offsets.origin``)."""
+        return self.origins[self.system - 1] + self.g92
 
 
 def arc(start, target, *, clockwise: bool, plane: int, unit: float, values: dict, arc_absolute: bool,
-        where: str, code: str):
+        where: str, code: str, origin=(0.0, 0.0, 0.0)):
     """The G2/G3 move from ``start`` to ``target`` [m] in ``plane`` (17, 18, 19): I J K the
     centre (incremental from the start unless ``arc_absolute``, G90.1) or R the radius (R < 0:
     the arc over 180 deg), P the number of turns (LinuxCNC's "G2, G3 Arc"); an end = start
     with the centre form is a full circle (RS274NGC sec. 3.5.3: omitted axis words keep the
     current position, so ``G2 I-5`` turns once round); a move along the plane's normal: a
-    helix. ``values``: the line's words, in program units."""
+    helix. ``values``: the line's words, in program units; ``origin``: the program frame point
+    of program coordinate 0 (where G90.1's absolute centres are measured from)."""
     u, v, w = _PLANES[plane]
     normal = np.zeros(3)
     normal[w] = -1.0 if clockwise else 1.0  # the direction of travel is right-handed about the axis
@@ -134,7 +143,7 @@ def arc(start, target, *, clockwise: bool, plane: int, unit: float, values: dict
         if not any(k in values for k in names):
             raise ValueError(f"{where}: {code}: an arc needs its centre (I J K) or its radius (R)")
         offsets = np.array([values.get(names[0], 0.0), values.get(names[1], 0.0)]) * unit
-        center_uv = offsets if arc_absolute else a + offsets
+        center_uv = np.asarray(origin, dtype=float)[[u, v]] + offsets if arc_absolute else a + offsets
     r_start, r_end = float(np.hypot(*(a - center_uv))), float(np.hypot(*(b - center_uv)))
     tol = max(ARC_TOLERANCE, ARC_RELATIVE_TOLERANCE * r_start)
     if r_start < MIN_MOVE:
@@ -224,12 +233,21 @@ def home(intermediate, home_point, axes) -> list[np.ndarray]:
     return [via, end]
 
 
-def target_of(st, axes) -> np.ndarray:
-    """The programmed point of axis words ``axes`` (X Y Z or None): absolute or incremental."""
+def target_of(st, axes, polar=None, where: str = "") -> np.ndarray:
+    """The programmed point of axis words ``axes`` (X Y Z or None), absolute (program
+    coordinates from ``st.origin()``) or incremental; ``polar``: (radius, angle) words (either
+    None) giving X and Y (``gcode_offsets.polar``)."""
     base = st.position if st.position is not None else st.zero  # the machine starts homed, at machine zero
+    shift = st.origin()
     if st.absolute:
-        return np.array([base[i] if v is None else v * st.unit for i, v in enumerate(axes)])
-    return base + np.array([0.0 if v is None else v * st.unit for v in axes])
+        point = np.array([base[i] if v is None else shift[i] + v * st.unit for i, v in enumerate(axes)])
+    else:
+        point = base + np.array([0.0 if v is None else v * st.unit for v in axes])
+    if polar is not None and any(v is not None for v in polar):
+        radius, theta = polar
+        xy = polar_xy(base[:2] - shift[:2], None if radius is None else radius * st.unit, theta, st.absolute, where)
+        point[:2] = shift[:2] + np.array(xy)
+    return point
 
 
 def home_line(st, code: str, axes, values: dict, emit, where: str) -> None:
@@ -253,14 +271,14 @@ def home_line(st, code: str, axes, values: dict, emit, where: str) -> None:
 
 def cycle_line(st, values: dict, axes, emit, where: str) -> None:
     """A drilling-cycle line: its words (sticky Z, R, P, Q while the cycle is modal), the L
-    repeats, absolute or incremental (G91: R from the initial Z, Z from R, X Y per repeat),
-    expanded by ``gcode_moves.drill``."""
+    repeats, absolute (program coordinates) or incremental (G91: R from the initial Z, Z from
+    R, X Y and the polar @ ^ per repeat), expanded by ``gcode_moves.drill``."""
     code = st.motion
     if st.plane != 17:
         raise ValueError(f"{where}: {code}: drilling outside the XY plane (G18/G19) is not supported: the twin "
                          f"drills along Z")
     if st.position is None:
-        raise ValueError(f"{where}: {code}: the first move must be a rapid (G0) to a known position")
+        st.position = st.zero.copy()  # the machine starts homed, at machine zero
     words = {}
     for letter in "ZRPQ":
         value = values.get("Z" if letter == "Z" else letter, st.cycle.get(letter))
@@ -272,16 +290,22 @@ def cycle_line(st, values: dict, axes, emit, where: str) -> None:
     if repeats != int(repeats) or not 1 <= repeats <= 10_000:
         raise ValueError(f"{where}: {code} L{repeats:g}: the repeats L are an integer in 1..10000")
     old = st.position.copy()
-    u = st.unit
+    u, shift = st.unit, st.origin()
+    radius, theta = values.get("@"), values.get("^")
     if st.absolute:
-        r_plane, bottom = words["R"] * u, words["Z"] * u
-        x, y = (old[i] if axes[i] is None else axes[i] * u for i in (0, 1))
+        r_plane, bottom = shift[2] + words["R"] * u, shift[2] + words["Z"] * u
+        x, y = target_of(st, axes, (radius, theta), where)[:2]
         holes = [(x, y)] * int(repeats)
     else:
         r_plane = old[2] + words["R"] * u
         bottom = r_plane + words["Z"] * u
         dx, dy = ((axes[i] or 0.0) * u for i in (0, 1))
-        holes = [(old[0] + k * dx, old[1] + k * dy) for k in range(1, int(repeats) + 1)]
+        holes, xy = [], old[:2] - shift[:2]  # program XY: polar steps turn about the program origin
+        for _ in range(int(repeats)):  # per repeat: the X Y step, then the polar step (LinuxCNC's CYCLE_MACRO)
+            xy = xy + (dx, dy)
+            if radius is not None or theta is not None:
+                xy = np.array(polar_xy(xy, None if radius is None else radius * u, theta, False, where))
+            holes.append(tuple(shift[:2] + xy))
     clear = r_plane if st.retract == 99 else max(old[2], r_plane)
     peck = None if words["Q"] is None else abs(words["Q"]) * u
     if words["P"] is not None and code in ("G82", "G89"):

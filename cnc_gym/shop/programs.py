@@ -193,6 +193,8 @@ def part_path(name) -> Path:
 def gcode_rotary(source, tool: str) -> tuple:
     """(A, B) [rad] of a one-setup G-code part cut with catalogue ``tool`` (``gcode_program``'s file)."""
     program = parse(part_path(source), tools={0: tool, 1: tool})
+    if not program.blocks:
+        raise ValueError(f"program {program.name}: no feed moves (G1/G2/G3 or a cycle): a part needs a setup that cuts")
     return tuple(float(v) for v in program.blocks[0].rotary)
 
 
