@@ -170,7 +170,7 @@ def test_rotary_positioning_records_the_pose_and_starts_a_new_setup():
     ("M98 P100", r"line 4: M98: subroutines"),
     ("O100", r"line 4: O100: program numbers after the first"),
     ("#1=5", r"line 4: '#1=5': parameters \(#1, #<name>\) are not supported"),
-    ("G1 X[#1+2]", r"line 4: '#1\+2\]': parameters \(#1, #<name>\) are not supported"),
+    ("G1 X[#1+2]", r"line 4: 'X\[#1\+2\]': parameters \(#1, #<name>\) are not supported"),
     ("G95 F0.1", r"line 4: G95: feed per revolution"),
     ("G28.2 X0", r"line 4: G28.2: not supported"),
     ("G1 X5 X6", r"line 4: X6: X given twice"),

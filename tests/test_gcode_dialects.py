@@ -1,8 +1,9 @@
 """G-code as controllers and CAM posts write it (issue 28): a Fanuc/Haas-style post with an O
 number, tape marks, a drilling cycle and G28; a LinuxCNC-style program with G64 P, bare G43
 and I/J-only full circles; G28/G30/G53 through the machine zero; the spindle off read by the
-reader and refused by the simulator, naming the line; mutated programs parse or raise
-ValueError, nothing else."""
+reader and refused by the simulator, naming the line; rapid-only programs; user M-codes
+M100-M199; the coordinate systems (G92.x, G10 L2/L20, G54-G59.3); polar @ ^; expressions of
+numbers; M70/M72; mutated programs parse or raise ValueError, nothing else."""
 
 import numpy as np
 import pytest
@@ -186,7 +187,8 @@ VALID = [
 ]
 _TOKENS = ["G0", "G1", "G2", "G3", "G4", "G17", "G18", "G20", "G21", "G28", "G30", "G43", "G53", "G80", "G81", "G83",
            "G90", "G91", "G98", "G99", "M3", "M5", "M6", "M30", "X", "Y", "Z", "I", "J", "R", "Q", "P", "L", "F",
-           "S", "T", "H", "A", "O12", "%", "(", ")", ";", "#1", "[", "o100 sub"]
+           "S", "T", "H", "A", "O12", "%", "(", ")", ";", "#1", "[", "o100 sub", "G92", "G92.1", "G92.2", "G92.3",
+           "G10", "G55", "G59.3", "M70", "M71", "M72", "M101", "@", "^", "X[1+2]", "Y[SIN[30]*4]", "Z[1/0]", "]"]
 
 
 @st.composite
@@ -201,7 +203,7 @@ def _mutated(draw):
             del words[pos]
         elif kind == "insert":
             token = draw(st.sampled_from(_TOKENS))
-            if token in "XYZIJRQPLFSTHA":
+            if token in "XYZIJRQPLFSTHA@^":
                 token += draw(st.sampled_from(["0", "-1", "2.5", ".001", "-40", "1e3", "99999999", "7"]))
             words.insert(pos, token)
         elif words and pos < len(words) and len(words[pos]) > 1 and words[pos][0].isalpha():
@@ -231,3 +233,151 @@ def test_the_closing_tape_mark_ends_the_program():
         parse("%abc\nG0 X0\n")
     with pytest.raises(ValueError, match=r"line 3: O7: program numbers after the first"):
         parse("O1\nG21\nO7\n")
+
+
+def _feeds(p, block=0):
+    return [s.trajectory.path for s in _segments(p, block) if s.kind == CUT]
+
+
+def test_a_program_that_only_rapids_parses_and_has_nothing_to_cut():
+    p = parse("%\nG21 G90 G54\nT1 M6\nG0 X0 Y0 Z10\nX20 Y5\nG53 G0 Z0\nM30\n%\n", tools=TOOLS)
+    assert p.blocks == () and p.cut_length == 0.0 and p.rapid_length == 0.0
+    with pytest.raises(ValueError, match=r"program 'gcode' has no feed moves \(G1/G2/G3 or a drilling cycle\)"):
+        p.program(0)
+    with pytest.raises(ValueError, match="has no feed moves"):
+        p.stock(0, 0.04, 0.02, 0.02, 1e-3)
+    assert parse("(only a comment)\n").blocks == () and parse("").blocks == ()
+
+
+def test_user_m_codes_run_nothing_and_are_recorded():
+    plain = parse("G21 S3000 M3\nG0 X0 Y0 Z1\nG1 Z-1 F100\nX10\n")
+    user = parse("G21 S3000 M3\nM101\nG0 X0 Y0 Z1\nG1 Z-1 F100 M100 P1.5 Q-2\nX10 M199\n")
+    t = np.linspace(0, plain.blocks[0].toolpath.duration, 200)
+    np.testing.assert_array_equal(user.blocks[0].toolpath.position(t), plain.blocks[0].toolpath.position(t))
+    assert user.user_commands == ((2, "M101", None, None), (4, "M100", 1.5, -2.0), (5, "M199", None, None))
+    with pytest.raises(ValueError, match=r"line 2: M200: not supported"):
+        parse("G0 X0 Y0 Z0\nM200\n")
+    with pytest.raises(ValueError, match=r"line 2: R1: the word R is not supported on this line"):
+        parse("G0 X0 Y0 Z0\nM100 R1\n")
+
+
+HEAD2 = "G21 G90 S3000 M3 F100\nG0 X10 Y10 Z5\n"
+
+
+def test_g92_offsets_shift_the_program_coordinates():
+    # G92 X0 Y0 at (10, 10): program (5, 0) is the frame's (15, 10); Z keeps its (zero) offset
+    p = parse(HEAD2 + "G92 X0 Y0\nG1 X5\nY3 Z2\nG92.2\nG1 X5\nG92.3\nG1 X0 Y0\nG92.1\nG92.3\nG1 X1 Y1\n")
+    ends = [np.round(f.p_end / MM, 9).tolist() for f in _feeds(p)]
+    assert ends == [[15, 10, 5], [15, 13, 2], [5, 13, 2], [10, 10, 2], [1, 1, 2]]
+    # a second G92 replaces the first, measured from the active system's origin
+    q = parse(HEAD2 + "G92 X0\nG1 X2\nG92 X10\nG1 X0\n")
+    assert [round(f.p_end[0] / MM, 9) for f in _feeds(q)] == [12, 2]
+    # in inches, and with an arc whose absolute centre (G90.1) is a program coordinate
+    r = parse("G20 G90 S3000 M3 F4\nG0 X1 Y0 Z0\nG92 X0\nG90.1 G3 X2 Y0 I1 J0\n")
+    arc = _feeds(r)[0]
+    np.testing.assert_allclose(arc.center, [2 * 25.4 * MM, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(arc.end, [3 * 25.4 * MM, 0, 0], atol=1e-12)
+    for line, match in [("G92", r"line 3: G92: give the current position's new coordinates"),
+                        ("G92 A0", r"line 3: G92: offsets of the rotary axes"),
+                        ("G92.1 X0", r"line 3: G92.1: takes no axis words"),
+                        ("G1 G92 X0", r"line 3: G92: a motion code on its line"),
+                        ("G92 G28 X0", r"line 3: G28: two of G10 / G28 / G30 / G53 / G92 on one line")]:
+        with pytest.raises(ValueError, match=match):
+            parse(HEAD2 + line + "\n")
+
+
+def test_g10_sets_work_offsets_and_g54_g59_select_them():
+    # G10 L2 P2: G55's origin at machine coordinates (20, 0, -100) mm, i.e. 20 mm along X from the
+    # program origin with machine zero at (0, 0, 100) mm; G54 keeps the program origin
+    p = parse(HEAD2 + "G10 L2 P2 X20 Y0 Z-100\nG1 X5\nG55 G1 X5 Y0\nZ1\nG54 G1 X5 Y0\nG59.3 G1 X7\n")
+    ends = [np.round(f.p_end / MM, 9).tolist() for f in _feeds(p)]
+    assert ends == [[5, 10, 5], [25, 0, 5], [25, 0, 1], [5, 0, 1], [7, 0, 1]]
+    # L20: the current position reads (0, 0) in the named system; P0 is the active one
+    q = parse(HEAD2 + "G56\nG10 L20 P0 X0 Y0\nG1 X1 Y1\nG10 L20 P3 Z0\nG1 Z-2\n")
+    ends = [np.round(f.p_end / MM, 9).tolist() for f in _feeds(q)]
+    assert ends == [[11, 11, 5], [11, 11, 3]]
+    # an absolute drilling cycle drills at program coordinates: X, Y, R and Z all shift
+    r = parse(HEAD2 + "G10 L2 P1 X30 Y0 Z-90\nG81 X1 Y2 R2 Z-3\n")
+    hole = _feeds(r)[0]
+    np.testing.assert_allclose(np.array([hole.p_start, hole.p_end]) / MM, [[31, 2, 12], [31, 2, 7]], atol=1e-9)
+    # machine coordinates (G53) ignore the offsets
+    s = parse(HEAD2 + "G10 L2 P1 X30\nG53 G1 X0\n")
+    np.testing.assert_allclose(_feeds(s)[0].p_end / MM, [0, 10, 5], atol=1e-9)
+    for line, match in [("G10 L1 P1 Z5", r"line 3: G10 L1: setting the tool table is not supported"),
+                        ("G10 P1 X0", r"line 3: G10: give L2 or L20"),
+                        ("G10 L2 P10 X0", r"line 3: G10 L2: P is the coordinate system, an integer 0..9"),
+                        ("G10 L2 P1 R45 X0", r"line 3: G10 L2 R: coordinate system rotation is not supported"),
+                        ("G52 X1", r"line 3: G52: local coordinate offsets \(G52\) are not supported")]:
+        with pytest.raises(ValueError, match=match):
+            parse(HEAD2 + line + "\n")
+
+
+def test_polar_coordinates_turn_about_the_program_origin():
+    # @ the radius, ^ the angle [deg]; G91 adds to the current radius and angle (LinuxCNC)
+    p = parse("G21 G90 S3000 M3 F100\nG0 X0 Y0 Z5\nG1 @10 ^90\nG91 ^90\n@5\nG90 ^0\n@2\nG92 X0 Y0\nG1 @3 ^90\n")
+    ends = [np.round(f.p_end[:2] / MM, 9).tolist() for f in _feeds(p)]
+    assert ends == [[0, 10], [-10, 0], [-15, 0], [15, 0], [2, 0], [2, 3]]
+    # a bolt circle: G91 G81 ^60 L6 drills six holes 60 degrees apart (LinuxCNC's hole-circle.ngc)
+    q = parse("G20 G17 G90 F10\nG0 X1.5 Y0 Z0\nG91 G81 R.1 Z-.5 ^60 L6\n")
+    holes = [f.p_start[:2] / (25.4 * MM) for f in _feeds(q)]
+    angles = [round(float(np.degrees(np.arctan2(y, x))), 9) % 360 for x, y in holes]
+    assert angles == [60, 120, 180, 240, 300, 0]
+    np.testing.assert_allclose(np.hypot(*np.array(holes).T), 1.5, atol=1e-12)
+    # G91 @ in a cycle steps the radius per repeat; G90 @ ^ drills one hole there
+    r = parse("G21 G90 F100\nG0 X10 Y0 Z5\nG91 G81 @10 R-3 Z-2 L2\nG90 G81 @5 ^180 R2 Z-1\n")
+    assert [np.round(f.p_start[:2] / MM, 9).tolist() for f in _feeds(r)] == [[20, 0], [30, 0], [-5, 0]]
+    for text, match in [("G0 X1 Y0 Z0\nG1 @1 X1 F9", r"line 2: @/\^: polar coordinates give X and Y"),
+                        ("G0 X0 Y0 Z0\nG91 G1 ^30 F9", r"line 2: @/\^: incremental polar motion is indeterminate"),
+                        ("G0 X0 Y0 Z0\nG1 @5 F9", r"line 2: @: polar coordinates at the origin need the angle"),
+                        ("G0 X1 Y0 Z0\nG28 @1", r"line 2: G28: polar coordinates"),
+                        ("G0 X1 Y0 Z0\nG92 ^30", r"line 2: G92: offsets of the rotary axes \(A/B\) and polar")]:
+        with pytest.raises(ValueError, match=match):
+            parse(text + "\n")
+
+
+def test_expressions_of_numbers_are_evaluated():
+    p = parse("G21 G90 S3000 M3\nG0 X0 Y0 Z[2 * 2.5]\nG1 X[1 + 2 * 3] Y[2 ** 3] Z-[1] F[100 / 2]\n"
+              "X SIN[30] Y[SQRT[16] + ATAN[1]/[1]] Z[-7 MOD 3]\nX[ROUND[2.5] + FIX[-1.5] + FUP[0.2]] Y[ABS[-2]]\n"
+              "X[[1 + 2] * [3 - 1]] Y[2 GT 1] Z[1 EQ 2 OR 3 LE 3]\nX[-ROUND[-2.5]] Y[EXP[0] + LN[1] + COS[60]]\n"
+              "X[ASIN[1] - ACOS[0] + TAN[45]]\n")
+    feeds = _feeds(p)
+    ends = [np.round(f.p_end / MM, 9).tolist() for f in feeds]
+    assert ends == [[7, 8, -1], [0.5, 49, 2], [2, 2, 2], [6, 1, 1], [3, 1.5, 1], [1, 1.5, 1]]
+    assert _segments(p)[0].trajectory.path.p_start[2] == pytest.approx(5 * MM)
+    assert feeds[0] is not None and _segments(p)[1].feed == pytest.approx(50 * MM / 60)
+    for line, match in [("G1 X[1/0] F9", r"line 2: 'X\[1/0\]': \[1 / 0\]: division by zero"),
+                        ("G1 X[1+2 F9", r"line 2: 'X\[1\+2 F': an expression needs an operator"),
+                        ("G1 X SQRT[-1] F9", r"line 2: 'X SQRT\[-1\]': SQRT\[-1\]: out of the operation's domain"),
+                        ("G1 X[-2 ** 0.5] F9", r"a negative number to a non-integer power"),
+                        ("G1 X[10 ** 400] F9", r"overflows"),
+                        ("G1 X[1000000 * 1000000] F9", r"line 2: X\[1000000 \* 1000000\]: out of range"),
+                        ("G1 X ATAN[1] F9", r"ATAN takes two bracketed values"),
+                        ("G1 X" + "[" * 40 + "1" + "]" * 40, r"expressions nested deeper than 32"),
+                        ("G1 X[#1 + 2] F9", r"line 2: 'X\[#1 \+ 2\] F9': parameters \(#1, #<name>\) are not supported"),
+                        ("#<depth> = 2", r"line 2: '#<depth> = 2': parameters")]:
+        with pytest.raises(ValueError, match=match):
+            parse("G21 G0 X0 Y0 Z0\n" + line + "\n")
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.text(alphabet="0123456789.+-*/[] MODSQRTANEXPLGFIXUB#", max_size=40))
+def test_any_expression_text_evaluates_or_raises_value_error_naming_the_line(expr):
+    try:
+        parse(f"G21 G0 X0 Y0 Z0\nG1 X[{expr}] F100\n")
+    except ValueError as err:
+        assert str(err).startswith("line 2")
+
+
+def test_m70_saves_and_m72_restores_the_modal_state():
+    # M72 brings back G90, mm and F200 (not the motion mode); M71 invalidates the saved state
+    text = ("G21 G90 F200 S1200\nG0 X0 Y0 Z0\nM70\nG91 G20 F10\nG1 X1\nM72\nX5\nG55 G0 X0\nM72\nM71\n")
+    p = parse(text)
+    segs = _segments(p)
+    feeds = [s for s in segs if s.kind == CUT]
+    assert [round(f.trajectory.path.p_end[0] / MM, 9) for f in feeds] == [25.4, 5]
+    assert feeds[0].feed == pytest.approx(10 * 25.4 * MM / 60) and feeds[1].feed == pytest.approx(200 * MM / 60)
+    for tail, match in [("M72\n", r"line 3: M72: no modal state saved \(M70\) to restore"),
+                        ("M70\nM71\nM72\n", r"line 5: M72: no modal state saved"),
+                        ("M73\n", r"line 3: M73: not supported")]:
+        with pytest.raises(ValueError, match=match):
+            parse("G21 G90 F200\nG0 X0 Y0 Z0\n" + tail)

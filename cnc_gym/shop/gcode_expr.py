@@ -26,6 +26,8 @@ MAX_WORD = 1e7
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)")
 _OPERATORS = (("**", 6), ("*", 5), ("/", 5), ("MOD", 5), ("+", 4), ("-", 4), ("EQ", 3), ("NE", 3), ("GT", 3),
               ("GE", 3), ("LT", 3), ("LE", 3), ("AND", 2), ("OR", 2), ("XOR", 2))
+#: Brackets nested deeper than this are refused.
+MAX_DEPTH = 32
 _PARAMETERS = "parameters (#1, #<name>) are not supported: only numbers and expressions of numbers are read"
 _UNARY = ("ABS", "ACOS", "ASIN", "ATAN", "COS", "EXP", "FIX", "FUP", "LN", "ROUND", "SIN", "SQRT", "TAN")
 
@@ -83,7 +85,7 @@ class _Reader:
     """A cursor over one comment-free line (upper case; spaces inside an expression ignored)."""
 
     def __init__(self, text: str, where: str) -> None:
-        self.orig, self.text, self.pos, self.where = text, text.upper(), 0, where
+        self.orig, self.text, self.pos, self.where, self.depth, self.start = text, text.upper(), 0, where, 0, 0
 
     def skip(self) -> None:
         while self.pos < len(self.text) and self.text[self.pos].isspace():
@@ -94,12 +96,14 @@ class _Reader:
         return self.text.startswith(token, self.pos)
 
     def fail(self, why: str):
-        raise ValueError(f"{self.where}: {self.orig[self.pos:self.pos + 12]!r}: {why}")
+        end = self.pos + 1 if self.pos > self.start else self.start + 12  # the word, up to where it failed
+        raise ValueError(f"{self.where}: {self.orig[self.start:end].strip()!r}: {why}")
 
     def value(self) -> float:
         """A real value: a number, ``[expression]``, a unary operation, or a sign before either."""
         self.skip()
         if self.peek("#"):
+            self.pos += 11  # quote the parameter
             self.fail(_PARAMETERS)
         if self.peek("["):
             self.pos += 1
@@ -126,6 +130,8 @@ class _Reader:
 
     def unary(self, name: str) -> float:
         x = self.bracketed()
+        if not math.isfinite(x):
+            self.fail(f"{name}: its value overflows")
         if name == "ATAN":
             if not self.peek("/"):
                 self.fail("ATAN takes two bracketed values: ATAN[y]/[x]")
@@ -146,6 +152,9 @@ class _Reader:
 
     def expression(self) -> float:
         """The rest of a bracketed expression, up to and including its ``]``."""
+        self.depth += 1
+        if self.depth > MAX_DEPTH:
+            self.fail(f"expressions nested deeper than {MAX_DEPTH}")
         values, ops = [self.value()], []
         while True:
             self.skip()
@@ -162,6 +171,7 @@ class _Reader:
             values.append(self.value())
         while ops:
             self._apply(values, ops.pop()[0])
+        self.depth -= 1
         return values[0]
 
     def _apply(self, values: list, op: str) -> None:
@@ -180,6 +190,8 @@ class _Reader:
             self.fail(f"[{a:g} {op} {b:g}]: division by zero")
         except OverflowError:
             self.fail(f"[{a:g} {op} {b:g}]: overflows")
+        if not math.isfinite(r):
+            self.fail(f"[{a:g} {op} {b:g}]: overflows")
         values.append(float(r))
 
 
@@ -194,6 +206,7 @@ def words(text: str, where: str) -> list[tuple[str, float, str]]:
         if r.pos >= len(body):
             return out
         start, letter = r.pos, body[r.pos].upper()
+        r.start = start  # a refusal quotes the word from its letter
         if not (letter.isalpha() or letter in "@^"):
             r.fail(_PARAMETERS if letter == "#" else
                    "not a G-code word (a letter and a number)")
