@@ -9,8 +9,9 @@ LinuxCNC G-code reference (linuxcnc.org/docs/html/gcode/g-code.html: "G2, G3 Arc
 G28.1", "G30, G30.1", "G53", "G73", "G80-G89 Canned Cycles", "G81", "G82", "G83", "G98,
 G99"); the Fanuc Series 0i-MD operator's manual (B-64304EN), "Canned cycle for drilling" and
 "Reference position return". The ``*_line`` functions take the reader's modal state ``st``
-(``ReaderState``: position, unit, absolute, plane, retract, cycle, homes, zero, dwell) and
-its ``emit(kind, point)``.
+(``ReaderState``: position, unit, absolute, plane, retract, cycle, homes, zero, dwell, and
+the coordinate systems ``origins``, ``system``, ``g92`` of ``gcode_offsets``) and its
+``emit(kind, point)``; absolute words are program coordinates (``ReaderState.origin()``).
 """
 
 from __future__ import annotations
@@ -97,7 +98,8 @@ class ReaderState:
         self.saved_modes: dict | None = None  # M70's saved modal state
 
     def origin(self) -> np.ndarray:
-        """The program frame point of program coordinate 0 (``gcode_offsets.origin``)."""
+        """The program frame point of program coordinate 0: the active work coordinate system's
+        origin plus the G92 offset (``gcode_offsets``)."""
         return self.origins[self.system - 1] + self.g92
 
 

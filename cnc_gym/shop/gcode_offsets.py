@@ -26,11 +26,6 @@ SYSTEMS = {"G54": 1, "G55": 2, "G56": 3, "G57": 4, "G58": 5, "G59": 6, "G59.1": 
 OFFSET_CODES = ("G10", "G92", "G92.1", "G92.2", "G92.3")
 
 
-def origin(st) -> np.ndarray:
-    """The toolpath point of program coordinate (0, 0, 0): the active system's origin plus G92."""
-    return st.origins[st.system - 1] + st.g92
-
-
 def _here(st) -> np.ndarray:
     """The current position: before the first move, machine zero (the machine starts homed)."""
     return st.position if st.position is not None else st.zero
