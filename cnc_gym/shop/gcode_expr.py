@@ -3,11 +3,12 @@ a path, a string or a list), a line's comments (``strip``) and its words (``word
 letter (or LinuxCNC's polar ``@`` / ``^``) and a real value -- a number, or an RS274NGC
 expression of numbers only.
 
-An expression is ``[ ... ]`` (NIST RS274NGC v3, NISTIR 6556, sec. 3.5.x "Expressions and
-binary operations", "Unary operation value"; the LinuxCNC reference "Numbers, Parameters and
+An expression is ``[ ... ]`` (NIST RS274NGC v3, NISTIR 6556, "Expressions and Binary
+Operations", "Unary Operation Value"; the LinuxCNC reference "Numbers, Parameters and
 Expressions"): numbers, nested brackets, the binary operators ``**``; ``* / MOD``; ``+ -``;
 ``EQ NE GT GE LT LE``; ``AND OR XOR`` (that precedence, left to right within a level, as
-LinuxCNC's interp_read.cc), and the unary operations ``ABS ACOS ASIN ATAN COS EXP FIX FUP LN
+LinuxCNC's ``precedence()`` and ``read_real_expression``; ``MOD`` non-negative and ``ROUND``
+half away from zero as its ``execute_binary1`` / ``execute_unary``), and the unary operations ``ABS ACOS ASIN ATAN COS EXP FIX FUP LN
 ROUND SIN SQRT TAN`` of a bracketed value (angles in degrees; ``ATAN[y]/[x]`` the two-argument
 arc tangent). A word's value may itself be a unary operation (``X SIN[30]``) and a sign may
 precede a bracket. Parameters ``#`` are refused: with no interpreter to keep them, only
