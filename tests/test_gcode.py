@@ -425,3 +425,14 @@ def test_readme_gcode_example_prints_what_its_comment_says():
     program = parse(part, tools={1: "carbide-4f-d20"})
     assert f"{program.blocks[0].spindle_speed:.2f} rad/s" in comment
     assert f"{program.cut_length:.4f} m" in comment
+
+
+def test_a_part_without_feed_moves_is_refused_by_the_programs(tmp_path):
+    from cnc_gym.shop.programs import gcode_program, gcode_rotary
+
+    path = tmp_path / "rapids.nc"
+    path.write_text("G21 G90\nG0 X0 Y0 Z10\nG0 X20\nM30\n")
+    with pytest.raises(ValueError, match="program rapids: no feed moves"):
+        gcode_rotary(path, "carbide-4f-d10")
+    with pytest.raises(ValueError, match="the file has 0 blocks"):
+        gcode_program(path, "carbide-4f-d10")
