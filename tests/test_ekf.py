@@ -117,7 +117,7 @@ def test_ekf_covariance_is_the_joseph_update_and_the_band_is_honest(seed, monkey
     the predicted x, P, R and H: K = P H^T S^-1, x+ = x + K (z - h(x)), and P+ in Joseph form
     (I - K H) P (I - K H)^T + K R K^T; over a fast-wearing clean tool the error stays within
     a few of the filter's own sigmas."""
-    import cnc_gym.agents.ekf as ekf_module
+    import cnc_gym.agents.ekf.filter as ekf_module  # where WearEKF.update looks correct up
 
     correct, checked = ekf_module.correct, []
 
