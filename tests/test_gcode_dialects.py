@@ -2,8 +2,9 @@
 number, tape marks, a drilling cycle and G28; a LinuxCNC-style program with G64 P, bare G43
 and I/J-only full circles; G28/G30/G53 through the machine zero; the spindle off read by the
 reader and refused by the simulator, naming the line; rapid-only programs; user M-codes
-M100-M199; the coordinate systems (G92.x, G10 L2/L20, G54-G59.3); polar @ ^; expressions of
-numbers; M70/M72; mutated programs parse or raise ValueError, nothing else."""
+M100-M199; the coordinate systems (G92.x, G10 L2/L20, G54-G59.3); polar @ ^; expressions and
+parameters refused, naming the line and the word; M70/M72; mutated programs parse or raise
+ValueError, nothing else."""
 
 import numpy as np
 import pytest
@@ -335,37 +336,28 @@ def test_polar_coordinates_turn_about_the_program_origin():
             parse(text + "\n")
 
 
-def test_expressions_of_numbers_are_evaluated():
-    p = parse("G21 G90 S3000 M3\nG0 X0 Y0 Z[2 * 2.5]\nG1 X[1 + 2 * 3] Y[2 ** 3] Z-[1] F[100 / 2]\n"
-              "X SIN[30] Y[SQRT[16] + ATAN[1]/[1]] Z[-7 MOD 3]\nX[ROUND[2.5] + FIX[-1.5] + FUP[0.2]] Y[ABS[-2]]\n"
-              "X[[1 + 2] * [3 - 1]] Y[2 GT 1] Z[1 EQ 2 OR 3 LE 3]\nX[-ROUND[-2.5]] Y[EXP[0] + LN[1] + COS[60]]\n"
-              "X[ASIN[1] - ACOS[0] + TAN[45]]\n")
-    feeds = _feeds(p)
-    ends = [np.round(f.p_end / MM, 9).tolist() for f in feeds]
-    assert ends == [[7, 8, -1], [0.5, 49, 2], [2, 2, 2], [6, 1, 1], [3, 1.5, 1], [1, 1.5, 1]]
-    assert _segments(p)[0].trajectory.path.p_start[2] == pytest.approx(5 * MM)
-    assert feeds[0] is not None and _segments(p)[1].feed == pytest.approx(50 * MM / 60)
-    for line, match in [("G1 X[1/0] F9", r"line 2: 'X\[1/0\]': \[1 / 0\]: division by zero"),
-                        ("G1 X[1+2 F9", r"line 2: 'X\[1\+2 F': an expression needs an operator"),
-                        ("G1 X SQRT[-1] F9", r"line 2: 'X SQRT\[-1\]': SQRT\[-1\]: out of the operation's domain"),
-                        ("G1 X[-2 ** 0.5] F9", r"a negative number to a non-integer power"),
-                        ("G1 X[10 ** 400] F9", r"overflows"),
-                        ("G1 X[1000000 * 1000000] F9", r"line 2: X\[1000000 \* 1000000\]: out of range"),
-                        ("G1 X ATAN[1] F9", r"ATAN takes two bracketed values"),
-                        ("G1 X" + "[" * 40 + "1" + "]" * 40, r"expressions nested deeper than 32"),
-                        ("G1 X[#1 + 2] F9", r"line 2: 'X\[#1 \+ 2\] F9': parameters \(#1, #<name>\) are not supported"),
+@pytest.mark.parametrize("line,word", [("G1 X[1+2] F9", "X[1+2]"), ("G1 Y SIN[30] F9", "Y SIN[30]"),
+                                       ("G1 Z[1/0] F9", "Z[1/0]"), ("G1 X1 Y1 ^[360/17] F9", "^[360/17]"),
+                                       ("G1 X-[1] F9", "X-[1]"), ("G1 X[1+2 F9", "X[1+2 F9")])
+def test_expressions_and_unary_operations_are_refused_naming_the_line_and_the_word(line, word):
+    # issue 28: no hand-written interpreter, and no RS274NGC interpreter library fits
+    with pytest.raises(ValueError) as err:
+        parse("G21 G0 X0 Y0 Z0\n" + line + "\n")
+    assert str(err.value) == (f"line 2: {word!r}: expressions ([...], SIN[...]) are not supported: cnc-gym reads "
+                              f"numbers only -- RS274NGC expressions need an interpreter, and no interpreter library "
+                              f"fits (docs/gcode.md)")
+    for text, match in [("G1 X[#1 + 2] F9", r"line 2: 'X\[#1 \+ 2\]': parameters \(#1, #<name>\) are not supported"),
+                        ("G1 X-#1 F9", r"line 2: 'X-#1 F9': parameters"),
                         ("#<depth> = 2", r"line 2: '#<depth> = 2': parameters")]:
         with pytest.raises(ValueError, match=match):
-            parse("G21 G0 X0 Y0 Z0\n" + line + "\n")
+            parse("G21 G0 X0 Y0 Z0\n" + text + "\n")
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=200, deadline=None)
 @given(st.text(alphabet="0123456789.+-*/[] MODSQRTANEXPLGFIXUB#", max_size=40))
-def test_any_expression_text_evaluates_or_raises_value_error_naming_the_line(expr):
-    try:
+def test_any_expression_text_is_refused_naming_the_line_and_the_word(expr):
+    with pytest.raises(ValueError, match=r"^line 2: 'X\["):
         parse(f"G21 G0 X0 Y0 Z0\nG1 X[{expr}] F100\n")
-    except ValueError as err:
-        assert str(err).startswith("line 2")
 
 
 def test_m70_saves_and_m72_restores_the_modal_state():

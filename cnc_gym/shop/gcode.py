@@ -10,8 +10,8 @@ as the simulator's ``MachiningProgram``. docs/gcode.md lists what is read and re
 and the sources: NIST RS274NGC v3 (NISTIR 6556), the LinuxCNC G-code reference, the Fanuc
 0i-MD operator's manual (B-64304EN).
 
-Words (letter + number, with or without spaces: ``G0Z10`` = ``G0 Z 10``; a number may be an
-expression of numbers, ``X[360/17]``), comments ``( )`` and ``;``, line numbers ``N``: the
+Words (letter + number, with or without spaces: ``G0Z10`` = ``G0 Z 10``; numbers only,
+expressions ``X[360/17]`` are refused), comments ``( )`` and ``;``, line numbers ``N``: the
 text is read by ``cnc_gym.shop.gcode_expr``. ``%`` tape marks (the second ends the program,
 Fanuc/LinuxCNC) and a program number ``O1234`` or ``O1001 (NAME)`` on its own line
 (Fanuc/Haas: ``GcodeProgram.number`` and ``.title``). Modal state carries across lines, in
@@ -21,8 +21,9 @@ plane, modes, coordinate system, G10/G28/G30/G92, motion, stops). The coordinate
 geometry of arcs, drilling cycles and home moves is ``cnc_gym.shop.gcode_moves``. A program
 with no feed moves parses with no blocks. Refused, with a ``ValueError`` naming the line, the
 word and why: everything not read -- LinuxCNC O-word control flow (``o100 sub``, ``o<name>
-call``, if, while) and parameters ``#`` (no maintained Python RS274NGC interpreter exists to
-hand them to, docs/gcode.md), cutter compensation, tapping and boring cycles, ...
+call``, if, while), parameters ``#`` and expressions ``[ ]`` (no maintained Python RS274NGC
+interpreter exists to hand them to, docs/gcode.md), cutter compensation, tapping and boring
+cycles, ...
 """
 
 from __future__ import annotations
