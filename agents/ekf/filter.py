@@ -13,12 +13,7 @@ from scipy.stats import norm
 
 from cnc_gym.agents.baselines import CUT_TIME, Estimate, EstimatorContext
 from cnc_gym.agents.chip import ChipMonitor, ChipMonitorParams, jump_moments
-from cnc_gym.agents.ekf.kalman import (
-    _inside,
-    correct,
-    finite_difference_jacobian,
-    predict,
-)
+from cnc_gym.agents.ekf.kalman import correct, finite_difference_jacobian, predict
 from cnc_gym.agents.ekf.nominal import EDGE_STEP, edge_models, shape_modes
 from cnc_gym.agents.ekf.pass_model import (
     CALIBRATION_PASSES,
@@ -29,6 +24,7 @@ from cnc_gym.agents.ekf.pass_model import (
     FEED_FD_STEP,
     K_FLOOR,
     MEASURED,
+    _inside,
     calibrate_pass_model,
     measured,
 )

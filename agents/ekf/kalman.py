@@ -7,8 +7,6 @@ from __future__ import annotations
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
-from cnc_gym.agents.ekf.pass_model import FD_STEP, K_FLOOR
-
 
 def predict(kf: ExtendedKalmanFilter, fx, f_jacobian) -> None:
     """The EKF's time update on ``kf``: x = f(x), P = F P F^T + Q, F = f_jacobian(x)."""
@@ -38,12 +36,3 @@ def finite_difference_jacobian(func, x: np.ndarray, steps: np.ndarray) -> np.nda
         dx[j] = h
         cols.append((np.asarray(func(x + dx)).ravel() - np.asarray(func(x - dx)).ravel()) / (2 * h))
     return np.column_stack(cols)
-
-
-def _inside(x: np.ndarray) -> np.ndarray:
-    """Where the models clamp (VB >= 0, k >= K_FLOOR), evaluate the central differences one
-    step inside, so that x - h is not clamped (a half-size derivative otherwise)."""
-    x = np.array(x, dtype=float)
-    x[0] = max(x[0], FD_STEP[0])
-    x[1] = max(x[1], K_FLOOR + FD_STEP[1])
-    return x

@@ -181,3 +181,12 @@ def calibrate_pass_model(scenario: Scenario, referenced: bool = False, tool: Too
         clock_rate = float(np.median(rate))
     return PassModel(clock_rate, coefficients, float(limit), tuple(float(v) for v in residual.std(axis=0)),
                      slope, referenced)
+
+
+def _inside(x: np.ndarray) -> np.ndarray:
+    """Where the models clamp (VB >= 0, k >= K_FLOOR), evaluate the central differences one
+    step inside, so that x - h is not clamped (a half-size derivative otherwise)."""
+    x = np.array(x, dtype=float)
+    x[0] = max(x[0], FD_STEP[0])
+    x[1] = max(x[1], K_FLOOR + FD_STEP[1])
+    return x

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from cnc_gym._util.validation import MAX_SIZE, bounded_size, finite_scalar
+from cnc_gym.machine.kinematics import thesis_workpiece_chain
 from cnc_gym.process.contact import ZMap
 
 #: Most cells (per machine) a stock height map may have, refused before allocating.
@@ -36,8 +37,6 @@ def rotary_chain():
     """The workpiece chain whose joints theta2, theta3 are A, B: the thesis's Table 3.2 with
     its illustrative offsets (``kinematics.THESIS_WORKPIECE_OFFSETS``: a_bar 10 cm,
     a1_bar = a2_bar = 5 cm), the machine presets' chain."""
-    from cnc_gym.machine.kinematics import thesis_workpiece_chain
-
     return thesis_workpiece_chain()
 
 
