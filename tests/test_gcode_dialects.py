@@ -373,3 +373,40 @@ def test_m70_saves_and_m72_restores_the_modal_state():
                         ("M73\n", r"line 3: M73: not supported")]:
         with pytest.raises(ValueError, match=match):
             parse("G21 G90 F200\nG0 X0 Y0 Z0\n" + tail)
+
+
+# ---------------------------------------------------------------------------------- review fixes
+_HEAD = "G21 G90 G17\nT1 M6\nS3000 M3\n"
+
+
+def test_homing_a_rotary_axis_starts_a_new_setup_as_a_words_do():
+    """G28 A0 re-poses the stock like G0 A0: the cut after it is another block, at A = 0."""
+    p = parse(_HEAD + "G0 A30\nG0 X0 Y0 Z5\nG1 Z-1 F100\nG1 X10\nG0 Z5\nG28 A0\nG0 X0 Y0\nG1 Z-1\nG1 X20\nM30\n",
+              tools=TOOLS)
+    assert len(p.blocks) == 2
+    np.testing.assert_allclose(np.rad2deg(p.blocks[0].rotary), (30.0, 0.0), atol=1e-12)
+    np.testing.assert_allclose(np.rad2deg(p.blocks[1].rotary), (0.0, 0.0), atol=1e-12)
+    ends = [s.trajectory.path.p_end[0] for s in p.blocks[1].toolpath.segments if s.kind == CUT]
+    assert ends[-1] == pytest.approx(20 * MM)  # the X20 cut is the second setup's
+
+
+def test_rotary_words_are_incremental_under_g91():
+    p = parse(_HEAD + "G91 G0 A10\nG0 A10 B-5\nG90\nG0 X0 Y0 Z5\nG1 Z-1 F100\nG1 X10\nM30\n", tools=TOOLS)
+    np.testing.assert_allclose(np.rad2deg(p.blocks[0].rotary), (20.0, -5.0), atol=1e-12)
+
+
+def test_a_cycle_lines_whole_expansion_is_bounded_before_expanding():
+    """3 repeats x 9900 pecks of 0.01 mm: 29 700 pecks, over MAX_PECKS, refused naming the line."""
+    with pytest.raises(ValueError, match=r"pecks=30000 exceeds the maximum of 10000 \(line 5: G83 L3"):
+        parse(_HEAD + "G0 X0 Y0 Z5\nG91 G83 X1 Z-100 R-1 Q0.01 L3 F100\nM30\n", tools=TOOLS)
+
+
+def test_nothing_after_m30_is_read():
+    p = parse(_HEAD + "G0 X0 Y0 Z5\nG1 Z-1 F100\nM30\nX#1\no100 sub\n/G1 X5\n", tools=TOOLS)
+    assert len(p.blocks) == 1 and [(s.kind, s.line) for s in p.blocks[0].toolpath.segments] == [(CUT, 5)]
+
+
+def test_a_pecking_cycle_at_its_r_plane_drills_nothing_and_is_read():
+    p = parse(_HEAD + "G0 X0 Y0 Z5\nG83 X0 Y0 Z1 R1 Q0.5 F100\nG80\nG1 Z-1\nM30\n", tools=TOOLS)
+    cuts = [s for s in p.blocks[0].toolpath.segments if s.kind == CUT]
+    assert len(cuts) == 1 and cuts[0].trajectory.path.p_end[2] == pytest.approx(-1 * MM)

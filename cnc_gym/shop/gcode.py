@@ -294,6 +294,8 @@ def parse(source, *, tools: dict | None = None, machine_zero=MACHINE_ZERO) -> Gc
             continue
         if not text:
             continue
+        if ended:  # after M2 / M30: not read (RS274NGC: the program has ended)
+            continue
         if text.startswith("/"):
             raise ValueError(f"{where}: '/': block delete is not supported")
         o_word = _O_WORD.match(text)
@@ -314,8 +316,6 @@ def parse(source, *, tools: dict | None = None, machine_zero=MACHINE_ZERO) -> Gc
         if words and words[0][0] == "N":
             where = f"line {line_no} ({words[0][2]})"
             words = words[1:]
-        if ended:
-            continue
         codes = [_code(letter, value) for letter, value, _ in words if letter in "GM"]
         for code in codes:  # a refused code is named before its words (M98's P)
             if code in REFUSED:
@@ -433,13 +433,18 @@ def parse(source, *, tools: dict | None = None, machine_zero=MACHINE_ZERO) -> Gc
             offset_line(st, homing, values, where)
             continue
         if homing is not None and homing != "G53":
-            home_line(st, homing, axes, values, emit, where)
+            homed = home_line(st, homing, axes, values, emit, where)
+            if homed is not None and homed != st.rotary:
+                close()  # the stock is re-posed, as by A/B words: the moves after it are another setup
+                st.rotary = homed
             continue
         rotary = [values.get(k) for k in "AB"]
         if any(v is not None for v in rotary):
             if st.motion in CYCLES:
                 raise ValueError(f"{where}: A/B: rotary axis words in a canned cycle (RS274NGC: an error)")
-            new = tuple(np.deg2rad(v) if v is not None else old for v, old in zip(rotary, st.rotary))
+            # absolute, or incremental under G91 (RS274NGC: G91 covers the rotary axes too)
+            new = tuple(old if v is None else (np.deg2rad(v) if st.absolute else old + np.deg2rad(v))
+                        for v, old in zip(rotary, st.rotary))
             if new != st.rotary and (st.motion in ("G1", "G2", "G3") and has_axes):
                 raise ValueError(f"{where}: A/B: a feed move that turns a rotary axis (simultaneous 5-axis) is not "
                                  f"supported; position A and B on their own line or with G0 (3+2)")

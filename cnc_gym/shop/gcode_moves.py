@@ -34,7 +34,8 @@ MIN_MOVE = 1e-9
 #: after each peck [m]: LinuxCNC's G83_RAPID_DELTA and G73_RETRACT, 0.010 inch
 #: (src/emc/rs274ngc/interp_cycles.cc; the LinuxCNC reference's "G73" and "G83").
 PECK_CLEARANCE = 0.010 * 25.4e-3
-#: Most pecks (and most L repeats) one cycle line may expand into, refused before expanding.
+#: Most pecks (every hole's, the L repeats included) and most L repeats one cycle line may expand
+#: into, refused before expanding.
 MAX_PECKS = 10_000
 _SUB = "subroutines are not supported"
 #: The codes the reader refuses, each with its reason (docs/gcode.md).
@@ -183,7 +184,7 @@ def drill(code: str, position, holes, r_plane: float, bottom: float, clear: floa
     if code in ("G73", "G83"):
         if peck is None or peck <= 0:
             raise ValueError(f"{where}: {code}: the peck depth Q must be positive")
-        bounded_size("pecks", math.ceil((r_plane - bottom) / peck), MAX_PECKS,
+        bounded_size("pecks", max(math.ceil((r_plane - bottom) / peck), 1), MAX_PECKS,
                      detail=f"{where}: {code} with Q = {peck * 1e3:g} mm over {(r_plane - bottom) * 1e3:g} mm")
     moves: list[tuple[str, np.ndarray]] = []
     p = np.array(position, dtype=float)
@@ -252,9 +253,11 @@ def target_of(st, axes, polar=None, where: str = "") -> np.ndarray:
     return point
 
 
-def home_line(st, code: str, axes, values: dict, emit, where: str) -> None:
+def home_line(st, code: str, axes, values: dict, emit, where: str):
     """G28 / G30 (rapids through the programmed point to the stored position, machine
-    coordinates from ``st.zero``) and G28.1 / G30.1 (store the current position)."""
+    coordinates from ``st.zero``) and G28.1 / G30.1 (store the current position). Returns the
+    rotary position (A, B) a rotary homing line asks for, which the reader applies as it does
+    A/B words (a new setup); None otherwise."""
     if code in ("G28.1", "G30.1"):
         if any(v is not None for v in axes) or st.position is None:
             raise ValueError(f"{where}: {code}: stores the current position: no axis words, after a first move")
@@ -263,8 +266,7 @@ def home_line(st, code: str, axes, values: dict, emit, where: str) -> None:
     named = tuple(i for i, v in enumerate(axes) if v is not None)
     rotary = [k for k in "AB" if k in values]
     if rotary and not named:
-        st.rotary = tuple(0.0 if k in rotary else old for k, old in zip("AB", st.rotary))  # A, B home at 0
-        return
+        return tuple(0.0 if k in rotary else old for k, old in zip("AB", st.rotary))  # A, B home at 0
     if rotary:
         raise ValueError(f"{where}: {code}: home the rotary axes (A/B) on a line of their own")
     for point in home(target_of(st, axes), st.zero + st.homes[0 if code == "G28" else 1], named):
@@ -283,14 +285,14 @@ def cycle_line(st, values: dict, axes, emit, where: str) -> None:
         st.position = st.zero.copy()  # the machine starts homed, at machine zero
     words = {}
     for letter in "ZRPQ":
-        value = values.get("Z" if letter == "Z" else letter, st.cycle.get(letter))
+        value = values.get(letter, st.cycle.get(letter))
         if value is None and (letter in "ZR" or (letter == "Q" and code in ("G73", "G83"))):
             raise ValueError(f"{where}: {code}: no {letter} given for the cycle (RS274NGC sec. 3.5.16)")
         words[letter] = value
         st.cycle[letter] = value
     repeats = values.get("L", 1)
-    if repeats != int(repeats) or not 1 <= repeats <= 10_000:
-        raise ValueError(f"{where}: {code} L{repeats:g}: the repeats L are an integer in 1..10000")
+    if repeats != int(repeats) or not 1 <= repeats <= MAX_PECKS:
+        raise ValueError(f"{where}: {code} L{repeats:g}: the repeats L are an integer in 1..{MAX_PECKS}")
     old = st.position.copy()
     u, shift = st.unit, st.origin()
     radius, theta = values.get("@"), values.get("^")
@@ -314,5 +316,10 @@ def cycle_line(st, values: dict, axes, emit, where: str) -> None:
         if words["P"] < 0:
             raise ValueError(f"{where}: {code} P{words['P']:g}: the dwell must be non-negative")
         st.dwell += words["P"] * len(holes)
+    if code in ("G73", "G83") and peck is not None and peck > 0 and bottom < r_plane:
+        # the line's whole expansion, every hole's pecks, refused before expanding (MAX_PECKS)
+        bounded_size("pecks", len(holes) * math.ceil((r_plane - bottom) / peck), MAX_PECKS,
+                     detail=f"{where}: {code} L{len(holes)} with Q = {peck * 1e3:g} mm over "
+                            f"{(r_plane - bottom) * 1e3:g} mm")
     for kind, point in drill(code, old, holes, r_plane, bottom, clear, peck, where):
         emit(CUT if kind == "feed" else RAPID, point)
